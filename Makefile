@@ -1,0 +1,27 @@
+# Each target does its own set-up: a .venv with the package and its dev tools.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed-dev
+export MUJOCO_GL ?= egl
+
+.PHONY: demo test lint setup
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/m2r demo --out out/demo
+
+test: $(STAMP)
+	$(BIN)/ruff check m2r_gym tests
+	$(BIN)/python -m pytest -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check m2r_gym tests
+	$(BIN)/ruff format --check m2r_gym tests

@@ -1,0 +1,35 @@
+"""m2r_gym: learning and control on the M2rBot modular reconfigurable robot, over MuJoCo.
+
+The public API (SPEC §8)::
+
+    from m2r_gym import Assembly, AssemblyError, ModuleParams, sample_assembly, build_mjspec
+"""
+
+import os
+
+# Headless rendering by default; MUJOCO_GL must be set before mujoco creates a GL context.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from m2r_gym.assembly import Assembly, AssemblyError, Edge
+from m2r_gym.model import build_mjspec, build_model, export_mjcf, joint_modules
+from m2r_gym.params import ConfigError, ModuleParams, default_params
+from m2r_gym.sampling import count_assemblies, enumerate_assemblies, sample_assembly, split_of
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Assembly",
+    "AssemblyError",
+    "ConfigError",
+    "Edge",
+    "ModuleParams",
+    "build_mjspec",
+    "build_model",
+    "count_assemblies",
+    "default_params",
+    "enumerate_assemblies",
+    "export_mjcf",
+    "joint_modules",
+    "sample_assembly",
+    "split_of",
+]

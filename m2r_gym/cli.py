@@ -1,0 +1,147 @@
+"""The ``m2r`` command line: ``m2r COMMAND --help`` for each command."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from m2r_gym.assembly import Assembly
+from m2r_gym.params import ModuleParams, default_params
+
+
+def _load_params(path: str | None) -> ModuleParams:
+    return default_params() if path is None else ModuleParams.from_yaml(path)
+
+
+def cmd_sample(args: argparse.Namespace) -> None:
+    from m2r_gym.sampling import sample_assembly
+
+    asm = sample_assembly(
+        np.random.default_rng(args.seed),
+        n_modules=tuple(args.n_modules),
+        branching=not args.chain,
+        locked_terminal=args.locked_terminal,
+    )
+    if args.out:
+        asm.save(args.out)
+        print(f"wrote {args.out}  ({asm.n_modules} modules, hash {asm.canonical_hash()})")
+    else:
+        print(asm.to_json(indent=2))
+
+
+def cmd_show(args: argparse.Namespace) -> None:
+    from m2r_gym.render import render_assembly, save_png
+
+    asm = Assembly.load(args.assembly)
+    q = None if args.q is None else np.asarray(args.q, dtype=float)
+    image = render_assembly(asm, q=q, width=args.width, height=args.height, params=_load_params(args.params))
+    print(f"wrote {save_png(image, args.out)}")
+
+
+def cmd_export(args: argparse.Namespace) -> None:
+    from m2r_gym.model import export_mjcf
+
+    path = export_mjcf(Assembly.load(args.assembly), args.out, _load_params(args.params), base=args.base)
+    print(f"wrote {path}  (open with: python -m mujoco.viewer --mjcf {path})")
+
+
+def cmd_enumerate(args: argparse.Namespace) -> None:
+    from m2r_gym.sampling import count_assemblies
+
+    print("| modules | distinct assemblies |\n|---:|---:|")
+    for n in range(1, args.max_n + 1):
+        print(f"| {n} | {count_assemblies(n)} |", flush=True)
+
+
+def cmd_demo(args: argparse.Namespace) -> None:
+    import mujoco
+    from tqdm import tqdm
+
+    from m2r_gym.model import build_model
+    from m2r_gym.render import contact_sheet, render_assembly, save_png
+    from m2r_gym.sampling import sample_assembly
+
+    rng = np.random.default_rng(args.seed)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    images = []
+    for i in tqdm(range(args.count), desc="sample, build, render"):
+        asm = sample_assembly(rng, n_modules=(2, 8))
+        model = build_model(asm)
+        mujoco.mj_step(model, mujoco.MjData(model))
+        asm.save(out / f"assembly_{i}.json")
+        q = rng.uniform(-0.8, 0.8, asm.n_modules)
+        images.append(render_assembly(asm, q=q, width=400, height=300))
+        tqdm.write(f"assembly {i}: {asm.n_modules} modules, {model.nv} DOF, hash {asm.canonical_hash()}")
+    print(f"wrote {save_png(contact_sheet(images), out / 'assemblies.png')} and {args.count} assembly files")
+
+
+def cmd_bench(args: argparse.Namespace) -> None:
+    from m2r_gym.bench import run
+
+    run(args.suite, quick=args.quick, json_path=args.json)
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="m2r", description="M2rBot modular robot toolkit.")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("sample", help="draw a random assembly and print or save it as JSON/YAML")
+    p.add_argument("--n-modules", nargs=2, type=int, default=(2, 6), metavar=("LO", "HI"), help="module count range")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.add_argument("--chain", action="store_true", help="draw chains only (no branching)")
+    p.add_argument("--locked-terminal", action="store_true", help="lock one leaf module's joint")
+    p.add_argument("--out", help="file to write (.json or .yaml); default: print JSON")
+    p.set_defaults(func=cmd_sample)
+
+    p = sub.add_parser("show", help="save an offscreen PNG picture of an assembly")
+    p.add_argument("assembly", help="assembly file (.json or .yaml)")
+    p.add_argument("--out", default="assembly.png", help="PNG file to write")
+    p.add_argument("--q", nargs="+", type=float, help="one joint angle per module [rad]")
+    p.add_argument("--width", type=int, default=640)
+    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--params", help="module parameter YAML (default: configs/module.yaml)")
+    p.set_defaults(func=cmd_show)
+
+    p = sub.add_parser("export", help="write the MuJoCo model of an assembly as MJCF")
+    p.add_argument("assembly", help="assembly file (.json or .yaml)")
+    p.add_argument("--out", default="assembly.xml", help="MJCF file to write")
+    p.add_argument("--base", choices=("fixed", "free"), default="fixed", help="fixed or floating base")
+    p.add_argument("--params", help="module parameter YAML (default: configs/module.yaml)")
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("enumerate", help="count the distinct valid assemblies of 1..N modules")
+    p.add_argument("--max-n", type=int, default=4, help="largest module count (5 takes about 10 s)")
+    p.set_defaults(func=cmd_enumerate)
+
+    p = sub.add_parser("demo", help="sample assemblies, build and step their models, save a picture")
+    p.add_argument("--out", default="out/demo", help="output folder")
+    p.add_argument("--count", type=int, default=6, help="number of assemblies")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("bench", help="benchmarks, each against a reference measured in the same run")
+    p.add_argument("suite", nargs="?", default="build", choices=("build",), help="which benchmark")
+    p.add_argument("--quick", action="store_true", help="fewer repeats")
+    p.add_argument("--json", help="write the records to this JSON file")
+    p.set_defaults(func=cmd_bench)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``m2r``; user errors print one line and exit with status 2, never a traceback."""
+    args = parser().parse_args(argv)
+    try:
+        args.func(args)
+    except (ValueError, TypeError, OSError) as exc:  # AssemblyError and ConfigError are ValueErrors
+        print(f"m2r {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,195 @@
+"""MuJoCo models of assemblies, built programmatically with ``mujoco.MjSpec`` (SPEC §4).
+
+Names: bodies ``m{i}_a`` / ``m{i}_b``, joints ``m{i}_joint``, motors ``m{i}_motor``, connector sites
+``m{i}_c{k}``; the floating base's free joint is ``root``. Joint order in ``qpos`` is MuJoCo's own
+(depth-first over the body tree): map by name with :func:`joint_modules`, never by assumption.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from m2r_gym.assembly import Assembly
+from m2r_gym.blocks import Block, block_tree
+from m2r_gym.params import ModuleParams, default_params
+from m2r_gym.ways import NORMALS
+
+BASES = ("fixed", "free")
+
+_UA_RGBA = (0.20, 0.40, 0.75, 1.0)
+_UB_RGBA = (0.95, 0.55, 0.15, 1.0)
+_LOCKED_RGBA = (0.55, 0.55, 0.55, 1.0)
+_COLLISION_RGBA = (0.9, 0.1, 0.1, 0.3)
+_VISUAL_GROUP, _COLLISION_GROUP, _SITE_GROUP = 2, 3, 4
+
+
+def build_mjspec(
+    asm: Assembly,
+    params: ModuleParams | None = None,
+    base: str = "fixed",
+    base_pose: np.ndarray | None = None,
+    floor: bool | None = None,
+) -> mujoco.MjSpec:
+    """The MuJoCo spec of an assembly.
+
+    Args:
+        asm: the assembly.
+        params: module parameters (default: ``configs/module.yaml``).
+        base: ``"fixed"`` (base module's ``Ua`` welded to the world) or ``"free"`` (a free joint).
+        base_pose: 4×4 pose of the base module frame in the world. Default: the origin for a fixed
+            base; for a free base, lifted so that the lowest module rests on the floor.
+        floor: add a ground plane (default: only for a free base).
+    """
+    if not isinstance(asm, Assembly):
+        raise TypeError(f"asm: expected an Assembly, got {type(asm).__name__}")
+    if base not in BASES:
+        raise ValueError(f"base: expected one of {BASES}, got {base!r}")
+    p = default_params() if params is None else params
+    floor = (base == "free") if floor is None else floor
+    if base_pose is None:
+        base_pose = np.eye(4)
+        if base == "free":
+            lowest = asm.module_frames(None, p.d)[:, 2, 3].min()
+            base_pose[2, 3] = p.d - lowest + 1e-3
+    base_pose = np.asarray(base_pose, dtype=float)
+    if base_pose.shape != (4, 4) or not np.all(np.isfinite(base_pose)):
+        raise ValueError(f"base_pose: expected a finite 4x4 homogeneous transform, got shape {base_pose.shape}")
+
+    spec = mujoco.MjSpec()
+    spec.modelname = f"m2r_{asm.canonical_hash()}"
+    spec.compiler.degree = False
+    spec.compiler.autolimits = True
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    spec.option.timestep = 0.001
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
+    spec.worldbody.add_light(name="sun", pos=[0, 0, 3], dir=[0, 0, -1], diffuse=[0.6, 0.6, 0.6])
+    if floor:
+        spec.worldbody.add_geom(
+            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], rgba=[0.8, 0.8, 0.8, 1]
+        )
+
+    blocks = block_tree(asm, p.d)
+    bodies: list[mujoco.MjsBody] = []
+    for blk in blocks:
+        parent = spec.worldbody if blk.parent < 0 else bodies[blk.parent]
+        pose = base_pose if blk.parent < 0 else blk.pose
+        body = parent.add_body(name=blk.name, pos=pose[:3, 3], quat=_quat(pose[:3, :3]))
+        if blk.parent < 0 and base == "free":
+            body.add_freejoint(name="root")
+        _add_block(body, blk, p, locked=blk.module in asm.locked)
+        if blk.joint_sign:
+            body.add_joint(
+                name=f"m{blk.module}_joint",
+                type=mujoco.mjtJoint.mjJNT_HINGE,
+                axis=[0.0, float(blk.joint_sign), 0.0],
+                range=[-p.q_limit, p.q_limit],
+                limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                armature=p.armature,
+                damping=p.damping,
+                frictionloss=p.frictionloss,
+            )
+        bodies.append(body)
+        if blk.parent >= 0:
+            spec.add_exclude(bodyname1=blocks[blk.parent].name, bodyname2=blk.name)
+
+    for m in sorted(asm.actuated):
+        spec.add_actuator(
+            name=f"m{m}_motor",
+            target=f"m{m}_joint",
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            gainprm=[1.0] + [0.0] * 9,
+            ctrlrange=[-p.torque_limit, p.torque_limit],
+            ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
+        )
+    return spec
+
+
+def build_model(asm: Assembly, params: ModuleParams | None = None, base: str = "fixed", **kwargs) -> mujoco.MjModel:
+    """Compile :func:`build_mjspec`."""
+    return build_mjspec(asm, params, base, **kwargs).compile()
+
+
+def export_mjcf(asm: Assembly, path: str | Path, params: ModuleParams | None = None, base: str = "fixed") -> Path:
+    """Write the model as an MJCF file that ``python -m mujoco.viewer --mjcf PATH`` opens."""
+    spec = build_mjspec(asm, params, base)
+    spec.compile()
+    path = Path(path)
+    path.write_text(spec.to_xml())
+    return path
+
+
+def joint_modules(model: mujoco.MjModel) -> np.ndarray:
+    """Module index of each hinge coordinate, in MuJoCo's ``qvel`` order (the free joint excluded)."""
+    out = []
+    for j in range(model.njnt):
+        if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE:
+            out.append(int(model.joint(j).name[1:].split("_")[0]))
+    return np.array(out, dtype=int)
+
+
+def _add_block(body: mujoco.MjsBody, blk: Block, p: ModuleParams, locked: bool) -> None:
+    """Inertia, visual U-shape, collision box and connector sites of one block."""
+    bp = p.ua if blk.side == "a" else p.ub
+    body.mass = bp.mass
+    body.ipos = bp.com
+    body.inertia = bp.inertia
+    body.explicitinertial = True
+    d, c, t = p.d, p.collision_half, 0.2 * p.d  # t: plate thickness
+    rgba = _LOCKED_RGBA if locked and blk.side == "b" else (_UA_RGBA if blk.side == "a" else _UB_RGBA)
+    if blk.side == "a":  # outer U: back plate (C3) and two arms (C2, C4) that hold the shaft
+        plates = [
+            ((-d + t / 2, 0, 0), (t / 2, d, d)),
+            ((0, d - t / 2, 0), (d, t / 2, d)),
+            ((0, -d + t / 2, 0), (d, t / 2, d)),
+        ]
+        collision = ((0.0, 0.0, 0.0), (c, c, c))
+        body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.25 * d, d - t, 0], quat=_quat(_rot_x90()),
+            rgba=[0.3, 0.3, 0.3, 1], group=_VISUAL_GROUP, contype=0, conaffinity=0, mass=0,
+        )  # fmt: skip
+    else:  # inner U: front plate (C1) and two arms inside those of Ua
+        w, arm = d - t, (0.8 * d - t / 2, t / 2, 0.6 * d)
+        plates = [
+            ((d - t / 2, 0, 0), (t / 2, w, 0.8 * d)),
+            ((0.2 * d, w - t / 2, 0), arm),
+            ((0.2 * d, -w + t / 2, 0), arm),
+        ]
+        collision = ((c - t / 2, 0.0, 0.0), (t / 2, 0.9 * c, 0.9 * c))
+    for pos, half in plates:
+        body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, size=half, rgba=rgba,
+            group=_VISUAL_GROUP, contype=0, conaffinity=0, mass=0,
+        )  # fmt: skip
+    body.add_geom(
+        name=f"{blk.name}_collision", type=mujoco.mjtGeom.mjGEOM_BOX, pos=collision[0], size=collision[1],
+        rgba=_COLLISION_RGBA, group=_COLLISION_GROUP, mass=0,
+    )  # fmt: skip
+    for k in (1,) if blk.side == "b" else (2, 3, 4):
+        n = NORMALS[k]
+        body.add_site(
+            name=f"m{blk.module}_c{k}", pos=d * n, quat=_quat(_frame_with_z(n)),
+            size=[0.01, 0.01, 0.01], group=_SITE_GROUP,
+        )  # fmt: skip
+
+
+def _quat(R: np.ndarray) -> np.ndarray:
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
+    return q
+
+
+def _rot_x90() -> np.ndarray:
+    """Rotation taking a cylinder's axis (+z) onto the shaft axis (+y)."""
+    return np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
+
+
+def _frame_with_z(n: np.ndarray) -> np.ndarray:
+    """A rotation whose z axis is the connector's outward normal ``n`` (x stays horizontal)."""
+    z = n / np.linalg.norm(n)
+    x = np.cross([0.0, 0.0, 1.0], z) if abs(z[2]) < 0.9 else np.array([1.0, 0, 0])
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])

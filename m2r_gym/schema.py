@@ -1,0 +1,85 @@
+"""Strict parsing of user documents (JSON, YAML): unknown keys and wrong types are one-line errors.
+
+YAML is always read with ``yaml.safe_load``, so a config file can never execute code.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+E = TypeVar("E", bound=ValueError)
+
+
+def load_document(text: str, fmt: str, error: type[E]) -> Any:
+    """Parse ``text`` as ``"json"`` or ``"yaml"``; syntax errors become ``error`` with one line."""
+    try:
+        if fmt == "json":
+            return json.loads(text)
+        if fmt == "yaml":
+            return yaml.safe_load(text)
+    except (json.JSONDecodeError, yaml.YAMLError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise error(f"malformed {fmt.upper()}: {first}") from None
+    raise error(f"unknown document format {fmt!r}; expected 'json' or 'yaml'")
+
+
+def read_text(path: str | Path, error: type[E]) -> str:
+    """Read a file, turning OS errors into ``error``."""
+    try:
+        return Path(path).read_text()
+    except OSError as exc:
+        raise error(f"cannot read {path}: {exc.strerror}") from None
+
+
+def fmt_of(path: str | Path) -> str:
+    """Document format from a file suffix (``.json`` or ``.yaml``/``.yml``)."""
+    return "json" if str(path).lower().endswith(".json") else "yaml"
+
+
+def check_keys(doc: Any, required: set[str], optional: set[str], where: str, error: type[E]) -> Mapping[str, Any]:
+    """Check that ``doc`` is a mapping with exactly the allowed keys."""
+    if not isinstance(doc, Mapping):
+        raise error(f"{where}: expected a mapping, got {type(doc).__name__}")
+    unknown = sorted(set(map(str, doc)) - required - optional)
+    if unknown:
+        raise error(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(required | optional))})")
+    missing = sorted(required - set(doc))
+    if missing:
+        raise error(f"{where}: missing required key {missing[0]!r}")
+    return doc
+
+
+def as_int(value: Any, field: str, error: type[E]) -> int:
+    """An integer (bools are rejected: ``true`` is not a module index)."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise error(f"{field}: expected an integer, got {type(value).__name__} {value!r}")
+    return value
+
+
+def as_float(value: Any, field: str, error: type[E]) -> float:
+    """A finite real number."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise error(f"{field}: expected a number, got {type(value).__name__} {value!r}")
+    if value != value or value in (float("inf"), float("-inf")):
+        raise error(f"{field}: expected a finite number, got {value!r}")
+    return float(value)
+
+
+def as_list(value: Any, field: str, error: type[E], item: Callable[[Any, str], Any]) -> list:
+    """A list whose items are each checked by ``item(value, field_name)``."""
+    if not isinstance(value, (list, tuple)):
+        raise error(f"{field}: expected a list, got {type(value).__name__} {value!r}")
+    return [item(v, f"{field}[{i}]") for i, v in enumerate(value)]
+
+
+def as_vector(value: Any, field: str, error: type[E], length: int) -> tuple[float, ...]:
+    """A list of ``length`` finite numbers."""
+    vec = as_list(value, field, error, lambda v, f: as_float(v, f, error))
+    if len(vec) != length:
+        raise error(f"{field}: expected {length} numbers, got {len(vec)}")
+    return tuple(vec)

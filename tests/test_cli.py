@@ -1,0 +1,93 @@
+"""The ``m2r`` command line, in-process and as a real console script."""
+
+import json
+import shutil
+import subprocess
+import sys
+
+import mujoco
+import pytest
+
+from m2r_gym import Assembly
+from m2r_gym.cli import main
+
+
+def test_sample_writes_a_loadable_assembly(tmp_path, capsys):
+    out = tmp_path / "a.json"
+    assert main(["sample", "--seed", "4", "--n-modules", "3", "5", "--out", str(out)]) == 0
+    asm = Assembly.load(out)
+    assert 3 <= asm.n_modules <= 5
+    assert main(["sample", "--seed", "4", "--n-modules", "3", "5"]) == 0
+    printed = capsys.readouterr().out.split("\n", 1)[1]
+    assert Assembly.from_json(printed) == asm
+
+
+def test_show_writes_a_png_of_the_requested_size(tmp_path):
+    import imageio.v3 as iio
+
+    src = tmp_path / "a.yaml"
+    Assembly.paper_config("c").save(src)
+    out = tmp_path / "c.png"
+    assert (
+        main(["show", str(src), "--out", str(out), "--width", "160", "--height", "120", "--q", "0.3", "0", "-0.2", "0"])
+        == 0
+    )
+    image = iio.imread(out)
+    assert image.shape == (120, 160, 3)
+    assert image.std() > 10  # not a blank frame
+
+
+def test_export_writes_mjcf(tmp_path):
+    src = tmp_path / "a.json"
+    Assembly.paper_config("double_branch").save(src)
+    out = tmp_path / "m.xml"
+    assert main(["export", str(src), "--out", str(out), "--base", "free"]) == 0
+    model = mujoco.MjModel.from_xml_path(str(out))
+    assert model.nq == 7 + 6 and model.nu == 6
+
+
+def test_enumerate_prints_the_counts(capsys):
+    assert main(["enumerate", "--max-n", "3"]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ") and "modules" not in line]
+    assert [int(r.split("|")[2]) for r in rows] == [1, 24, 576]
+
+
+def test_demo_and_bench(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path), "--count", "2"]) == 0
+    assert (tmp_path / "assemblies.png").exists() and (tmp_path / "assembly_1.json").exists()
+    js = tmp_path / "b.json"
+    assert main(["bench", "build", "--quick", "--json", str(js)]) == 0
+    records = json.loads(js.read_text())
+    assert {"name", "value", "unit", "reference", "ratio"} <= set(records[0])
+
+
+@pytest.mark.parametrize(
+    ("content", "pattern"),
+    [
+        ('{"n_modules": 3, "edges": [[0, 1, 4], [0, 2, 4]]}', "uses its C1 twice"),
+        ('{"n_modules": 2, "edges": [[0, 1, 4]], "extra": 1}', "unknown key 'extra'"),
+        ('{"n_modules": 2, "edges": [[0, 1, 4]', "malformed JSON"),
+    ],
+)
+def test_bad_input_exits_nonzero_with_one_line(tmp_path, capsys, content, pattern):
+    src = tmp_path / "bad.json"
+    src.write_text(content)
+    assert main(["export", str(src), "--out", str(tmp_path / "x.xml")]) == 2
+    err = capsys.readouterr().err
+    assert pattern in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_missing_file_and_bad_q(tmp_path, capsys):
+    assert main(["show", str(tmp_path / "nope.json")]) == 2
+    assert "cannot read" in capsys.readouterr().err
+    src = tmp_path / "a.json"
+    Assembly.paper_config("a").save(src)
+    assert main(["show", str(src), "--q", "0.1"]) == 2
+    assert "q: expected shape (3,)" in capsys.readouterr().err
+
+
+def test_console_script_help():
+    exe = shutil.which("m2r") or str(__import__("pathlib").Path(sys.executable).parent / "m2r")
+    for cmd in ([], ["sample"], ["show"], ["export"], ["enumerate"], ["demo"], ["bench"]):
+        res = subprocess.run([exe, *cmd, "--help"], capture_output=True, text=True, timeout=60)
+        assert res.returncode == 0 and "usage: m2r" in res.stdout

@@ -39,12 +39,14 @@ def trans(p: np.ndarray) -> np.ndarray:
 
 
 def exp_twist(S: np.ndarray, theta: float) -> np.ndarray:
-    """``exp([S] θ)`` for a screw ``S = (ω, v)`` with ``‖ω‖ = 1`` or ``ω = 0`` (MR eq. 3.88)."""
+    """``exp([S] θ)`` for any twist ``S = (ω, v)`` (MR eq. 3.88, after scaling ``ω`` to unit length)."""
     w, v = np.asarray(S[:3], float), np.asarray(S[3:], float)
     T = np.eye(4)
-    if not np.any(w):
+    norm = np.linalg.norm(w)
+    if norm == 0.0:
         T[:3, 3] = v * theta
         return T
+    w, v, theta = w / norm, v / norm, theta * norm
     W = skew(w)
     s, c = np.sin(theta), np.cos(theta)
     W2 = W @ W

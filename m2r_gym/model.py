@@ -8,6 +8,7 @@ Names: bodies ``m{i}_a`` / ``m{i}_b``, joints ``m{i}_joint``, motors ``m{i}_moto
 from __future__ import annotations
 
 from pathlib import Path
+from xml.etree import ElementTree
 
 import mujoco
 import numpy as np
@@ -114,12 +115,26 @@ def build_model(asm: Assembly, params: ModuleParams | None = None, base: str = "
 
 
 def export_mjcf(asm: Assembly, path: str | Path, params: ModuleParams | None = None, base: str = "fixed") -> Path:
-    """Write the model as an MJCF file that ``python -m mujoco.viewer --mjcf PATH`` opens."""
+    """Write the model as an MJCF file that ``python -m mujoco.viewer --mjcf PATH`` opens.
+
+    ``MjSpec.to_xml`` prints six significant digits; the inertials are rewritten at full precision so that
+    tools that read the file (Pinocchio, another MuJoCo) get exactly the same dynamics.
+    """
     spec = build_mjspec(asm, params, base)
-    spec.compile()
+    model = spec.compile()
+    root = ElementTree.fromstring(spec.to_xml())
+    for body in root.iter("body"):
+        inertial, b = body.find("inertial"), model.body(body.get("name"))
+        inertial.set("pos", _exact(b.ipos))
+        inertial.set("mass", _exact(b.mass))
+        inertial.set("diaginertia", _exact(b.inertia))
     path = Path(path)
-    path.write_text(spec.to_xml())
+    path.write_text(ElementTree.tostring(root, encoding="unicode"))
     return path
+
+
+def _exact(values: np.ndarray) -> str:
+    return " ".join(repr(float(v)) for v in np.atleast_1d(values))
 
 
 def joint_modules(model: mujoco.MjModel) -> np.ndarray:
@@ -169,9 +184,8 @@ def _add_block(body: mujoco.MjsBody, blk: Block, p: ModuleParams, locked: bool) 
         rgba=_COLLISION_RGBA, group=_COLLISION_GROUP, mass=0,
     )  # fmt: skip
     for k in (1,) if blk.side == "b" else (2, 3, 4):
-        n = NORMALS[k]
         body.add_site(
-            name=f"m{blk.module}_c{k}", pos=d * n, quat=_quat(_frame_with_z(n)),
+            name=f"m{blk.module}_c{k}", pos=d * NORMALS[k], quat=_quat(connector_rotation(k)),
             size=[0.01, 0.01, 0.01], group=_SITE_GROUP,
         )  # fmt: skip
 
@@ -187,9 +201,9 @@ def _rot_x90() -> np.ndarray:
     return np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
 
 
-def _frame_with_z(n: np.ndarray) -> np.ndarray:
-    """A rotation whose z axis is the connector's outward normal ``n`` (x stays horizontal)."""
-    z = n / np.linalg.norm(n)
+def connector_rotation(k: int) -> np.ndarray:
+    """Orientation of connector ``C_k``'s site in its block: ``z`` along the outward normal, ``x`` horizontal."""
+    z = NORMALS[k]
     x = np.cross([0.0, 0.0, 1.0], z) if abs(z[2]) < 0.9 else np.array([1.0, 0, 0])
     x /= np.linalg.norm(x)
     return np.column_stack([x, np.cross(z, x), z])

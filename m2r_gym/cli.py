@@ -80,10 +80,17 @@ def cmd_demo(args: argparse.Namespace) -> None:
     print(f"wrote {save_png(contact_sheet(images), out / 'assemblies.png')} and {args.count} assembly files")
 
 
+def cmd_dynamics(args: argparse.Namespace) -> None:
+    from m2r_gym.dynamics import generate
+
+    dyn = generate(Assembly.load(args.assembly), _load_params(args.params), base=args.base)
+    print(dyn.describe())
+
+
 def cmd_bench(args: argparse.Namespace) -> None:
     from m2r_gym.bench import run
 
-    run(args.suite, quick=args.quick, json_path=args.json)
+    run(args.suite, quick=args.quick, json_path=args.json, plot=args.plot)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -124,10 +131,17 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.set_defaults(func=cmd_demo)
 
+    p = sub.add_parser("dynamics", help="print the SCM and the generated link assemblies of an assembly")
+    p.add_argument("assembly", help="assembly file (.json or .yaml)")
+    p.add_argument("--base", choices=("fixed", "free"), default="fixed", help="fixed or floating base")
+    p.add_argument("--params", help="module parameter YAML (default: configs/module.yaml)")
+    p.set_defaults(func=cmd_dynamics)
+
     p = sub.add_parser("bench", help="benchmarks, each against a reference measured in the same run")
-    p.add_argument("suite", nargs="?", default="build", choices=("build",), help="which benchmark")
-    p.add_argument("--quick", action="store_true", help="fewer repeats")
+    p.add_argument("suite", nargs="?", default="build", choices=("build", "dynamics"), help="which benchmark")
+    p.add_argument("--quick", action="store_true", help="fewer repeats (and sizes)")
     p.add_argument("--json", help="write the records to this JSON file")
+    p.add_argument("--plot", help="dynamics: write the cost-vs-modules plot to this PNG")
     p.set_defaults(func=cmd_bench)
     return ap
 

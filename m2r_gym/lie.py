@@ -23,7 +23,10 @@ __all__ = [
 
 def skew(w: np.ndarray) -> np.ndarray:
     """``[w]``: the 3×3 skew matrix with ``[w] x = w × x``."""
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    S = np.zeros((3, 3))
+    S[0, 1], S[0, 2], S[1, 2] = -w[2], w[1], -w[0]
+    S[1, 0], S[2, 0], S[2, 1] = w[2], -w[1], w[0]
+    return S
 
 
 def rot(axis: np.ndarray, theta: float) -> np.ndarray:

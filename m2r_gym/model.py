@@ -7,6 +7,7 @@ Names: bodies ``m{i}_a`` / ``m{i}_b``, joints ``m{i}_joint``, motors ``m{i}_moto
 
 from __future__ import annotations
 
+from functools import cache
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -201,6 +202,7 @@ def _rot_x90() -> np.ndarray:
     return np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
 
 
+@cache
 def connector_rotation(k: int) -> np.ndarray:
     """Orientation of connector ``C_k``'s site in its block: ``z`` along the outward normal, ``x`` horizontal."""
     z = NORMALS[k]

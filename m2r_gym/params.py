@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -28,12 +29,12 @@ class BlockParams:
     com: tuple[float, float, float]
     box: tuple[float, float, float]
 
-    @property
+    @cached_property
     def inertia(self) -> np.ndarray:
         """Principal moments about the centre of mass (axes aligned with the block frame)."""
         return box_inertia(self.mass, np.array(self.box))
 
-    @property
+    @cached_property
     def spatial_inertia(self) -> np.ndarray:
         """6×6 spatial inertia ``𝒢_b`` in the block frame (``[ω; v]`` order)."""
         return spatial_inertia(self.mass, np.array(self.com), self.inertia)

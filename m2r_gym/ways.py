@@ -9,6 +9,7 @@ transformation from ``{m_i}`` to ``{m_j}`` is
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -64,10 +65,13 @@ def port_matrix(face: int, port: int) -> np.ndarray:
     return rot(NORMALS[face], port * np.pi / 2)
 
 
+@lru_cache(maxsize=1024)
 def mate_transform(way: int, d: float) -> np.ndarray:
-    """``M_k · P_kp``: pose of ``{m_j}`` in the frame of ``Ub_i`` (constant, no joint angle)."""
+    """``M_k · P_kp``: pose of ``{m_j}`` in the frame of ``Ub_i`` (constant, no joint angle; read-only)."""
     k, p = decode(way)
-    return initial_matrix(k, d) @ port_matrix(k, p)
+    T = initial_matrix(k, d) @ port_matrix(k, p)
+    T.flags.writeable = False
+    return T
 
 
 def dmspt(way: int, q_i: float, d: float) -> np.ndarray:

@@ -88,6 +88,25 @@ def test_missing_file_and_bad_q(tmp_path, capsys):
 
 def test_console_script_help():
     exe = shutil.which("m2r") or str(__import__("pathlib").Path(sys.executable).parent / "m2r")
-    for cmd in ([], ["sample"], ["show"], ["export"], ["enumerate"], ["demo"], ["bench"]):
+    for cmd in ([], ["sample"], ["show"], ["export"], ["enumerate"], ["demo"], ["dynamics"], ["bench"]):
         res = subprocess.run([exe, *cmd, "--help"], capture_output=True, text=True, timeout=60)
         assert res.returncode == 0 and "usage: m2r" in res.stdout
+
+
+def test_dynamics_prints_scm_and_links(tmp_path, capsys):
+    src = tmp_path / "db.json"
+    Assembly.paper_config("double_branch").save(src)
+    assert main(["dynamics", str(src)]) == 0
+    out = capsys.readouterr().out
+    assert "spatial connection matrix" in out and "link 6: blocks m5_a" in out and "screw -S" in out
+    assert main(["dynamics", str(src), "--base", "free"]) == 0
+    assert "free joint" in capsys.readouterr().out
+
+
+def test_bench_dynamics_quick(tmp_path):
+    js, png = tmp_path / "d.json", tmp_path / "d.png"
+    assert main(["bench", "dynamics", "--quick", "--json", str(js), "--plot", str(png)]) == 0
+    records = json.loads(js.read_text())
+    names = [r["name"] for r in records]
+    assert any("inverse dynamics (6 modules)" in n for n in names) and png.stat().st_size > 1000
+    assert all(r["ratio"] > 0 for r in records)

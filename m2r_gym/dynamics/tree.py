@@ -43,7 +43,7 @@ def _mass_moment_inertia(G: np.ndarray, i: int) -> tuple[float, np.ndarray, np.n
     m = G[3, 3]
     if m < 0.0 or (m == 0.0 and np.any(G)):
         raise ValueError(f"inertia[{i}]: mass must be positive, got {m}")
-    if not np.allclose(G[3:, 3:], m * np.eye(3), atol=1e-12) or not np.allclose(G, G.T, atol=1e-12):
+    if np.abs(G[3:, 3:] - m * np.eye(3)).max() > 1e-12 or np.abs(G - G.T).max() > 1e-12:
         raise ValueError(f"inertia[{i}]: not a rigid-body spatial inertia (expected [[J, [h]], [-[h], m 1]])")
     H = G[:3, 3:]
     return m, np.array([H[2, 1], H[0, 2], H[1, 0]]), G[:3, :3]

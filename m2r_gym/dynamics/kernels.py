@@ -195,9 +195,10 @@ def _world_inertia(T, link, out):
     ``J_w = R J Rᵀ − m[p][p] − [p][R h] − [R h][p]``."""
     m = link[MASS]
     p = (T[0, 3], T[1, 3], T[2, 3])
-    Rh = np.empty(3)
-    for r in range(3):
-        Rh[r] = T[r, 0] * link[MASS + 1] + T[r, 1] * link[MASS + 2] + T[r, 2] * link[MASS + 3]
+    hx, hy, hz = link[MASS + 1], link[MASS + 2], link[MASS + 3]
+    Rh = (T[0, 0] * hx + T[0, 1] * hy + T[0, 2] * hz,
+          T[1, 0] * hx + T[1, 1] * hy + T[1, 2] * hz,
+          T[2, 0] * hx + T[2, 1] * hy + T[2, 2] * hz)  # fmt: skip
     out[0] = m
     for r in range(3):
         out[1 + r] = Rh[r] + m * p[r]

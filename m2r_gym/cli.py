@@ -87,6 +87,15 @@ def cmd_dynamics(args: argparse.Namespace) -> None:
     print(dyn.describe())
 
 
+def cmd_paper(args: argparse.Namespace) -> None:
+    from m2r_gym.paper import run_paper
+
+    rows = run_paper(args.out, n_random=args.n_random, seed=args.seed, duration=args.duration,
+                     configs=tuple(args.configs))  # fmt: skip
+    print((Path(args.out) / "results.md").read_text())
+    print(f"wrote {len(rows)} rows to {Path(args.out) / 'results.csv'} with figures")
+
+
 def cmd_bench(args: argparse.Namespace) -> None:
     from m2r_gym.bench import run
 
@@ -136,6 +145,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--base", choices=("fixed", "free"), default="fixed", help="fixed or floating base")
     p.add_argument("--params", help="module parameter YAML (default: configs/module.yaml)")
     p.set_defaults(func=cmd_dynamics)
+
+    p = sub.add_parser("paper", help="run the paper's tracking experiments for every controller")
+    p.add_argument("--out", default="out/paper", help="output folder (results.csv, results.md, figures)")
+    p.add_argument("--n-random", type=int, default=20, help="random held-out assemblies (2-6 modules)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (assemblies, mass errors)")
+    p.add_argument("--duration", type=float, default=10.0, help="seconds per run")
+    p.add_argument("--configs", nargs="*", default=["a", "b", "c", "double_branch"],
+                   choices=["a", "b", "c", "double_branch"], help="paper configurations to run")  # fmt: skip
+    p.set_defaults(func=cmd_paper)
 
     p = sub.add_parser("bench", help="benchmarks, each against a reference measured in the same run")
     p.add_argument("suite", nargs="?", default="build", choices=("build", "dynamics"), help="which benchmark")

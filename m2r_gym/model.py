@@ -162,7 +162,13 @@ def _add_block(body: mujoco.MjsBody, blk: Block, p: ModuleParams, locked: bool) 
             ((0, d - t / 2, 0), (d, t / 2, d)),
             ((0, -d + t / 2, 0), (d, t / 2, d)),
         ]
-        collision = ((0.0, 0.0, 0.0), (c, c, c))
+        # collision: a "D" extruded along the shaft — a box behind the shaft, a cylinder of radius c in
+        # front — so a module mated at C1 (whose points stay ≥ 2d − c from this shaft) swings freely
+        collision = ((-c / 2, 0.0, 0.0), (c / 2, c, c))
+        body.add_geom(
+            name=f"{blk.name}_collision_shaft", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[c, c, 0],
+            quat=_quat(_rot_x90()), rgba=_COLLISION_RGBA, group=_COLLISION_GROUP, mass=0,
+        )  # fmt: skip
         body.add_geom(
             type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.25 * d, d - t, 0], quat=_quat(_rot_x90()),
             rgba=[0.3, 0.3, 0.3, 1], group=_VISUAL_GROUP, contype=0, conaffinity=0, mass=0,

@@ -5,6 +5,7 @@ YAML is always read with ``yaml.safe_load``, so a config file can never execute 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -83,3 +84,25 @@ def as_vector(value: Any, field: str, error: type[E], length: int) -> tuple[floa
     if len(vec) != length:
         raise error(f"{field}: expected {length} numbers, got {len(vec)}")
     return tuple(vec)
+
+
+def flat_dataclass(cls: type, doc: Any, where: str, error: type[E]) -> Any:
+    """Build a dataclass of numbers and booleans from a mapping; every key optional, unknown keys errors."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    doc = check_keys({} if doc is None else doc, set(), set(fields), where, error)
+    kwargs: dict[str, Any] = {}
+    for name, value in doc.items():
+        kind = fields[name].type
+        field = f"{where}.{name}"
+        if kind in (bool, "bool"):
+            if not isinstance(value, bool):
+                raise error(f"{field}: expected true or false, got {value!r}")
+            kwargs[name] = value
+        elif kind in (int, "int"):
+            kwargs[name] = as_int(value, field, error)
+        else:
+            kwargs[name] = as_float(value, field, error)
+    try:
+        return cls(**kwargs)
+    except ValueError as exc:
+        raise error(f"{where}.{exc}") from None

@@ -110,3 +110,12 @@ def test_bench_dynamics_quick(tmp_path):
     names = [r["name"] for r in records]
     assert any("inverse dynamics (6 modules)" in n for n in names) and png.stat().st_size > 1000
     assert all(r["ratio"] > 0 for r in records)
+
+
+def test_paper_writes_csv_table_and_figures(tmp_path, capsys):
+    out = tmp_path / "paper"
+    assert main(["paper", "--out", str(out), "--configs", "c", "--n-random", "1", "--duration", "1.5"]) == 0
+    lines = (out / "results.csv").read_text().splitlines()
+    assert lines[0] == "config,controller,scenario,rms_error,max_error_last2s,recovery_time,rms_torque"
+    assert len(lines) == 1 + 2 * 4 + 4
+    assert (out / "c_disturbed.png").exists() and "## Targets" in (out / "results.md").read_text()

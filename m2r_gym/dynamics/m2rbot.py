@@ -42,6 +42,7 @@ class GeneratedDynamics(RigidBodyTree):
     assembly: Assembly | None = None
     links: tuple[Link, ...] = ()
     dof_modules: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    torque_limit: float = np.inf  #: motor torque limit [N·m], the same for every joint
 
     def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
         """Module frames ``{m_i}`` (frames of the ``Ua`` blocks), ``(n_modules, 4, 4)``, in the world frame.
@@ -136,6 +137,7 @@ def generate(
         assembly=asm,
         links=tuple(Link(tuple(lk["blocks"]), lk["parent"], lk["module"], lk["sign"]) for lk in links),
         dof_modules=dof_modules,
+        torque_limit=p.torque_limit,
     )
 
 

@@ -1,0 +1,61 @@
+"""Classical baselines on the same nominal model: joint PD with gravity compensation, computed torque."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from m2r_gym.control.base import Controller
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """``τ = K_p e + K_d ė (+ G0(q))``."""
+
+    kp: float = 40.0
+    kd: float = 2.0
+    gravity_compensation: bool = True
+
+
+@dataclass(frozen=True)
+class ComputedTorqueGains:
+    """``τ = M0 (q̈_d + K_p e + K_d ė) + C0 q̇ + G0``."""
+
+    kp: float = 400.0
+    kd: float = 40.0
+
+
+class PDController(Controller):
+    """Joint PD control with gravity compensation from the generated nominal ``G0(q)``."""
+
+    name = "pd"
+
+    def __init__(self, gains: PDGains | None = None) -> None:
+        super().__init__()
+        from m2r_gym.control.config import controller_config
+
+        self.gains = controller_config().pd if gains is None else gains
+
+    def _law(self, t, q, qd, q_d, qd_d, qdd_d):
+        g = self.gains
+        tau = g.kp * (q_d - q) + g.kd * (qd_d - qd)
+        if g.gravity_compensation:
+            tau = tau + self.dyn.gravity(q, self.data)
+        return tau
+
+
+class ComputedTorqueController(Controller):
+    """Computed torque (inverse dynamics) control on the nominal model: exact only when the model is."""
+
+    name = "computed_torque"
+
+    def __init__(self, gains: ComputedTorqueGains | None = None) -> None:
+        super().__init__()
+        from m2r_gym.control.config import controller_config
+
+        self.gains = controller_config().computed_torque if gains is None else gains
+
+    def _law(self, t, q, qd, q_d, qd_d, qdd_d):
+        g = self.gains
+        v = qdd_d + g.kp * (q_d - q) + g.kd * (qd_d - qd)
+        M, C, G = self.dyn.terms(q, qd, self.data)
+        return M @ v + C @ qd + G

@@ -1,0 +1,269 @@
+"""The paper's experiments (SPEC §6): tracking ``q_d = 0.5 sin(πt/2)`` with friction, disturbance and a pulse.
+
+    m2r paper --out out/paper          # or: from m2r_gym.paper import run_paper
+
+runs configurations (a), (b), (c) and the double branch with and without friction/disturbance, plus
+random held-out assemblies, for every controller with one parameter set; writes ``results.csv``,
+``results.md`` and one figure per configuration in the style of the paper's Figures 7–10.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from m2r_gym.assembly import Assembly
+from m2r_gym.control import CONTROLLERS, Controller, make_controller
+from m2r_gym.dynamics import generate
+from m2r_gym.model import build_mjspec
+from m2r_gym.params import ModuleParams, default_params
+from m2r_gym.plant import (
+    NO_DISTURBANCES,
+    NO_MISMATCH,
+    PAPER_DISTURBANCES,
+    Disturbances,
+    Mismatch,
+    actuator_order,
+    build_plant,
+    set_friction,
+)
+from m2r_gym.sampling import sample_assembly, split_of
+
+COLUMNS = ("config", "controller", "scenario", "rms_error", "max_error_last2s", "recovery_time", "rms_torque")
+SCENARIOS = {
+    "nominal": (NO_DISTURBANCES, NO_MISMATCH),
+    # friction + disturbance from 3 s, a 1 N·m pulse in [6, 6.5) s, a 0.1 kg payload and ±10 % masses
+    "disturbed": (Disturbances(), Mismatch(payload=0.1, mass_spread=0.1)),
+}
+TARGETS = {"max_error_last2s": 0.005, "rms_vs_pd": 3.0, "rms_vs_ct": 2.0, "recovery_time": 0.5, "random": 0.02}
+
+
+def reference(t: float, n: int, amplitude: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``q_d = a sin(πt/2)`` on every joint, with its first two derivatives."""
+    w = np.pi / 2
+    return (np.full(n, amplitude * np.sin(w * t)), np.full(n, amplitude * w * np.cos(w * t)),
+            np.full(n, -amplitude * w * w * np.sin(w * t)))  # fmt: skip
+
+
+@dataclass
+class Trajectory:
+    """A closed-loop run, sampled at every physics step."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    q_d: np.ndarray
+    qd_d: np.ndarray
+    tau: np.ndarray
+    unstable: bool = False
+
+
+def simulate(
+    asm: Assembly,
+    controller: Controller,
+    disturbances: Disturbances = NO_DISTURBANCES,
+    mismatch: Mismatch = NO_MISMATCH,
+    duration: float = 10.0,
+    seed: int = 0,
+    params: ModuleParams | None = None,
+) -> Trajectory:
+    """Track :func:`reference` for ``duration`` seconds on the MuJoCo plant; the controller sees the nominal model."""
+    p = default_params() if params is None else params
+    dyn = generate(asm, p)
+    model = build_plant(asm, p, mismatch, np.random.default_rng(seed))
+    data = mujoco.MjData(model)
+    dt = model.opt.timestep
+    controller.reset(dyn, dt)
+    ctrl_of = actuator_order(model, dyn.dof_modules)
+    steps = round(duration / dt)
+    n = dyn.nv
+    rec = {k: np.zeros((steps, n)) for k in ("q", "qd", "q_d", "qd_d", "tau")}
+    t_rec = np.arange(steps) * dt
+    set_friction(model, p, 0.0, 0.0)
+    unstable = False
+    for k in range(steps):
+        t = k * dt
+        if t >= disturbances.start and k and t - dt < disturbances.start:
+            set_friction(model, p, disturbances.coulomb, disturbances.viscous)
+        q_d, qd_d, qdd_d = reference(t, n)
+        tau = controller(t, data.qpos, data.qvel, q_d, qd_d, qdd_d)
+        data.ctrl[ctrl_of] = tau
+        data.qfrc_applied[:] = disturbances.torque(t)
+        rec["q"][k], rec["qd"][k], rec["q_d"][k], rec["qd_d"][k], rec["tau"][k] = data.qpos, data.qvel, q_d, qd_d, tau
+        mujoco.mj_step(model, data)
+        if not (np.isfinite(data.qpos).all() and np.abs(data.qvel).max(initial=0.0) < 1e3):
+            unstable = True
+            t_rec, rec = t_rec[: k + 1], {key: v[: k + 1] for key, v in rec.items()}
+            break
+    return Trajectory(t_rec, rec["q"], rec["qd"], rec["q_d"], rec["qd_d"], rec["tau"], unstable)
+
+
+def metrics(traj: Trajectory, disturbances: Disturbances = PAPER_DISTURBANCES) -> dict[str, float]:
+    """RMS error over [1, T] s, max |e| over the last 2 s, recovery time after the pulse, RMS torque (rad, s, N·m).
+
+    Recovery time: from the end of the pulse until the error stays within the band it had in the second
+    before the pulse (at least 0.005 rad); 0 when the pulse never pushes it out of that band.
+    """
+    if traj.unstable or traj.q.shape[1] == 0:
+        nan = float("nan")
+        return {"rms_error": nan, "max_error_last2s": nan, "recovery_time": nan, "rms_torque": nan}
+    t, err = traj.t, np.abs(traj.q_d - traj.q).max(axis=1)
+    e = traj.q_d - traj.q
+    T = t[-1]
+    out = {
+        "rms_error": float(np.sqrt(np.mean(e[t >= 1.0] ** 2))),
+        "max_error_last2s": float(err[t >= T - 2.0].max()),
+        "rms_torque": float(np.sqrt(np.mean(traj.tau**2))),
+    }
+    p0, p1 = disturbances.pulse_start, disturbances.pulse_end
+    if disturbances.pulse and p1 < T:
+        band = max(0.005, float(err[(t >= p0 - 1.0) & (t < p0)].max(initial=0.0)))
+        outside = t[(t >= p0) & (err > band)]
+        out["recovery_time"] = float(max(0.0, outside.max() - p1)) if outside.size else 0.0
+    else:
+        out["recovery_time"] = float("nan")
+    return out
+
+
+def reference_is_collision_free(asm: Assembly, samples: int = 41) -> bool:
+    """Whether the reference motion itself keeps the assembly clear of self-contact (checked kinematically)."""
+    model = build_mjspec(asm).compile()
+    data = mujoco.MjData(model)
+    for t in np.linspace(0.0, 4.0, samples):  # one period of q_d
+        data.qpos[:] = reference(t, model.nq)[0]
+        mujoco.mj_forward(model, data)
+        if data.ncon:
+            return False
+    return True
+
+
+def random_test_assemblies(count: int, seed: int) -> tuple[list[Assembly], int]:
+    """``count`` distinct held-out (test split) assemblies of 2–6 modules with a locked terminal module.
+
+    Assemblies whose reference motion folds them into themselves are skipped (and counted): no controller
+    can track a trajectory that passes through the robot's own body.
+    """
+    rng = np.random.default_rng(seed)
+    out: dict[str, Assembly] = {}
+    skipped = 0
+    while len(out) < count:
+        asm = sample_assembly(rng, n_modules=(2, 6), locked_terminal=True)
+        if asm.actuated and split_of(asm) == "test" and asm.canonical_hash() not in out:
+            if reference_is_collision_free(asm):
+                out[asm.canonical_hash()] = asm
+            else:
+                skipped += 1
+    return list(out.values()), skipped
+
+
+def run_paper(
+    out: str | Path,
+    n_random: int = 20,
+    seed: int = 0,
+    duration: float = 10.0,
+    controllers: tuple[str, ...] = CONTROLLERS,
+    configs: tuple[str, ...] = ("a", "b", "c", "double_branch"),
+    progress: bool = True,
+) -> list[dict]:
+    """Run every experiment; write ``results.csv``, ``results.md`` and figures into ``out``; return the rows."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(name, Assembly.paper_config(name), scen) for name in configs for scen in SCENARIOS]
+    randoms, skipped = random_test_assemblies(n_random, seed)
+    for i, asm in enumerate(randoms):
+        jobs.append((f"random_{i:02d}_{asm.canonical_hash()[:6]}", asm, "disturbed"))
+    rows, trajs = [], {}
+    bar = tqdm(total=len(jobs) * len(controllers), desc="paper experiments", disable=not progress)
+    for j, (name, asm, scen) in enumerate(jobs):
+        dist, mismatch = SCENARIOS[scen]
+        for ctrl_name in controllers:
+            traj = simulate(asm, make_controller(ctrl_name), dist, mismatch, duration, seed=seed + j)
+            rows.append({"config": name, "controller": ctrl_name, "scenario": scen, **metrics(traj, dist)})
+            if not name.startswith("random"):
+                trajs[(name, scen, ctrl_name)] = traj
+            bar.update()
+    bar.close()
+    with open(out / "results.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    note = f"\n{skipped} sampled test-split assemblies were skipped: their reference motion self-collides.\n"
+    (out / "results.md").write_text(markdown_report(rows) + (note if randoms else ""))
+    for (name, scen, ctrl_name), traj in trajs.items():
+        if ctrl_name == "adaptive":
+            plot_tracking(traj, trajs.get((name, scen, "pd")), f"config {name}, {scen}", out / f"{name}_{scen}.png")
+    return rows
+
+
+def markdown_report(rows: list[dict]) -> str:
+    """The results table and the targets of the paper issue, met or not."""
+    lines = [
+        "| config | scenario | controller | RMS error [rad] | max error last 2 s [rad] "
+        "| recovery [s] | RMS torque [N·m] |",
+        "|---|---|---|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(f"| {r['config']} | {r['scenario']} | {r['controller']} | {r['rms_error']:.5f} | "
+                     f"{r['max_error_last2s']:.5f} | {r['recovery_time']:.3f} | {r['rms_torque']:.3f} |")  # fmt: skip
+    lines += ["", "## Targets (disturbed scenario, model-based adaptive controller)", ""]
+    by = {(r["config"], r["controller"], r["scenario"]): r for r in rows}
+    for cfg in ("a", "b", "c"):
+        ad, pd, ct = (by.get((cfg, c, "disturbed")) for c in ("adaptive", "pd", "computed_torque"))
+        if ad is None:
+            continue
+        checks = [f"max error last 2 s {ad['max_error_last2s']:.4f} rad (target ≤ {TARGETS['max_error_last2s']})",
+                  f"recovery {ad['recovery_time']:.3f} s (target < {TARGETS['recovery_time']})"]  # fmt: skip
+        if pd:
+            checks.append(f"RMS PD/adaptive {pd['rms_error'] / ad['rms_error']:.1f}× (target ≥ {TARGETS['rms_vs_pd']})")
+        if ct:
+            checks.append(f"RMS CT/adaptive {ct['rms_error'] / ad['rms_error']:.1f}× (target ≥ {TARGETS['rms_vs_ct']})")
+        lines.append(f"- config ({cfg}): " + "; ".join(checks))
+    rand = [r for r in rows if r["config"].startswith("random") and r["controller"] == "adaptive"]
+    if rand:
+        ok = sum(r["max_error_last2s"] <= TARGETS["random"] for r in rand)
+        lines.append(f"- random held-out assemblies: {ok}/{len(rand)} keep max error last 2 s ≤ {TARGETS['random']} rad"
+                     " (target: at least 90 %)")  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def plot_tracking(traj: Trajectory, other: Trajectory | None, title: str, path: Path) -> None:
+    """Desired vs actual, error, velocity and torque (the paper's Figures 7–10), PD dashed for comparison."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for j in range(traj.q.shape[1]):
+        c = colors[j % len(colors)]
+        axes[0].plot(
+            traj.t, traj.q_d[:, j], color="k", lw=0.8, ls=":" if j else "-", label="desired" if j == 0 else None
+        )
+        axes[0].plot(traj.t, traj.q[:, j], color=c, lw=1.2, label=f"joint {j + 1}")
+        axes[1].plot(traj.t, traj.q_d[:, j] - traj.q[:, j], color=c, lw=1.0, label=f"adaptive, joint {j + 1}")
+        if other is not None and not other.unstable:
+            axes[1].plot(other.t, other.q_d[:, j] - other.q[:, j], color=c, lw=0.8, ls="--",
+                         label=f"PD, joint {j + 1}" if j == 0 else None)  # fmt: skip
+        axes[2].plot(traj.t, traj.qd_d[:, j], color="k", lw=0.8, ls=":")
+        axes[2].plot(traj.t, traj.qd[:, j], color=c, lw=1.0)
+        axes[3].plot(traj.t, traj.tau[:, j], color=c, lw=1.0)
+    for ax, label in zip(axes, ("q [rad]", "error [rad]", "q̇ [rad/s]", "τ [N·m]"), strict=True):
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=4)
+    axes[1].legend(fontsize=7, ncol=3)
+    err = np.abs(traj.q_d - traj.q)
+    lim = 3 * float(err[traj.t >= 1.0].max(initial=1e-3))
+    axes[1].set_ylim(-lim, lim)
+    axes[3].set_xlabel("t [s]")
+    axes[0].set_title(f"Fuzzy robust adaptive control — {title}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

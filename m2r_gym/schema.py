@@ -87,9 +87,9 @@ def as_vector(value: Any, field: str, error: type[E], length: int) -> tuple[floa
 
 
 def flat_dataclass(cls: type, doc: Any, where: str, error: type[E]) -> Any:
-    """Build a dataclass of numbers and booleans from a mapping; every key optional, unknown keys errors."""
+    """Build a dataclass of numbers and booleans from a mapping with exactly its fields."""
     fields = {f.name: f for f in dataclasses.fields(cls)}
-    doc = check_keys({} if doc is None else doc, set(), set(fields), where, error)
+    doc = check_keys({} if doc is None else doc, set(fields), set(), where, error)
     kwargs: dict[str, Any] = {}
     for name, value in doc.items():
         kind = fields[name].type

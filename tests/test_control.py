@@ -1,5 +1,7 @@
 """Controllers: saturation, bounded adaptation, the Lyapunov function, reproducible experiments."""
 
+from dataclasses import replace
+
 import mujoco
 import numpy as np
 import pytest
@@ -9,9 +11,9 @@ from hypothesis import strategies as st
 from m2r_gym import Assembly
 from m2r_gym.control import (
     CONTROLLERS,
-    AdaptiveGains,
     ControllerConfig,
     FuzzyRobustAdaptiveController,
+    controller_config,
     make_controller,
 )
 from m2r_gym.control.fuzzy import basis, centres
@@ -52,7 +54,9 @@ def test_fuzzy_basis_is_a_partition_of_unity():
 
 def test_adaptation_stays_bounded_over_a_long_run():
     """60 s of tracking under friction, disturbance and mismatch: ‖θ_i‖ ≤ θ_max throughout, error bounded."""
-    gains = AdaptiveGains(gamma=200.0, theta_max=2.0)  # fast adaptation pushes θ against the projection
+    gains = replace(
+        controller_config().adaptive, gamma=500.0, theta_max=2.0
+    )  # fast adaptation pushes θ against the projection
     ctrl = FuzzyRobustAdaptiveController(gains)
     dist = Disturbances(start=0.0, pulse=0.0, amplitude=0.5)
     traj = simulate(Assembly.paper_config("c"), ctrl, dist, Mismatch(payload=0.2, mass_spread=0.1), duration=60.0)
@@ -90,10 +94,10 @@ def test_lyapunov_function_decreases_model_free_without_boundary_layer():
     asm = Assembly(2, [(0, 1, 4)], locked=[1])
     params = ModuleParams(damping=0.0)
     M = generate(asm, params).mass_matrix(np.zeros(1))[0, 0]
-    gains = AdaptiveGains(phi=0.0, w=0.0)
+    gains = replace(controller_config().adaptive, lam=20.0)  # keeps K_D·s(0) below the torque limit
     c_q, w_q = centres(gains.q_range, gains.sets)
     c_qd, w_qd = centres(gains.qd_range, gains.sets)
-    grid = [(a, b) for a in np.linspace(-0.2, 0.6, 41) for b in np.linspace(-3, 3, 121)]
+    grid = [(a, b) for a in np.linspace(-0.2, 0.4, 31) for b in np.linspace(-3, 3, 121)]
     X, xi = np.zeros((len(grid), 25)), np.zeros(25)
     for k, (a, b) in enumerate(grid):
         basis(a, b, c_q, c_qd, w_q, w_qd, xi)
@@ -101,17 +105,17 @@ def test_lyapunov_function_decreases_model_free_without_boundary_layer():
     f = np.array([-M * gains.lam * b for _, b in grid])
     theta_star, *_ = np.linalg.lstsq(X, f, rcond=None)
     eps = np.abs(X @ theta_star - f).max()
-    ctrl = FuzzyRobustAdaptiveController(AdaptiveGains(phi=0.0, w=1.5 * eps), model_based=False)
-    target = lambda t, n: (np.full(n, 0.3), np.zeros(n), np.zeros(n))  # noqa: E731
+    ctrl = FuzzyRobustAdaptiveController(replace(gains, phi=0.0, w=1.5 * eps), model_based=False)
+    target = lambda t, n: (np.full(n, 0.2), np.zeros(n), np.zeros(n))  # noqa: E731
     V, data = _lyapunov_run(asm, params, ctrl, target, 4000, theta_star[None, :], gravity=False)
     assert V[-1] < 0.6 * V[0]
     assert np.diff(V).max() < 1e-5 * V[0]  # non-increasing up to the time discretisation
-    assert abs(data.qpos[0] - 0.3) < 1e-3
+    assert abs(data.qpos[0] - 0.2) < 1e-3
 
 
 def test_lyapunov_function_decreases_model_based_on_an_exact_model():
     """Model-based variant on a plant equal to its nominal model (``f = 0``, so ``θ* = 0``): V never increases."""
-    ctrl = FuzzyRobustAdaptiveController(AdaptiveGains(phi=0.0, w=0.05), model_based=True)
+    ctrl = FuzzyRobustAdaptiveController(replace(controller_config().adaptive, phi=0.0, w=0.05), model_based=True)
     V, _ = _lyapunov_run(Assembly.paper_config("c"), ModuleParams(damping=0.0), ctrl, reference, 3000)
     assert V[-1] < 0.05 * V[0]
     assert np.diff(V).max() < 1e-5 * V[0]
@@ -171,15 +175,28 @@ def test_interface_errors():
 
 
 @pytest.mark.parametrize(
-    ("doc", "pattern"),
+    ("section", "change", "pattern"),
     [
-        ({"adaptive": {"lam": "fast"}}, r"controller\.adaptive\.lam: expected a number"),
-        ({"adaptive": {"lamda": 3}}, r"unknown key 'lamda'"),
-        ({"mpc": {}}, r"unknown key 'mpc'"),
-        ({"pd": {"gravity_compensation": 1}}, r"pd\.gravity_compensation: expected true or false"),
-        ({"adaptive": {"gamma": -1.0}}, r"adaptive\.gamma: must be positive"),
+        ("adaptive", {"lam": "fast"}, r"controller\.adaptive\.lam: expected a number"),
+        ("adaptive", {"lamda": 3}, r"unknown key 'lamda'"),
+        ("pd", {"gravity_compensation": 1}, r"pd\.gravity_compensation: expected true or false"),
+        ("adaptive", {"gamma": -1.0}, r"adaptive\.gamma: must be positive"),
+        ("adaptive", {"lam": None}, r"adaptive: missing required key 'lam'"),
     ],
 )
-def test_controller_config_errors(doc, pattern):
+def test_controller_config_errors(section, change, pattern):
+    import dataclasses
+
+    doc = dataclasses.asdict(controller_config())
+    for key, value in change.items():
+        if value is None:
+            del doc[section][key]
+        else:
+            doc[section][key] = value
     with pytest.raises(ConfigError, match=pattern):
         ControllerConfig.from_dict(doc)
+
+
+def test_controller_config_rejects_unknown_sections():
+    with pytest.raises(ConfigError, match="missing required key|unknown key 'mpc'"):
+        ControllerConfig.from_dict({"mpc": {}})

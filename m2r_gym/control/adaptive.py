@@ -28,15 +28,15 @@ from m2r_gym.dynamics import kernels as K
 class AdaptiveGains:
     """Gains of :class:`FuzzyRobustAdaptiveController` (the ``adaptive`` section of ``configs/controller.yaml``)."""
 
-    lam: float = 20.0
-    kd: float = 2.0
-    w: float = 1.0
-    phi: float = 0.02
-    gamma: float = 20.0
-    theta_max: float = 5.0
-    sets: int = 5
-    q_range: float = np.pi / 2
-    qd_range: float = 3.0
+    lam: float
+    kd: float
+    w: float
+    phi: float
+    gamma: float
+    theta_max: float
+    sets: int
+    q_range: float
+    qd_range: float
 
     def __post_init__(self) -> None:
         for name in ("lam", "kd", "gamma", "theta_max", "q_range", "qd_range"):

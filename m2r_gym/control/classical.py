@@ -11,17 +11,17 @@ from m2r_gym.control.base import Controller
 class PDGains:
     """``τ = K_p e + K_d ė (+ G0(q))``."""
 
-    kp: float = 40.0
-    kd: float = 2.0
-    gravity_compensation: bool = True
+    kp: float
+    kd: float
+    gravity_compensation: bool
 
 
 @dataclass(frozen=True)
 class ComputedTorqueGains:
     """``τ = M0 (q̈_d + K_p e + K_d ė) + C0 q̇ + G0``."""
 
-    kp: float = 400.0
-    kd: float = 40.0
+    kp: float
+    kd: float
 
 
 class PDController(Controller):

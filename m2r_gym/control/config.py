@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -19,15 +19,15 @@ DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "controller.y
 class ControllerConfig:
     """The gains of every controller."""
 
-    adaptive: AdaptiveGains = field(default_factory=AdaptiveGains)
-    computed_torque: ComputedTorqueGains = field(default_factory=ComputedTorqueGains)
-    pd: PDGains = field(default_factory=PDGains)
+    adaptive: AdaptiveGains
+    computed_torque: ComputedTorqueGains
+    pd: PDGains
 
     @classmethod
     def from_dict(cls, doc: Any, where: str = "controller") -> ControllerConfig:
-        """Strict: unknown sections or keys and wrong types raise :class:`ConfigError` naming the field."""
+        """Strict: missing or unknown keys and wrong types raise :class:`ConfigError` naming the field."""
         sections = {"adaptive": AdaptiveGains, "computed_torque": ComputedTorqueGains, "pd": PDGains}
-        doc = schema.check_keys({} if doc is None else doc, set(), set(sections), where, ConfigError)
+        doc = schema.check_keys({} if doc is None else doc, set(sections), set(), where, ConfigError)
         return cls(**{k: schema.flat_dataclass(sections[k], v, f"{where}.{k}", ConfigError) for k, v in doc.items()})
 
     @classmethod

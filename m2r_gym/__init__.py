@@ -10,6 +10,7 @@ import os
 # Headless rendering by default; MUJOCO_GL must be set before mujoco creates a GL context.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from m2r_gym import dynamics, envs
 from m2r_gym.assembly import Assembly, AssemblyError, Edge
 from m2r_gym.model import build_mjspec, build_model, export_mjcf, joint_modules
 from m2r_gym.params import ConfigError, ModuleParams, default_params
@@ -27,7 +28,9 @@ __all__ = [
     "build_model",
     "count_assemblies",
     "default_params",
+    "dynamics",
     "enumerate_assemblies",
+    "envs",
     "export_mjcf",
     "joint_modules",
     "sample_assembly",

@@ -8,6 +8,7 @@ joint); joint edges join ``Ua_i–Ub_i``; mate edges join ``Ub_i–Ua_j`` with t
 from __future__ import annotations
 
 from collections import deque
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -32,12 +33,13 @@ class Block(NamedTuple):
         return f"m{self.module}_{self.side}"
 
 
+@lru_cache(maxsize=256)
 def block_tree(asm: Assembly, d: float) -> tuple[Block, ...]:
     """Blocks in breadth-first order from ``Ua`` of the base module.
 
     Crossing a joint from ``Ua`` to ``Ub`` gives the screw ``+S``; crossing it from ``Ub`` to ``Ua``
     gives ``-S``, so ``q_i`` always means "``Ub_i`` relative to ``Ua_i`` about ``+y``". Locked joints
-    are rigid (sign 0).
+    are rigid (sign 0). Cached per assembly (model, dynamics and plant all ask for it); treat as read-only.
     """
     out: list[Block] = [Block(asm.base, "a", -1, np.eye(4), 0)]
     index = {(asm.base, "a"): 0}

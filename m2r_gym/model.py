@@ -74,6 +74,7 @@ def build_mjspec(
             name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], rgba=[0.8, 0.8, 0.8, 1]
         )
 
+    _add_visual_meshes(spec, p.d)
     blocks = block_tree(asm, p.d)
     bodies: list[mujoco.MjsBody] = []
     for blk in blocks:
@@ -148,7 +149,12 @@ def joint_modules(model: mujoco.MjModel) -> np.ndarray:
 
 
 def _add_block(body: mujoco.MjsBody, blk: Block, p: ModuleParams, locked: bool) -> None:
-    """Inertia, visual U-shape, collision box and connector sites of one block."""
+    """Inertia, visual U-shape (one mesh), collision primitive and connector sites of one block.
+
+    Collision: ``Ua`` is a sphere of radius ``collision_half`` about the shaft centre, so a module mated
+    at ``C1`` (whose points stay at least ``2d − collision_half`` from the shaft) swings through ±90°;
+    ``Ub`` is its ``C1`` plate. One primitive per block keeps ``mj_step`` cheap.
+    """
     bp = p.ua if blk.side == "a" else p.ub
     body.mass = bp.mass
     body.ipos = bp.com
@@ -156,40 +162,16 @@ def _add_block(body: mujoco.MjsBody, blk: Block, p: ModuleParams, locked: bool) 
     body.explicitinertial = True
     d, c, t = p.d, p.collision_half, 0.2 * p.d  # t: plate thickness
     rgba = _LOCKED_RGBA if locked and blk.side == "b" else (_UA_RGBA if blk.side == "a" else _UB_RGBA)
-    if blk.side == "a":  # outer U: back plate (C3) and two arms (C2, C4) that hold the shaft
-        plates = [
-            ((-d + t / 2, 0, 0), (t / 2, d, d)),
-            ((0, d - t / 2, 0), (d, t / 2, d)),
-            ((0, -d + t / 2, 0), (d, t / 2, d)),
-        ]
-        # collision: a "D" extruded along the shaft — a box behind the shaft, a cylinder of radius c in
-        # front — so a module mated at C1 (whose points stay ≥ 2d − c from this shaft) swings freely
-        collision = ((-c / 2, 0.0, 0.0), (c / 2, c, c))
-        body.add_geom(
-            name=f"{blk.name}_collision_shaft", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[c, c, 0],
-            quat=_quat(_rot_x90()), rgba=_COLLISION_RGBA, group=_COLLISION_GROUP, mass=0,
-        )  # fmt: skip
-        body.add_geom(
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.25 * d, d - t, 0], quat=_quat(_rot_x90()),
-            rgba=[0.3, 0.3, 0.3, 1], group=_VISUAL_GROUP, contype=0, conaffinity=0, mass=0,
-        )  # fmt: skip
-    else:  # inner U: front plate (C1) and two arms inside those of Ua
-        w, arm = d - t, (0.8 * d - t / 2, t / 2, 0.6 * d)
-        plates = [
-            ((d - t / 2, 0, 0), (t / 2, w, 0.8 * d)),
-            ((0.2 * d, w - t / 2, 0), arm),
-            ((0.2 * d, -w + t / 2, 0), arm),
-        ]
-        collision = ((c - t / 2, 0.0, 0.0), (t / 2, 0.9 * c, 0.9 * c))
-    for pos, half in plates:
-        body.add_geom(
-            type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, size=half, rgba=rgba,
-            group=_VISUAL_GROUP, contype=0, conaffinity=0, mass=0,
-        )  # fmt: skip
     body.add_geom(
-        name=f"{blk.name}_collision", type=mujoco.mjtGeom.mjGEOM_BOX, pos=collision[0], size=collision[1],
-        rgba=_COLLISION_RGBA, group=_COLLISION_GROUP, mass=0,
+        type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"{blk.side}_visual", rgba=rgba,
+        group=_VISUAL_GROUP, contype=0, conaffinity=0, mass=0,
     )  # fmt: skip
+    if blk.side == "a":
+        shape, pos, size = mujoco.mjtGeom.mjGEOM_SPHERE, (0.0, 0.0, 0.0), (c, 0.0, 0.0)
+    else:
+        shape, pos, size = mujoco.mjtGeom.mjGEOM_BOX, (c - t / 2, 0.0, 0.0), (t / 2, 0.9 * c, 0.9 * c)
+    body.add_geom(name=f"{blk.name}_collision", type=shape, pos=pos, size=size, rgba=_COLLISION_RGBA,
+                  group=_COLLISION_GROUP, mass=0)  # fmt: skip
     for k in (1,) if blk.side == "b" else (2, 3, 4):
         body.add_site(
             name=f"m{blk.module}_c{k}", pos=d * NORMALS[k], quat=_quat(connector_rotation(k)),
@@ -197,15 +179,30 @@ def _add_block(body: mujoco.MjsBody, blk: Block, p: ModuleParams, locked: bool) 
         )  # fmt: skip
 
 
+def _add_visual_meshes(spec: mujoco.MjSpec, d: float) -> None:
+    """The two U-blocks as meshes of boxes: ``Ua`` a back plate (C3), two arms (C2, C4) and the shaft;
+    ``Ub`` its C1 plate and two arms inside those of ``Ua``."""
+    t, w = 0.2 * d, 0.8 * d
+    arm = (0.8 * d - t / 2, t / 2, 0.6 * d)
+    boxes = {
+        "a": [((-d + t / 2, 0, 0), (t / 2, d, d)), ((0, d - t / 2, 0), (d, t / 2, d)),
+              ((0, -d + t / 2, 0), (d, t / 2, d)), ((0, 0, 0), (0.2 * d, d - t, 0.2 * d))],
+        "b": [((d - t / 2, 0, 0), (t / 2, w, 0.8 * d)), ((0.2 * d, w - t / 2, 0), arm),
+              ((0.2 * d, -w + t / 2, 0), arm)],
+    }  # fmt: skip
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                      [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])  # fmt: skip
+    for side, parts in boxes.items():
+        verts = np.concatenate([np.asarray(pos) + corners * np.asarray(half) for pos, half in parts])
+        tris = np.concatenate([faces + 8 * i for i in range(len(parts))])
+        spec.add_mesh(name=f"{side}_visual", uservert=verts.ravel().tolist(), userface=tris.ravel().tolist())
+
+
 def _quat(R: np.ndarray) -> np.ndarray:
     q = np.empty(4)
     mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
     return q
-
-
-def _rot_x90() -> np.ndarray:
-    """Rotation taking a cylinder's axis (+z) onto the shaft axis (+y)."""
-    return np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
 
 
 @cache

@@ -53,12 +53,13 @@ class Mismatch:
 NO_MISMATCH = Mismatch()
 
 
-def terminal_block(asm: Assembly, d: float) -> str:
-    """The outer block of the last leaf module (in BFS order): where a payload goes."""
-    leaf = asm.leaves[-1]
+def terminal_block(asm: Assembly, d: float, module: int | None = None) -> str:
+    """The outer block (the one farther from the base) of ``module``, by default the last leaf in BFS
+    order: where a payload goes, and the tip that Reach-v0 moves."""
+    m = asm.leaves[-1] if module is None else module
     blocks = block_tree(asm, d)
-    outer = [b for b in blocks if b.module == leaf and b.parent >= 0 and blocks[b.parent].module == leaf]
-    return outer[0].name if outer else f"m{leaf}_a"
+    outer = [b for b in blocks if b.module == m and b.parent >= 0 and blocks[b.parent].module == m]
+    return outer[0].name if outer else f"m{m}_a"
 
 
 def build_plant(

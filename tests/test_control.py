@@ -43,13 +43,18 @@ def test_output_is_finite_and_saturated_for_any_finite_input(name, x, t):
 
 def test_fuzzy_basis_is_a_partition_of_unity():
     c, w = centres(np.pi / 2, 5)
-    xi = np.zeros(25)
+    c_qd, w_qd = centres(3.0, 5)
+    xi, mu = np.zeros(25), np.zeros(10)
     for q, qd in [(0.0, 0.0), (1.2, -2.5), (50.0, -1e9), (-np.pi / 2, 3.0)]:
-        c_qd, w_qd = centres(3.0, 5)
-        basis(q, qd, c, c_qd, w, w_qd, xi)
+        basis(q, qd, c, c_qd, w, w_qd, xi, mu)
         assert xi.sum() == pytest.approx(1.0) and np.all(xi >= 0)
-    basis(c[2], c_qd[4], c, c_qd, w, w_qd, xi)
+    basis(c[2], c_qd[4], c, c_qd, w, w_qd, xi, mu)
     assert np.argmax(xi) == 2 * 5 + 4  # the rule centred on the input dominates
+    # the product form: ξ_ab ∝ exp(-((q-c_a)/w)²) exp(-((q̇-c_b)/w_qd)²)
+    q, qd = 0.3, -0.7
+    basis(q, qd, c, c_qd, w, w_qd, xi, mu)
+    direct = np.exp(-(((q - c[:, None]) / w) ** 2) - ((qd - c_qd[None, :]) / w_qd) ** 2).ravel()
+    np.testing.assert_allclose(xi, direct / direct.sum(), rtol=1e-12)
 
 
 def test_adaptation_stays_bounded_over_a_long_run():
@@ -98,9 +103,9 @@ def test_lyapunov_function_decreases_model_free_without_boundary_layer():
     c_q, w_q = centres(gains.q_range, gains.sets)
     c_qd, w_qd = centres(gains.qd_range, gains.sets)
     grid = [(a, b) for a in np.linspace(-0.2, 0.4, 31) for b in np.linspace(-3, 3, 121)]
-    X, xi = np.zeros((len(grid), 25)), np.zeros(25)
+    X, xi, mu = np.zeros((len(grid), 25)), np.zeros(25), np.zeros(10)
     for k, (a, b) in enumerate(grid):
-        basis(a, b, c_q, c_qd, w_q, w_qd, xi)
+        basis(a, b, c_q, c_qd, w_q, w_qd, xi, mu)
         X[k] = xi
     f = np.array([-M * gains.lam * b for _, b in grid])
     theta_star, *_ = np.linalg.lstsq(X, f, rcond=None)

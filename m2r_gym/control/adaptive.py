@@ -16,12 +16,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from m2r_gym.control.base import Controller
-from m2r_gym.control.fuzzy import basis, centres
-from m2r_gym.dynamics import GeneratedDynamics
-from m2r_gym.dynamics import kernels as K
+from m2r_gym.control.fuzzy import centres
+from m2r_gym.control.laws import ADAPTIVE, ADAPTIVE_HEADER
 
 
 @dataclass(frozen=True)
@@ -49,46 +47,6 @@ class AdaptiveGains:
             raise ValueError(f"sets: need at least 2 fuzzy sets per input, got {self.sets}")
 
 
-@njit(cache=True, error_model="numpy")
-def _law(topo, links, consts, out, ws, q, qd, q_d, qd_d, qdd_d, theta, g, c_q, c_qd, xi, s, tau):
-    """One step of the control law and of the adaptation; ``g`` packs the scalar gains (see ``_gains``)."""
-    lam, kd, w, phi, gamma, theta_max, dt, w_q, w_qd, model_based, adapt = g
-    n = q.shape[0]
-    qd_r = np.empty(n)
-    qdd_r = np.empty(n)
-    for i in range(n):
-        e, ed = q_d[i] - q[i], qd_d[i] - qd[i]
-        s[i] = ed + lam * e
-        qd_r[i] = qd_d[i] + lam * e
-        qdd_r[i] = qdd_d[i] + lam * ed
-        tau[i] = 0.0
-    if model_based > 0.5:
-        K.terms(topo, links, consts, q, qd, K.WANT_M | K.WANT_C | K.WANT_G, out, ws)
-        M = out[: n * n].reshape((n, n))
-        C = out[n * n : 2 * n * n].reshape((n, n))
-        for i in range(n):
-            acc = out[2 * n * n + i]  # G0
-            for j in range(n):
-                acc += M[i, j] * qdd_r[j] + C[i, j] * qd_r[j]
-            tau[i] = acc
-    for i in range(n):
-        basis(q[i], qd[i], c_q, c_qd, w_q, w_qd, xi)
-        f_hat = 0.0
-        for k in range(xi.shape[0]):
-            f_hat += theta[i, k] * xi[k]
-        robust = w * (np.tanh(s[i] / phi) if phi > 0 else np.sign(s[i]))
-        tau[i] += f_hat + kd * s[i] + robust
-        if adapt > 0.5 and np.isfinite(s[i]):
-            norm2 = 0.0
-            for k in range(xi.shape[0]):
-                theta[i, k] += dt * gamma * xi[k] * s[i]
-                norm2 += theta[i, k] * theta[i, k]
-            if norm2 > theta_max * theta_max:  # projection onto the ball ‖θ_i‖ ≤ θ_max
-                scale = theta_max / np.sqrt(norm2)
-                for k in range(xi.shape[0]):
-                    theta[i, k] *= scale
-
-
 class FuzzyRobustAdaptiveController(Controller):
     """The paper's configuration-adaptive controller; one gain set serves every assembly.
 
@@ -108,24 +66,25 @@ class FuzzyRobustAdaptiveController(Controller):
         g = self.gains
         self._c_q, self._w_q = centres(g.q_range, g.sets)
         self._c_qd, self._w_qd = centres(g.qd_range, g.sets)
-        self._xi = np.zeros(g.sets * g.sets)
 
-    def reset(self, dyn: GeneratedDynamics, dt: float) -> None:
-        """New nominal model; ``θ = 0``, ``s = 0``."""
-        super().reset(dyn, dt)
+    kind = ADAPTIVE
+
+    def _gains_vector(self) -> np.ndarray:
         g = self.gains
-        self.theta = np.zeros((dyn.nv, g.sets * g.sets))
-        self.s = np.zeros(dyn.nv)
-        self._tau = np.zeros(dyn.nv)
-        self._g = np.array([g.lam, g.kd, g.w, g.phi, g.gamma, g.theta_max, dt, self._w_q, self._w_qd,
-                            float(self.model_based), float(self.adapt)])  # fmt: skip
+        header = [g.lam, g.kd, g.w, g.phi, g.gamma, g.theta_max, self.dt, self._w_q, self._w_qd,
+                  float(self.model_based), float(self.adapt), float(g.sets)]  # fmt: skip
+        assert len(header) == ADAPTIVE_HEADER
+        return np.concatenate([header, self._c_q, self._c_qd])
 
-    def _law(self, t, q, qd, q_d, qd_d, qdd_d):
-        topo, links, consts = self.dyn._kernel_model
-        d = self.data
-        _law(topo, links, consts, d.out, d.ws, q, qd, q_d, qd_d, qdd_d, self.theta, self._g,
-             self._c_q, self._c_qd, self._xi, self.s, self._tau)  # fmt: skip
-        return self._tau.copy()
+    def _state(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """``θ = 0`` (one row of rule consequents per joint); scratch holds ``s, q̇_r, q̈_r, ξ, μ``."""
+        rules = self.gains.sets**2
+        return np.zeros((n, rules)), np.zeros(3 * n + rules + 2 * self.gains.sets)
+
+    @property
+    def s(self) -> np.ndarray:
+        """The sliding variable ``s = ė + Λ e`` of the last step."""
+        return self.scratch[: self.dyn.nv]
 
     def lyapunov(self, q: np.ndarray, theta_star: np.ndarray | None = None) -> float:
         """``V = ½ sᵀ M(q) s + ½ Σ θ̃ᵢᵀ Γ⁻¹ θ̃ᵢ`` at the last step (``θ̃ = θ* − θ``, ``θ* = 0`` by default)."""

@@ -6,6 +6,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from m2r_gym.control.laws import control_law
 from m2r_gym.dynamics import GeneratedDynamics
 
 
@@ -14,26 +15,54 @@ class Controller(ABC):
 
     The output is always finite and saturated at the motor limit ``dyn.torque_limit``. Controllers hold
     their nominal model (the generated equations of the nominal assembly) and their internal state
-    (adaptive parameters); ``reset`` clears that state.
+    (adaptive parameters); ``reset`` clears that state. The law itself is a compiled kernel
+    (:mod:`m2r_gym.control.laws`), which the environments also run inside their compiled physics loop.
     """
 
     name: str = "controller"
+    kind: int  #: which law of :mod:`m2r_gym.control.laws`
 
     def __init__(self) -> None:
         self.dyn: GeneratedDynamics | None = None
         self.dt = 0.0
 
     def reset(self, dyn: GeneratedDynamics, dt: float) -> None:
-        """Take a new nominal model (e.g. after a reconfiguration) and clear the internal state."""
+        """Take a nominal model and a time step, and clear the internal state."""
+        if not (dt > 0 and np.isfinite(dt)):
+            raise ValueError(f"dt: expected a positive time step, got {dt}")
+        self._take_model(dyn)
+        self.dt = float(dt)
+        self.gains_vector = self._gains_vector()
+        self.theta, self.scratch = self._state(dyn.nv)
+        self._tau = np.zeros(dyn.nv)
+
+    def set_model(self, dyn: GeneratedDynamics) -> None:
+        """Follow a reconfiguration: new nominal model, internal state kept when the joints are the same."""
+        if self.dyn is None or dyn.nv != self.dyn.nv or not np.array_equal(dyn.dof_modules, self.dyn.dof_modules):
+            self.reset(dyn, self.dt)
+        else:
+            self._take_model(dyn)
+
+    def _take_model(self, dyn: GeneratedDynamics) -> None:
         if not isinstance(dyn, GeneratedDynamics):
             raise TypeError(f"dyn: expected GeneratedDynamics, got {type(dyn).__name__}")
         if dyn.floating:
             raise ValueError("dyn: joint-space controllers need a fixed base (generate(asm, base='fixed'))")
-        if not (dt > 0 and np.isfinite(dt)):
-            raise ValueError(f"dt: expected a positive time step, got {dt}")
-        self.dyn, self.dt = dyn, float(dt)
+        self.dyn = dyn
         self.data = dyn.create_data()
         self.tau_max = float(dyn.torque_limit)
+
+    def kernel_args(self) -> tuple:
+        """``(kind, gains, topo, links, consts, out, ws, theta, scratch)``: the law's arguments before the state."""
+        return (self.kind, self.gains_vector, *self.dyn._kernel_model, self.data.out, self.data.ws, self.theta,
+                self.scratch)  # fmt: skip
+
+    def law(
+        self, t: float, q: np.ndarray, qd: np.ndarray, q_d: np.ndarray, qd_d: np.ndarray, qdd_d: np.ndarray
+    ) -> np.ndarray:
+        """The unsaturated law without input checks, into a buffer the next call overwrites."""
+        control_law(*self.kernel_args(), q, qd, q_d, qd_d, qdd_d, self._tau)
+        return self._tau
 
     def __call__(
         self, t: float, q: np.ndarray, qd: np.ndarray, q_d: np.ndarray, qd_d: np.ndarray, qdd_d: np.ndarray
@@ -44,18 +73,20 @@ class Controller(ABC):
         n = self.dyn.nv
         args = []
         for name, x in (("q", q), ("qd", qd), ("q_d", q_d), ("qd_d", qd_d), ("qdd_d", qdd_d)):
-            x = np.asarray(x, dtype=np.float64)
+            x = np.ascontiguousarray(x, dtype=np.float64)
             if x.shape != (n,):
                 raise ValueError(f"{name}: expected shape ({n},), got {x.shape}")
             args.append(x)
         with np.errstate(over="ignore", invalid="ignore"):  # absurd inputs may overflow; handled below
-            tau = self._law(float(t), *args)
+            tau = self.law(float(t), *args)
         # overflow from absurd (but finite) inputs must still give a usable command
         tau = np.nan_to_num(tau, nan=0.0, posinf=self.tau_max, neginf=-self.tau_max)
         return np.clip(tau, -self.tau_max, self.tau_max)
 
     @abstractmethod
-    def _law(
-        self, t: float, q: np.ndarray, qd: np.ndarray, q_d: np.ndarray, qd_d: np.ndarray, qdd_d: np.ndarray
-    ) -> np.ndarray:
-        """The unsaturated control law."""
+    def _gains_vector(self) -> np.ndarray:
+        """The law's scalar gains, packed as its kernel reads them."""
+
+    def _state(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(theta, scratch)`` for ``n`` joints: no adaptive state, ``n`` numbers of scratch."""
+        return np.zeros((n, 1)), np.zeros(max(n, 1))

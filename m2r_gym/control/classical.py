@@ -4,7 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from m2r_gym.control.base import Controller
+from m2r_gym.control.laws import COMPUTED_TORQUE, PD
 
 
 @dataclass(frozen=True)
@@ -28,6 +31,7 @@ class PDController(Controller):
     """Joint PD control with gravity compensation from the generated nominal ``G0(q)``."""
 
     name = "pd"
+    kind = PD
 
     def __init__(self, gains: PDGains | None = None) -> None:
         super().__init__()
@@ -35,18 +39,15 @@ class PDController(Controller):
 
         self.gains = controller_config().pd if gains is None else gains
 
-    def _law(self, t, q, qd, q_d, qd_d, qdd_d):
-        g = self.gains
-        tau = g.kp * (q_d - q) + g.kd * (qd_d - qd)
-        if g.gravity_compensation:
-            tau = tau + self.dyn.gravity(q, self.data)
-        return tau
+    def _gains_vector(self) -> np.ndarray:
+        return np.array([self.gains.kp, self.gains.kd, float(self.gains.gravity_compensation)])
 
 
 class ComputedTorqueController(Controller):
     """Computed torque (inverse dynamics) control on the nominal model: exact only when the model is."""
 
     name = "computed_torque"
+    kind = COMPUTED_TORQUE
 
     def __init__(self, gains: ComputedTorqueGains | None = None) -> None:
         super().__init__()
@@ -54,8 +55,5 @@ class ComputedTorqueController(Controller):
 
         self.gains = controller_config().computed_torque if gains is None else gains
 
-    def _law(self, t, q, qd, q_d, qd_d, qdd_d):
-        g = self.gains
-        v = qdd_d + g.kp * (q_d - q) + g.kd * (qd_d - qd)
-        M, C, G = self.dyn.terms(q, qd, self.data)
-        return M @ v + C @ qd + G
+    def _gains_vector(self) -> np.ndarray:
+        return np.array([self.gains.kp, self.gains.kd])

@@ -22,20 +22,23 @@ def centres(half_range: float, n_sets: int) -> tuple[np.ndarray, float]:
 
 
 @njit(cache=True, error_model="numpy")
-def basis(q: float, qd: float, c_q: np.ndarray, c_qd: np.ndarray, w_q: float, w_qd: float, xi: np.ndarray) -> None:
+def basis(q, qd, c_q, c_qd, w_q, w_qd, xi, mu) -> None:
     """``ξ(q, q̇)`` into ``xi`` (length ``len(c_q)·len(c_qd)``, row-major over (q set, q̇ set)).
 
-    Inputs beyond the outer centres are clipped to them, so the outer rules hold there.
+    Inputs beyond the outer centres are clipped to them, so the outer rules hold there. ``mu`` is scratch
+    of length ``len(c_q) + len(c_qd)``: the memberships factorise, so only ``n_a + n_b`` exponentials.
     """
-    q = min(max(q, c_q[0]), c_q[-1])
-    qd = min(max(qd, c_qd[0]), c_qd[-1])
-    total = 0.0
-    n_b = c_qd.shape[0]
-    for a in range(c_q.shape[0]):
-        mu_a = np.exp(-(((q - c_q[a]) / w_q) ** 2))
+    n_a, n_b = c_q.shape[0], c_qd.shape[0]
+    q = min(max(q, c_q[0]), c_q[n_a - 1])
+    qd = min(max(qd, c_qd[0]), c_qd[n_b - 1])
+    sum_a = sum_b = 0.0
+    for a in range(n_a):
+        mu[a] = np.exp(-(((q - c_q[a]) / w_q) ** 2))
+        sum_a += mu[a]
+    for b in range(n_b):
+        mu[n_a + b] = np.exp(-(((qd - c_qd[b]) / w_qd) ** 2))
+        sum_b += mu[n_a + b]
+    norm = 1.0 / (sum_a * sum_b)
+    for a in range(n_a):
         for b in range(n_b):
-            v = mu_a * np.exp(-(((qd - c_qd[b]) / w_qd) ** 2))
-            xi[a * n_b + b] = v
-            total += v
-    for k in range(xi.shape[0]):
-        xi[k] /= total
+            xi[a * n_b + b] = mu[a] * mu[n_a + b] * norm

@@ -9,6 +9,7 @@ are exactly MuJoCo's ``qpos``/``qvel``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cache
 
 import numpy as np
 
@@ -155,6 +156,7 @@ def _depth_first(blocks: tuple[Block, ...]) -> list[int]:
     return out
 
 
+@cache
 def _connector_pose(k: int, d: float) -> np.ndarray:
     """Pose of connector ``C_k``'s site in its block: at ``d·n_k``, ``z`` along the outward normal."""
     T = trans(d * NORMALS[k])

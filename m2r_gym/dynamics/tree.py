@@ -27,15 +27,19 @@ class DynamicsData:
     then views into it, overwritten by the next call.
     """
 
-    __slots__ = ("C", "G", "M", "out", "tau", "ws")
+    __slots__ = ("C", "G", "M", "_n_links", "out", "tau", "ws")
 
     def __init__(self, n_links: int, nv: int) -> None:
+        self._n_links = n_links
         self.out = np.zeros(2 * nv * nv + nv)  # M | C | G, written by the kernel
         self.M = self.out[: nv * nv].reshape(nv, nv)
         self.C = self.out[nv * nv : 2 * nv * nv].reshape(nv, nv)
         self.G = self.out[2 * nv * nv :]
         self.tau = np.zeros(nv)
         self.ws = np.zeros(max(K.workspace_size(n_links, nv), 34 * n_links + 24))
+
+    def __reduce__(self):  # the result arrays are views into ``out``: rebuild rather than copy them apart
+        return (DynamicsData, (self._n_links, self.tau.shape[0]))
 
 
 def _mass_moment_inertia(G: np.ndarray, i: int) -> tuple[float, np.ndarray, np.ndarray]:

@@ -1,0 +1,78 @@
+"""The compiled physics loop: ``substeps`` MuJoCo steps at 1 kHz with the base controller at each.
+
+One call per agent step runs the control law (:func:`m2r_gym.control.laws.control_law`), saturation,
+the disturbance and ``mj_step`` — called through ``ctypes`` on the MjModel/MjData that the Python
+bindings own — without returning to Python between physics steps.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import glob
+import os
+
+import mujoco
+import numpy as np
+from numba import njit
+
+from m2r_gym.control.laws import control_law
+
+MAX_SPEED = 100.0  # [rad/s]: a joint faster than this means the simulation has blown up
+
+
+def _load_mj_step():
+    folder = os.path.dirname(mujoco.__file__)
+    for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco*.dll"):
+        found = sorted(glob.glob(os.path.join(folder, pattern)))
+        if found:
+            fn = ctypes.CDLL(found[0]).mj_step
+            fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+            fn.restype = None
+            return fn
+    raise ImportError(f"m2r_gym: cannot find the MuJoCo shared library in {folder}")
+
+
+MJ_STEP = _load_mj_step()
+
+
+@njit(cache=True)
+def blown_up(qacc: np.ndarray, qvel: np.ndarray) -> bool:
+    """NaN/inf accelerations or a joint faster than ``MAX_SPEED``."""
+    for v in qacc:
+        if not np.isfinite(v):
+            return True
+    for v in qvel:
+        if not abs(v) <= MAX_SPEED:
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy")
+def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, consts, out, ws, theta, scratch,
+                 qpos, qvel, qacc, ctrl, qfrc_applied, q_d, qd_d, qdd_d, disturbance, residual, tau_max, ctrl_of,
+                 tau, tau_base, sums) -> bool:  # fmt: skip
+    """Step the plant ``len(disturbance)`` times; returns whether it blew up (then it stops early).
+
+    Per step: ``τ_base = sat(law(q, q̇, reference))``, ``ctrl = sat(τ_base + residual)``, the disturbance
+    into ``qfrc_applied``, ``mj_step``. ``sums`` accumulates ``Σ e², Σ ė², Σ τ²``.
+    """
+    n = residual.shape[0]
+    for i in range(disturbance.shape[0]):
+        if blown_up(qacc, qvel):
+            return True
+        if has_law:
+            control_law(kind, gains, topo, links, consts, out, ws, theta, scratch, qpos, qvel, q_d[i], qd_d[i],
+                        qdd_d[i], tau)  # fmt: skip
+        for j in range(n):
+            base = min(max(tau[j], -tau_max), tau_max) if has_law else 0.0
+            tau_base[j] = base
+            u = min(max(base + residual[j], -tau_max), tau_max)
+            ctrl[ctrl_of[j]] = u
+            e, ed = q_d[i, j] - qpos[j], qd_d[i, j] - qvel[j]
+            sums[0] += e * e
+            sums[1] += ed * ed
+            sums[2] += u * u
+        for j in range(qfrc_applied.shape[0]):
+            qfrc_applied[j] = disturbance[i]
+        mj_step(m_ptr, d_ptr)
+    return blown_up(qacc, qvel)

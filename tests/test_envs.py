@@ -1,0 +1,228 @@
+"""Track-v0 and Reach-v0: Gymnasium and SB3 conformance, determinism, vector envs, reconfiguration."""
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import m2r_gym  # noqa: F401  (registers the environments)
+from m2r_gym import Assembly, ModuleParams
+from m2r_gym.envs import ENV_IDS, AnalyticBaseline, ReachEnv, TrackEnv
+
+SMALL = {"n_modules": (2, 4)}
+
+
+def make(env_id, **kw):
+    return gym.make(env_id, **{**SMALL, **kw})
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("obs_mode", ["dict", "flat"])
+def test_gymnasium_and_sb3_checkers(env_id, obs_mode):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = make(env_id, obs_mode=obs_mode)
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(make(env_id, obs_mode=obs_mode).unwrapped, warn=False)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_same_seed_same_episode(env_id):
+    runs = []
+    for _ in range(2):
+        env = make(env_id, obs_mode="flat")
+        obs, _ = env.reset(seed=123)
+        rng = np.random.default_rng(0)
+        traj = [obs]
+        for _ in range(100):
+            obs, r, te, tr, _ = env.step(rng.uniform(-1, 1, env.action_space.shape))
+            traj += [obs, np.array([r])]
+            if te or tr:
+                obs, _ = env.reset()
+                traj.append(obs)
+        runs.append(np.concatenate([np.ravel(x) for x in traj]))
+    assert np.array_equal(runs[0], runs[1])
+    other = make(env_id, obs_mode="flat").reset(seed=124)[0]
+    assert not np.array_equal(other, runs[0][: other.size])
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_pickle_round_trip_continues_identically(env_id):
+    env = make(env_id, obs_mode="flat").unwrapped
+    env.reset(seed=5)
+    for _ in range(3):
+        env.step(np.zeros(env.max_dof))
+    clone = pickle.loads(pickle.dumps(env))
+    a = np.full(env.max_dof, 0.3)
+    for _ in range(5):
+        o1, r1, *_ = env.step(a)
+        o2, r2, *_ = clone.step(a)
+        assert np.array_equal(o1, o2) and r1 == r2
+
+
+def test_mask_matches_the_assembly_and_padding_is_ignored():
+    env = TrackEnv(n_modules=(2, 6))
+    for seed in range(10):
+        obs, info = env.reset(seed=seed)
+        n = info["n_dof"]
+        assert n == len(Assembly.from_json(info["assembly"]).actuated) == env.dyn.nv
+        assert obs["mask"].tolist() == [1.0] * n + [0.0] * (env.max_dof - n)
+        assert np.all(obs["joints"][n:] == 0)
+        asm = Assembly.from_json(info["assembly"])
+        assert obs["morphology"][: asm.n_modules, -1].sum() == asm.n_modules  # "present" flags
+    # actions in padding slots do nothing
+    env.reset(seed=3)
+    n = env.n_dof
+    a = np.zeros(env.max_dof)
+    if n < env.max_dof:
+        b = a.copy()
+        b[n:] = 1.0
+        e2 = pickle.loads(pickle.dumps(env))
+        assert np.array_equal(env.step(a)[0]["joints"], e2.step(b)[0]["joints"])
+
+
+def test_out_of_range_actions_are_clipped():
+    env = TrackEnv(**SMALL)
+    env.reset(seed=1)
+    clone = pickle.loads(pickle.dumps(env))
+    big = np.linspace(-5, 5, env.max_dof)
+    assert np.array_equal(env.step(big)[0]["joints"], clone.step(np.clip(big, -1, 1))[0]["joints"])
+
+
+@pytest.mark.parametrize(
+    ("action", "pattern"),
+    [([np.nan, 0, 0], "finite"), ([np.inf, 0, 0], "finite"), ([0.0], r"expected shape \(3,\)"), ("go", "expected")],
+)
+def test_bad_actions_raise(action, pattern):
+    env = TrackEnv(n_modules=(2, 4))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=pattern):
+        env.step(action)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"n_modules": (5, 3)}, "n_modules"),
+        ({"n_modules": (0, 3)}, "n_modules"),
+        ({"n_modules": (2, 6), "max_dof": 3}, "max_dof"),
+        ({"base_controller": "lqr"}, "base_controller"),
+        ({"control_hz": 33}, "control_hz"),
+        ({"obs_mode": "image"}, "obs_mode"),
+        ({"split": "validation"}, "split"),
+        ({"residual_scale": -1.0}, "residual_scale"),
+        ({"reconfigure_prob": 2.0}, "reconfigure_prob"),
+        ({"coulomb_range": (0.5, 0.1)}, "coulomb_range"),
+        ({"amplitude_range": (0.1, 2.0)}, "amplitude_range"),
+        ({"render_mode": "human"}, "render_mode"),
+        ({"assembly": "a.json"}, "assembly"),
+        ({"tracking_weight": -1.0}, "tracking_weight"),
+    ],
+)
+def test_inconsistent_kwargs_name_the_argument(kwargs, name):
+    with pytest.raises(ValueError, match=f"^{name}"):
+        TrackEnv(**kwargs)
+
+
+def test_reach_kwargs_and_success():
+    with pytest.raises(ValueError, match="^target_range"):
+        ReachEnv(target_range=3.0)
+    env = ReachEnv(n_modules=3)
+    policy = AnalyticBaseline(env)
+    obs, _ = env.reset(seed=2)
+    for _ in range(200):
+        obs, _r, te, tr, info = env.step(policy.predict(obs)[0])
+        if te or tr:
+            break
+    assert info["distance"] < 0.01 and info["success"]
+    assert {"reward_distance", "reward_torque"} <= set(info)
+
+
+def test_track_reward_terms_and_analytic_baseline_quality():
+    env = TrackEnv(n_modules=(3, 5), split="test")
+    obs, _ = env.reset(seed=0)
+    policy = AnalyticBaseline(env)
+    errs = []
+    for _ in range(100):
+        obs, r, _te, _tr, info = env.step(policy.predict(obs)[0])
+        errs.append(info["rms_error"])
+        assert r == pytest.approx(info["reward_tracking"] + info["reward_velocity"] + info["reward_torque"])
+    assert np.sqrt(np.mean(np.square(errs))) < 0.01  # the adaptive base controller tracks to a few mrad
+
+
+def test_fixed_assembly_and_split():
+    asm = Assembly.paper_config("c")
+    env = TrackEnv(assembly=asm)
+    for seed in range(3):
+        assert env.reset(seed=seed)[1]["assembly"] == asm.to_json()
+    from m2r_gym.sampling import split_of
+
+    env = TrackEnv(n_modules=(3, 5), split="test")
+    assert all(split_of(Assembly.from_json(env.reset(seed=s)[1]["assembly"])) == "test" for s in range(10))
+
+
+def test_reconfiguration_events_keep_the_episode_running():
+    env = TrackEnv(n_modules=(3, 4), reconfigure_prob=0.5, max_attached=2)
+    obs, info = env.reset(seed=7)
+    events, sizes = [], set()
+    for _ in range(200):
+        obs, r, te, tr, info = env.step(np.zeros(env.max_dof))
+        assert not te and np.isfinite(r)
+        if info["reconfigured"]:
+            events.append(info["reconfigured"])
+            sizes.add(Assembly.from_json(info["assembly"]).n_modules)
+            asm = Assembly.from_json(info["assembly"])
+            assert obs["morphology"][: asm.n_modules, -1].sum() == asm.n_modules
+            assert env._controller.dyn is env.dyn  # the controller follows the new model
+        if tr:
+            break
+    assert any(e.startswith("attached") for e in events) and any(e.startswith("detached") for e in events)
+    assert len(sizes) >= 2
+    assert info["rms_error"] < 0.05  # tracking survives the payload changes
+
+
+def test_unstable_physics_ends_the_episode_and_reset_recovers():
+    wild = ModuleParams(torque_limit=1e7)  # lets the residual inject absurd torques
+    env = TrackEnv(n_modules=(2, 3), params=wild, base_controller=None)
+    env.reset(seed=0)
+    for _ in range(50):
+        obs, _r, te, _tr, info = env.step(np.ones(env.max_dof))
+        if te:
+            break
+    assert te and info["unstable"] and np.all(np.isfinite(obs["joints"]))
+    obs, _ = env.reset()
+    obs, _r, te, *_ = env.step(np.zeros(env.max_dof))
+    assert np.all(np.isfinite(obs["joints"]))
+
+
+def test_render_returns_an_image_of_the_requested_size():
+    env = TrackEnv(**SMALL, render_mode="rgb_array", width=96, height=64)
+    env.reset(seed=0)
+    img = env.render()
+    assert img.shape == (64, 96, 3) and img.dtype == np.uint8 and img.std() > 5
+    env.step(np.zeros(env.max_dof))
+    assert env.render().shape == (64, 96, 3)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_vector_envs(env_id):
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    fns = [lambda: make(env_id, obs_mode="flat") for _ in range(2)]
+    for vec in (gym.vector.SyncVectorEnv(fns), gym.vector.AsyncVectorEnv(fns)):
+        obs, _ = vec.reset(seed=0)
+        for _ in range(3):
+            obs, _r, _te, _tr, _ = vec.step(vec.action_space.sample())
+        assert obs.shape[0] == 2 and np.all(np.isfinite(obs))
+        vec.close()
+    for cls in (DummyVecEnv, SubprocVecEnv):
+        vec = cls(fns)
+        vec.seed(0)
+        obs = vec.reset()
+        for _ in range(3):
+            obs, _r, _done, _ = vec.step(np.zeros((2, *vec.action_space.shape), np.float32))
+        assert obs.shape[0] == 2
+        vec.close()

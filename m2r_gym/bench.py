@@ -184,7 +184,75 @@ def _plot_dynamics_scaling(scaling: dict[int, dict[str, float]], path: Path) -> 
     plt.close(fig)
 
 
-SUITES: dict[str, Callable[..., list[dict[str, Any]]]] = {"build": bench_build, "dynamics": bench_dynamics}
+def _env_steps_per_second(env, steps: int, seed: int = 0) -> float:
+    """Env steps per second of ``env`` with zero actions (resets included when episodes end)."""
+    env.reset(seed=seed)
+    action = np.zeros(env.action_space.shape, env.action_space.dtype)
+    for _ in range(20):  # warm up (JIT caches, first allocations)
+        env.step(action)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - t0)
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def bench_envs(repeats: int = 5, steps: int = 1000, resets: int = 10_000) -> list[dict[str, Any]]:
+    """Track-v0 and Reach-v0 env steps/s vs Gymnasium ``Ant-v5`` (interleaved, same run); reset time; RSS growth."""
+    import gymnasium as gym
+
+    import m2r_gym  # noqa: F401  (registers the environments)
+
+    ant = gym.make("Ant-v5")
+    kw = {"n_modules": 6, "split": None}
+    envs = {
+        "Track-v0 residual (adaptive base)": gym.make("m2r_gym/Track-v0", **kw),
+        "Track-v0 pure RL": gym.make("m2r_gym/Track-v0", base_controller=None, **kw),
+        "Reach-v0 residual (adaptive base)": gym.make("m2r_gym/Reach-v0", **kw),
+        "Reach-v0 pure RL": gym.make("m2r_gym/Reach-v0", base_controller=None, **kw),
+    }
+    rates: dict[str, list[float]] = {name: [] for name in ["Ant-v5", *envs]}
+    for r in range(repeats):  # interleave, so load on the machine hits every env alike
+        rates["Ant-v5"].append(_env_steps_per_second(ant, steps, seed=r))
+        for name, env in envs.items():
+            rates[name].append(_env_steps_per_second(env, steps, seed=r))
+    ref = float(np.median(rates["Ant-v5"]))
+    records = [record(f"{name} (6 modules, 20 physics steps/step)", float(np.median(v)), "steps/s", "Ant-v5 steps/s",
+                      ref, _iqr(np.array(v))) for name, v in rates.items() if name != "Ant-v5"]  # fmt: skip
+    records.append(record("Ant-v5 (reference)", ref, "steps/s", "Ant-v5 steps/s", ref, _iqr(np.array(rates["Ant-v5"]))))
+
+    track = envs["Track-v0 residual (adaptive base)"].unwrapped
+    t_reset = timeit(lambda: track.reset(), repeats=max(repeats, 5) * 10)
+    t_ant = timeit(lambda: ant.reset(), repeats=max(repeats, 5) * 10)
+    name = "Track-v0 reset (6 modules: sample, build, compile, generate)"
+    records.append(record(name, float(np.median(t_reset)) * 1e3, "ms", "Ant-v5 reset", float(np.median(t_ant)) * 1e3,
+                          _iqr(t_reset) * 1e3))  # fmt: skip
+    import gc
+
+    gc.collect()
+    before = _rss_mb()
+    for _ in range(resets):
+        track.reset()
+    gc.collect()
+    grown = _rss_mb() - before
+    records.append(record(f"RSS growth over {resets} Track-v0 resets", grown, "MB", "target 50 MB", 50.0, 0.0))
+    return records
+
+
+SUITES: dict[str, Callable[..., list[dict[str, Any]]]] = {
+    "build": bench_build,
+    "dynamics": bench_dynamics,
+    "envs": bench_envs,
+}
 
 
 def run(
@@ -195,6 +263,8 @@ def run(
         raise ValueError(f"suite: expected one of {sorted(SUITES)}, got {suite!r}")
     if suite == "dynamics":
         records = bench_dynamics(repeats=5 if quick else 30, sizes=(2, 6) if quick else (2, 4, 6, 8, 12, 16), plot=plot)
+    elif suite == "envs":
+        records = bench_envs(repeats=2, steps=200, resets=300) if quick else bench_envs()
     else:
         records = bench_build(repeats=20 if quick else 200)
     print(f"{'figure':48s} {'median':>10s} {'IQR':>8s}  {'ratio':>7s}  reference")

@@ -96,6 +96,31 @@ def cmd_paper(args: argparse.Namespace) -> None:
     print(f"wrote {len(rows)} rows to {Path(args.out) / 'results.csv'} with figures")
 
 
+def cmd_video(args: argparse.Namespace) -> None:
+    import gymnasium as gym
+    import imageio.v2 as imageio
+
+    import m2r_gym  # noqa: F401  (registers the environments)
+    from m2r_gym.envs import ENV_IDS, AnalyticBaseline
+
+    if args.env_id not in ENV_IDS:
+        raise ValueError(f"ENV_ID: expected one of {ENV_IDS}, got {args.env_id!r}")
+    env = gym.make(args.env_id, render_mode="rgb_array", width=args.width, height=args.height,
+                   n_modules=tuple(args.n_modules), episode_seconds=args.seconds)  # fmt: skip
+    policy = AnalyticBaseline(env)
+    obs, info = env.reset(seed=args.seed)
+    frames = [env.render()]
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        frames.append(env.render())
+        done = terminated or truncated
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    imageio.mimwrite(out, frames, fps=env.unwrapped.control_hz)
+    print(f"wrote {out}: {len(frames)} frames of the analytic baseline on {info['assembly']}")
+
+
 def cmd_bench(args: argparse.Namespace) -> None:
     from m2r_gym.bench import run
 
@@ -155,8 +180,19 @@ def parser() -> argparse.ArgumentParser:
                    choices=["a", "b", "c", "double_branch"], help="paper configurations to run")  # fmt: skip
     p.set_defaults(func=cmd_paper)
 
+    p = sub.add_parser("video", help="record an episode of the analytic baseline (residual mode, zero action)")
+    p.add_argument("env_id", metavar="ENV_ID", help="m2r_gym/Track-v0 or m2r_gym/Reach-v0")
+    p.add_argument("--out", default="clip.mp4", help="video file (.mp4 or .gif)")
+    p.add_argument("--seed", type=int, default=0, help="episode seed")
+    p.add_argument("--n-modules", nargs=2, type=int, default=(3, 6), metavar=("LO", "HI"), help="module count range")
+    p.add_argument("--seconds", type=float, default=4.0, help="episode length")
+    p.add_argument("--width", type=int, default=640, help="frame width (a multiple of 16 for mp4)")
+    p.add_argument("--height", type=int, default=480, help="frame height (a multiple of 16 for mp4)")
+    p.set_defaults(func=cmd_video)
+
     p = sub.add_parser("bench", help="benchmarks, each against a reference measured in the same run")
-    p.add_argument("suite", nargs="?", default="build", choices=("build", "dynamics"), help="which benchmark")
+    p.add_argument("suite", nargs="?", default="build", choices=("build", "dynamics", "envs"),
+                   help="which benchmark")  # fmt: skip
     p.add_argument("--quick", action="store_true", help="fewer repeats (and sizes)")
     p.add_argument("--json", help="write the records to this JSON file")
     p.add_argument("--plot", help="dynamics: write the cost-vs-modules plot to this PNG")

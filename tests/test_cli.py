@@ -88,7 +88,18 @@ def test_missing_file_and_bad_q(tmp_path, capsys):
 
 def test_console_script_help():
     exe = shutil.which("m2r") or str(__import__("pathlib").Path(sys.executable).parent / "m2r")
-    for cmd in ([], ["sample"], ["show"], ["export"], ["enumerate"], ["demo"], ["dynamics"], ["bench"]):
+    for cmd in (
+        [],
+        ["sample"],
+        ["show"],
+        ["export"],
+        ["enumerate"],
+        ["demo"],
+        ["dynamics"],
+        ["paper"],
+        ["video"],
+        ["bench"],
+    ):
         res = subprocess.run([exe, *cmd, "--help"], capture_output=True, text=True, timeout=60)
         assert res.returncode == 0 and "usage: m2r" in res.stdout
 
@@ -119,3 +130,23 @@ def test_paper_writes_csv_table_and_figures(tmp_path, capsys):
     assert lines[0] == "config,controller,scenario,rms_error,max_error_last2s,recovery_time,rms_torque"
     assert len(lines) == 1 + 2 * 4 + 4
     assert (out / "c_disturbed.png").exists() and "## Targets" in (out / "results.md").read_text()
+
+
+def test_video_records_an_episode(tmp_path, capsys):
+    import imageio.v3 as iio
+
+    out = tmp_path / "clip.mp4"
+    args = ["video", "m2r_gym/Reach-v0", "--out", str(out), "--seconds", "0.4", "--width", "64", "--height", "48"]
+    assert main(args) == 0
+    frames = iio.imread(out)
+    assert frames.shape[0] == 21 and frames.shape[1:3] == (48, 64)
+    assert main(["video", "m2r_gym/Walk-v9", "--out", str(out)]) == 2
+    assert "ENV_ID: expected one of" in capsys.readouterr().err
+
+
+def test_bench_envs_quick(tmp_path):
+    js = tmp_path / "e.json"
+    assert main(["bench", "envs", "--quick", "--json", str(js)]) == 0
+    names = {r["name"]: r for r in json.loads(js.read_text())}
+    assert any(n.startswith("Track-v0 residual") for n in names) and "Ant-v5 (reference)" in names
+    assert all(r["value"] > 0 for n, r in names.items() if "steps/s" in r["unit"])

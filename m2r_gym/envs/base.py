@@ -339,7 +339,7 @@ class M2rEnv(gym.Env):
             self.model.vis.global_.offheight = max(self.height, self.model.vis.global_.offheight)
             self._renderer = mujoco.Renderer(self.model, height=self.height, width=self.width)
             self._camera = mujoco.MjvCamera()
-        frame_camera(self.model, self.data, self._camera)
+            frame_camera(self.model, self.data, self._camera)  # once per assembly: a steady view
         self._renderer.update_scene(self.data, camera=self._camera)
         return self._renderer.render().copy()
 

@@ -266,6 +266,19 @@ def _factor_tmul(B, x, out):
 
 
 @_jit
+def _root_screws(T0, S):
+    """World screws of the free joint's six columns into rows ``S[0:6]``: ``ṗ`` along the world axes, then
+    ``ω`` about the root's body axes through its origin, ``(R e_c, p × R e_c)``."""
+    for c in range(3):
+        S[c, :] = 0.0
+        S[c, 3 + c] = 1.0
+        for r in range(3):
+            S[3 + c, r] = T0[r, c]
+        x0, x1, x2 = _cross(T0[0, 3], T0[1, 3], T0[2, 3], T0[0, c], T0[1, c], T0[2, c])
+        S[3 + c, 3], S[3 + c, 4], S[3 + c, 5] = x0, x1, x2
+
+
+@_jit
 def workspace_size(nl, nv):
     """Length of the flat workspace ``terms`` needs for ``nl`` links and ``nv`` columns."""
     return nl * 16 + 2 * nv * 6 + nl * 6 + 2 * nl * 13 + nl * 12 + 16 + 12 + 24
@@ -314,13 +327,7 @@ def terms(topo, links, consts, q, qd, mode, out, ws):
     link_poses(topo, links, q, T, L, E)
     V[0, :] = 0.0
     if floating:
-        for c in range(3):
-            S[c, :] = 0.0
-            S[c, 3 + c] = 1.0  # translation along world axis c
-            for r in range(3):
-                S[3 + c, r] = T[0, r, c]  # rotation about body axis c, through the root origin
-            x0, x1, x2 = _cross(T[0, 0, 3], T[0, 1, 3], T[0, 2, 3], S[3 + c, 0], S[3 + c, 1], S[3 + c, 2])
-            S[3 + c, 3], S[3 + c, 4], S[3 + c, 5] = x0, x1, x2
+        _root_screws(T[0], S)
         for c in range(6):
             for r in range(6):
                 V[0, r] += S[c, r] * qd[c]
@@ -507,12 +514,7 @@ def space_jacobian(topo, links, q, link, J, T_link):
     j = link
     while j >= 0:
         if j == 0 and end[0] == 6:
-            for c in range(3):
-                J[3 + c, c] = 1.0
-                for r in range(3):
-                    J[r, 3 + c] = T[0, r, c]
-                x0, x1, x2 = _cross(T[0, 0, 3], T[0, 1, 3], T[0, 2, 3], J[0, 3 + c], J[1, 3 + c], J[2, 3 + c])
-                J[3, 3 + c], J[4, 3 + c], J[5, 3 + c] = x0, x1, x2
+            _root_screws(T[0], J.T)
         elif j > 0:
             _screw_to_world(T[j], links[j, SCREW:MASS], col)
             J[:, start[j]] = col

@@ -121,6 +121,21 @@ def cmd_video(args: argparse.Namespace) -> None:
     print(f"wrote {out}: {len(frames)} frames of the analytic baseline on {info['assembly']}")
 
 
+def cmd_soak(args: argparse.Namespace) -> None:
+    import json
+
+    from m2r_gym.soak import run_soak
+
+    result = run_soak(args.steps, args.processes, args.seed)
+    print(json.dumps(result, indent=2))
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2))
+    if result["crashes"] or result["nonfinite_obs"]:
+        raise RuntimeError(
+            f"soak failed: {result['crashes']} crashes, {result['nonfinite_obs']} non-finite observations"
+        )
+
+
 def cmd_bench(args: argparse.Namespace) -> None:
     from m2r_gym.bench import run
 
@@ -190,6 +205,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--height", type=int, default=480, help="frame height (a multiple of 16 for mp4)")
     p.set_defaults(func=cmd_video)
 
+    p = sub.add_parser("soak", help="long run over random assemblies, actions and reconfigurations; counts failures")
+    p.add_argument("--steps", type=int, default=200_000, help="env steps in all")
+    p.add_argument("--processes", type=int, default=2, help="worker processes")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", help="write the counts to this JSON file")
+    p.set_defaults(func=cmd_soak)
+
     p = sub.add_parser("bench", help="benchmarks, each against a reference measured in the same run")
     p.add_argument("suite", nargs="?", default="build", choices=("build", "dynamics", "envs"),
                    help="which benchmark")  # fmt: skip
@@ -205,7 +227,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         args.func(args)
-    except (ValueError, TypeError, OSError) as exc:  # AssemblyError and ConfigError are ValueErrors
+    except (ValueError, TypeError, OSError, RuntimeError) as exc:  # AssemblyError, ConfigError are ValueErrors
         print(f"m2r {args.command}: error: {exc}", file=sys.stderr)
         return 2
     return 0

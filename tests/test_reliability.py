@@ -135,7 +135,7 @@ def test_random_actions_step_or_raise_value_error(action):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            obs, r, te, tr, info = ENV.step(action)
+            obs, r, te, tr, _info = ENV.step(action)
         except ValueError:
             return
         finally:
@@ -170,7 +170,7 @@ def test_huge_timestep_blows_up_cleanly_and_reset_recovers():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for _ in range(20):
-            obs, r, te, tr, info = env.step(np.ones(env.max_dof))
+            obs, r, te, _tr, info = env.step(np.ones(env.max_dof))
             if te:
                 break
     assert te and info["unstable"] and np.all(np.isfinite(obs["joints"])) and r == -10.0
@@ -185,7 +185,7 @@ def test_vector_env_keeps_running_through_a_blow_up():
     vec.reset(seed=0)
     ended = 0
     for _ in range(60):
-        obs, r, te, tr, info = vec.step(np.ones((2, *vec.single_action_space.shape)))
+        obs, _r, te, _tr, _info = vec.step(np.ones((2, *vec.single_action_space.shape)))
         ended += int(te.sum())
         assert np.all(np.isfinite(obs))
     assert ended >= 2
@@ -224,7 +224,7 @@ def test_bit_identical_across_subproc_vec_env_workers():
         obs = [vec.reset()]
         rng = np.random.default_rng(0)
         for _ in range(60):
-            o, r, done, _ = vec.step(rng.uniform(-1, 1, (2, *vec.action_space.shape)).astype(np.float32))
+            o, r, _done, _ = vec.step(rng.uniform(-1, 1, (2, *vec.action_space.shape)).astype(np.float32))
             obs += [o, r]
         vec.close()
         traj.append(np.concatenate([np.ravel(x).astype(np.float32) for x in obs]))  # SB3 stores rewards as float32

@@ -5,6 +5,7 @@ import json
 import subprocess
 import sys
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -207,7 +208,8 @@ def _episode_digest(seed: int) -> str:
 
 
 def test_bit_identical_across_two_runs_of_the_program():
-    code = "from tests.test_reliability import _episode_digest; print(_episode_digest(11))"
+    here = str(Path(__file__).parent)
+    code = f"import sys; sys.path.insert(0, {here!r}); import test_reliability as t; print(t._episode_digest(11))"
     outs = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                            timeout=300).stdout.strip() for _ in range(2)}  # fmt: skip
     assert outs == {_episode_digest(11)}

@@ -1,0 +1,178 @@
+"""Train a residual (or pure) RL agent on an m2r_gym environment with Stable-Baselines3.
+
+    python baselines/train.py --algo ppo --env m2r_gym/Track-v0 --mode residual --seed 0 --out runs/ppo_residual
+
+Hyperparameters come from ``configs/<algo>.yml`` (RL Baselines3 Zoo format, keyed by env id), so
+``rl_zoo3 train --algo ppo --gym-packages m2r_gym --env m2r_gym/Track-v0 --conf-file configs/ppo.yml``
+trains the same agent. Training uses the train split of assemblies; the EvalCallback evaluates on the
+test split. Residual agents start from a zero residual (the actor's last layer is zeroed), so step 0 is
+exactly the analytic baseline. Each run writes ``model.zip``, ``vecnormalize.pkl``, ``run.json``
+(config, seed, steps, wall time, git commit, package versions) and CSV + TensorBoard logs in ``logs/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import stable_baselines3 as sb3
+import torch
+import yaml
+from stable_baselines3 import PPO, SAC, TD3
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.vec_env import VecNormalize
+
+import m2r_gym
+
+ALGOS = {"ppo": PPO, "sac": SAC, "td3": TD3}
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def literal(text: str) -> Any:
+    """Zoo-style ``"dict(net_arch=[64, 64])"`` strings, parsed without ``eval`` (only literals and dict())."""
+
+    def value(node: ast.AST) -> Any:
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args:
+            return {kw.arg: value(kw.value) for kw in node.keywords}
+        if isinstance(node, (ast.List, ast.Tuple)):
+            return [value(e) for e in node.elts]
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+            return -value(node.operand)
+        if isinstance(node, ast.Constant):
+            return node.value
+        raise ValueError(f"unsupported expression in hyperparameters: {ast.dump(node)[:60]}")
+
+    return value(ast.parse(text, mode="eval").body)
+
+
+def load_hyperparams(algo: str, env_id: str, path: Path | None = None) -> dict[str, Any]:
+    """The ``env_id`` section of ``configs/<algo>.yml`` (``yaml.safe_load``; strings parsed by :func:`literal`)."""
+    path = path or ROOT / "configs" / f"{algo}.yml"
+    doc = yaml.safe_load(path.read_text())
+    if env_id not in doc:
+        raise SystemExit(f"{path}: no hyperparameters for {env_id!r} (have {sorted(doc)})")
+    return dict(doc[env_id])
+
+
+def zero_residual(model) -> None:
+    """Zero the actor's last layer: the initial policy's mean action is 0, i.e. the analytic baseline."""
+    if isinstance(model, PPO):
+        layer = model.policy.action_net
+    elif isinstance(model, SAC):
+        layer = model.policy.actor.mu
+    else:  # TD3: mu is Linear layers ending in Linear, Tanh
+        layer = [m for m in model.policy.actor.mu if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():
+        layer.weight.zero_()
+        layer.bias.zero_()
+    if isinstance(model, TD3):
+        model.policy.actor_target.load_state_dict(model.policy.actor.state_dict())
+
+
+class TrackingLogger(BaseCallback):
+    """Logs the mean per-step RMS tracking error of the rollouts (``rollout/rms_error``)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.errors: list[float] = []
+
+    def _on_step(self) -> bool:
+        self.errors += [info["rms_error"] for info in self.locals["infos"] if "rms_error" in info]
+        return True
+
+    def _on_rollout_end(self) -> None:
+        if self.errors:
+            self.logger.record("rollout/rms_error", float(np.sqrt(np.mean(np.square(self.errors)))))
+            self.errors = []
+
+
+def git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=ROOT, capture_output=True, text=True, timeout=10)
+        return out.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def main(argv: list[str] | None = None) -> Path:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--algo", choices=sorted(ALGOS), default="ppo")
+    ap.add_argument("--env", default="m2r_gym/Track-v0")
+    ap.add_argument("--mode", choices=("residual", "pure"), default="residual", help="adaptive base controller or none")
+    ap.add_argument("--steps", type=int, help="override n_timesteps of the config")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--conf-file", type=Path, help="hyperparameter file (default configs/<algo>.yml)")
+    ap.add_argument("--eval-freq", type=int, default=20_000, help="env steps between evaluations on the test split")
+    ap.add_argument("--eval-episodes", type=int, default=4)
+    ap.add_argument("--n-modules", nargs=2, type=int, default=(2, 6), metavar=("LO", "HI"))
+    ap.add_argument("--out", type=Path, help="run folder (default runs/<algo>_<mode>_<seed>)")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = ap.parse_args(argv)
+
+    torch.set_num_threads(1)  # small networks: threads only fight the simulation for the 2 cores
+    hp = load_hyperparams(args.algo, args.env, args.conf_file)
+    config = dict(hp)
+    steps = int(args.steps or hp.pop("n_timesteps"))
+    hp.pop("n_timesteps", None)
+    policy = hp.pop("policy")
+    normalize = hp.pop("normalize", False)
+    norm_kwargs = literal(normalize) if isinstance(normalize, str) else ({} if normalize else None)
+    n_envs = int(hp.pop("n_envs", 1))
+    if "policy_kwargs" in hp:
+        hp["policy_kwargs"] = literal(hp["policy_kwargs"])
+    noise_type, noise_std = hp.pop("noise_type", None), hp.pop("noise_std", 0.1)
+
+    env_kwargs = {"n_modules": tuple(args.n_modules), "split": "train"}
+    if args.mode == "pure":
+        env_kwargs["base_controller"] = None
+    env = make_vec_env(args.env, n_envs=n_envs, seed=args.seed, env_kwargs=env_kwargs)
+    eval_env = make_vec_env(args.env, n_envs=1, seed=args.seed + 10_000, env_kwargs={**env_kwargs, "split": "test"})
+    if norm_kwargs is not None:
+        env = VecNormalize(env, gamma=hp.get("gamma", 0.99), **norm_kwargs)
+        eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
+    if noise_type == "normal":
+        hp["action_noise"] = NormalActionNoise(
+            np.zeros(env.action_space.shape), noise_std * np.ones(env.action_space.shape)
+        )
+
+    out = args.out or ROOT / "runs" / f"{args.algo}_{args.mode}_{args.seed}"
+    out.mkdir(parents=True, exist_ok=True)
+    model = ALGOS[args.algo](policy, env, seed=args.seed, verbose=0, **hp)
+    if args.mode == "residual":
+        zero_residual(model)
+    model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
+    evaluation = EvalCallback(eval_env, eval_freq=max(args.eval_freq // n_envs, 1), n_eval_episodes=args.eval_episodes,
+                              log_path=str(out / "eval"), deterministic=True, verbose=0)  # fmt: skip
+    start = time.time()
+    model.learn(total_timesteps=steps, callback=[evaluation, TrackingLogger()], progress_bar=not args.no_progress)
+    wall = time.time() - start
+
+    model.save(out / "model.zip")
+    if isinstance(env, VecNormalize):
+        env.save(str(out / "vecnormalize.pkl"))
+    run = {
+        "algo": args.algo, "env": args.env, "mode": args.mode, "env_kwargs": env_kwargs, "seed": args.seed,
+        "steps": steps, "wall_time_s": round(wall, 1), "config": config, "git_commit": git_commit(),
+        "versions": {"m2r_gym": m2r_gym.__version__, "stable_baselines3": sb3.__version__, "torch": torch.__version__,
+                     "numpy": np.__version__, "python": platform.python_version()},
+        "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
+    }  # fmt: skip
+    (out / "run.json").write_text(json.dumps(run, indent=2))
+    print(f"saved {out} ({steps} steps in {wall:.0f} s)")
+    return out
+
+
+if __name__ == "__main__":
+    main()

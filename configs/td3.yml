@@ -1,0 +1,13 @@
+# TD3 hyperparameters in RL Baselines3 Zoo format (keyed by env id); see configs/ppo.yml for usage.
+m2r_gym/Track-v0:
+  n_timesteps: !!float 1e5
+  policy: 'MultiInputPolicy'
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  learning_starts: 2000
+  batch_size: 256
+  gamma: 0.98
+  train_freq: 4
+  gradient_steps: 1
+  noise_type: 'normal'
+  noise_std: 0.05
+  policy_kwargs: "dict(net_arch=[128, 128])"

@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-dev
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test lint setup
+.PHONY: compare demo test lint setup
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,13 +17,16 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
+compare: $(STAMP)
+	$(BIN)/m2r compare --out out/compare
+
 demo: $(STAMP)
 	$(BIN)/m2r demo --out out/demo
 
 test: $(STAMP)
-	$(BIN)/ruff check m2r_gym tests
+	$(BIN)/ruff check m2r_gym tests baselines
 	$(BIN)/python -m pytest -q
 
 lint: $(STAMP)
-	$(BIN)/ruff check m2r_gym tests
-	$(BIN)/ruff format --check m2r_gym tests
+	$(BIN)/ruff check m2r_gym tests baselines
+	$(BIN)/ruff format --check m2r_gym tests baselines

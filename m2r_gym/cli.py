@@ -136,6 +136,17 @@ def cmd_soak(args: argparse.Namespace) -> None:
         )
 
 
+def cmd_compare(args: argparse.Namespace) -> None:
+    from m2r_gym.compare import DEFAULT_AGENTS, compare
+
+    agents = {"residual_rl": args.agent or DEFAULT_AGENTS["residual_rl"],
+              "pure_rl": args.pure_agent or DEFAULT_AGENTS["pure_rl"]}  # fmt: skip
+    compare(args.out, agents, n_assemblies=args.assemblies, episodes=args.episodes, seed=args.seed,
+            episode_seconds=args.seconds, methods=tuple(args.methods))  # fmt: skip
+    print((Path(args.out) / "results.md").read_text())
+    print(f"wrote {Path(args.out) / 'results.csv'}, rms_error.png and example_trajectory.png")
+
+
 def cmd_bench(args: argparse.Namespace) -> None:
     from m2r_gym.bench import run
 
@@ -204,6 +215,26 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=int, default=640, help="frame width (a multiple of 16 for mp4)")
     p.add_argument("--height", type=int, default=480, help="frame height (a multiple of 16 for mp4)")
     p.set_defaults(func=cmd_video)
+
+    p = sub.add_parser(
+        "compare",
+        help="the main job: analytic controllers and RL agents on the same held-out assemblies",
+        description="Evaluate PD, computed torque, the adaptive controller (model-free and model-based), pure RL and "
+        "residual RL on the same held-out Track-v0 episodes. WARNING: loading an agent unpickles code from its "
+        "files; pass only --agent/--pure-agent folders you trust. Without them, only the agents shipped in "
+        "m2r_gym/agents/ are loaded.",
+    )
+    from m2r_gym.compare import METHODS
+
+    p.add_argument("--out", default="out/compare", help="output folder")
+    p.add_argument("--agent", help="residual agent folder (model.zip, vecnormalize.pkl, run.json); runs pickled code")
+    p.add_argument("--pure-agent", help="pure-RL agent folder; runs pickled code")
+    p.add_argument("--assemblies", type=int, default=10, help="held-out assemblies")
+    p.add_argument("--episodes", type=int, default=2, help="episodes (seeds) per assembly")
+    p.add_argument("--seconds", type=float, default=10.0, help="episode length")
+    p.add_argument("--seed", type=int, default=2024, help="seed of the assemblies and episodes")
+    p.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS, help="methods to evaluate")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("soak", help="long run over random assemblies, actions and reconfigurations; counts failures")
     p.add_argument("--steps", type=int, default=200_000, help="env steps in all")

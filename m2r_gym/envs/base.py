@@ -53,6 +53,7 @@ class M2rEnv(gym.Env):
         split: str | None = "train",
         assembly: Assembly | None = None,
         max_dof: int | None = None,
+        max_modules: int | None = None,
         base_controller: str | None = "adaptive",
         residual_scale: float | None = None,
         control_hz: int = 50,
@@ -118,7 +119,10 @@ class M2rEnv(gym.Env):
         self.base_controller, self.residual_scale = base_controller, float(residual_scale)
         self.control_hz, self.episode_seconds, self.obs_mode = int(control_hz), float(episode_seconds), obs_mode
         self.reconfigure_prob, self.max_attached = float(reconfigure_prob), int(max_attached)
-        self.max_modules = hi + (self.max_attached if reconfigure_prob > 0 else 0)
+        needed = hi + (self.max_attached if reconfigure_prob > 0 else 0)
+        self.max_modules = needed if max_modules is None else int(max_modules)
+        if self.max_modules < needed:
+            raise ValueError(f"max_modules: {max_modules} is below the largest assembly ({needed} modules)")
         self.render_mode, self.width, self.height = render_mode, int(width), int(height)
         self.dt_physics = 0.001
         self.substeps = 1000 // self.control_hz

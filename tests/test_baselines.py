@@ -1,0 +1,88 @@
+"""Training and evaluation: a tiny run saves a loadable agent; the comparison is well-formed and deterministic."""
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _train(out: Path, mode: str) -> Path:
+    cmd = [sys.executable, str(ROOT / "baselines" / "train.py"), "--steps", "256", "--eval-freq", "10000",
+           "--eval-episodes", "1", "--mode", mode, "--no-progress", "--out", str(out)]  # fmt: skip
+    subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600)
+    return out
+
+
+@pytest.fixture(scope="module")
+def agents(tmp_path_factory):
+    root = tmp_path_factory.mktemp("agents")
+    return {"residual_rl": _train(root / "residual", "residual"), "pure_rl": _train(root / "pure", "pure")}
+
+
+def test_tiny_training_run_saves_a_loadable_agent(agents):
+    from m2r_gym.compare import Agent
+
+    for method, path in agents.items():
+        for name in ("model.zip", "vecnormalize.pkl", "run.json"):
+            assert (path / name).stat().st_size > 0
+        run = json.loads((path / "run.json").read_text())
+        assert run["seed"] == 0 and run["algo"] == "ppo" and run["steps"] == 256 and len(run["git_commit"]) >= 7
+        assert {"stable_baselines3", "torch", "m2r_gym"} <= set(run["versions"])
+        assert run["mode"] == ("residual" if method == "residual_rl" else "pure")
+        agent = Agent(path)
+        from m2r_gym.envs import TrackEnv
+
+        obs, _ = TrackEnv(n_modules=(2, 6)).reset(seed=0)
+        action = agent.predict(obs)
+        assert action.shape == (5,) and np.all(np.abs(action) <= 1)
+        assert (path / "logs" / "progress.csv").exists()
+
+
+def test_residual_agents_start_from_a_zero_residual():
+    sys.path.insert(0, str(ROOT / "baselines"))
+    import train
+    from stable_baselines3 import PPO, SAC
+
+    from m2r_gym.envs import TrackEnv
+
+    env = TrackEnv(n_modules=(2, 4))
+    obs, _ = env.reset(seed=0)
+    for algo in (PPO, SAC):
+        model = algo("MultiInputPolicy", env, seed=0)
+        assert np.abs(model.predict(obs, deterministic=True)[0]).max() > 0
+        train.zero_residual(model)
+        assert np.all(model.predict(obs, deterministic=True)[0] == 0)
+
+
+def test_compare_writes_a_well_formed_csv_and_is_deterministic(agents, tmp_path):
+    from m2r_gym.compare import COLUMNS, METHODS, compare
+
+    kw = {"agents": agents, "n_assemblies": 2, "episodes": 1, "episode_seconds": 1.0, "progress": False}
+    compare(tmp_path / "a", **kw)
+    compare(tmp_path / "b", **kw)
+    text = (tmp_path / "a" / "results.csv").read_text()
+    assert text == (tmp_path / "b" / "results.csv").read_text()
+    rows = list(csv.DictReader(text.splitlines()))
+    assert tuple(rows[0]) == COLUMNS and [r["method"] for r in rows] == list(METHODS)
+    for r in rows:
+        assert int(r["n_episodes"]) == 2 and 0 <= float(r["success_rate"]) <= 1 and float(r["rms_error_mean"]) > 0
+    assert (tmp_path / "a" / "rms_error.png").exists() and (tmp_path / "a" / "example_trajectory.png").exists()
+
+
+def test_compare_cli_loads_only_what_it_is_told(agents, tmp_path, capsys):
+    from m2r_gym.cli import main
+
+    out = tmp_path / "cli"
+    args = ["compare", "--out", str(out), "--assemblies", "1", "--episodes", "1", "--seconds", "0.5",
+            "--agent", str(agents["residual_rl"]), "--pure-agent", str(agents["pure_rl"])]  # fmt: skip
+    assert main(args) == 0
+    meta = json.loads((out / "episodes.json").read_text())
+    assert meta["agents"] == {"pure_rl": str(agents["pure_rl"]), "residual_rl": str(agents["residual_rl"])}
+    assert main(["compare", "--out", str(out), "--agent", str(tmp_path / "nothing")]) == 2
+    assert "no model.zip" in capsys.readouterr().err

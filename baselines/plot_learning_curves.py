@@ -41,6 +41,7 @@ def main(argv: list[str] | None = None) -> None:
         ax_r.plot(c["steps"], c["return"], label=label)
         ax_e.plot(c["steps"], c["rms_error"], label=label)
     ax_r.set_ylabel("mean episode return")
+    ax_r.set_yscale("symlog")  # pure RL starts six orders of magnitude below residual RL
     ax_e.set_ylabel("RMS tracking error [rad] (train split)")
     ax_e.set_yscale("log")
     for ax in (ax_r, ax_e):

@@ -198,7 +198,10 @@ def _env_steps_per_second(env, steps: int, seed: int = 0) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def _rss_mb() -> float:
+def rss_mb() -> float:
+    """Resident set size of this process [MB] (Linux ``/proc``; NaN elsewhere)."""
+    if not Path("/proc/self/status").exists():
+        return float("nan")
     with open("/proc/self/status") as f:
         for line in f:
             if line.startswith("VmRSS:"):
@@ -239,11 +242,11 @@ def bench_envs(repeats: int = 5, steps: int = 1000, resets: int = 10_000) -> lis
     import gc
 
     gc.collect()
-    before = _rss_mb()
+    before = rss_mb()
     for _ in range(resets):
         track.reset()
     gc.collect()
-    grown = _rss_mb() - before
+    grown = rss_mb() - before
     records.append(record(f"RSS growth over {resets} Track-v0 resets", grown, "MB", "target 50 MB", 50.0, 0.0))
     return records
 

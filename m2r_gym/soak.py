@@ -14,13 +14,7 @@ from typing import Any
 
 import numpy as np
 
-
-def _rss_mb() -> float:
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    return float("nan")
+from m2r_gym.bench import rss_mb
 
 
 def _worker(args: tuple[int, int]) -> dict[str, Any]:
@@ -55,8 +49,8 @@ def _worker(args: tuple[int, int]) -> dict[str, Any]:
             stats["errors"].append(f"{type(exc).__name__}: {exc}"[:200])
             env.reset(seed=int(rng.integers(2**31)))
         if rss0 is None and stats["steps"] == 2000:  # after JIT caches and first allocations
-            rss0 = _rss_mb()
-    stats["rss_growth_mb"] = _rss_mb() - (rss0 or _rss_mb())
+            rss0 = rss_mb()
+    stats["rss_growth_mb"] = rss_mb() - (rss0 or rss_mb())
     stats["seconds"] = time.perf_counter() - t0
     return stats
 

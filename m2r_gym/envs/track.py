@@ -37,6 +37,9 @@ class TrackEnv(M2rEnv):
 
     **Episode** — ``episode_seconds`` (default 10 s, 500 agent steps at 50 Hz), then truncated.
 
+    References are redrawn (up to ``reference_tries`` times) until they keep the assembly out of
+    self-contact at 41 sampled times: a reference through the robot's own body is no tracking task.
+
     Randomised per episode (uniform over the given ranges): reference amplitude and frequencies,
     Coulomb and viscous friction, sinusoidal disturbance, payload on the terminal module; module masses
     scaled by U(1 ± mass_spread). With ``reconfigure_prob > 0`` a locked payload module is attached to
@@ -55,6 +58,7 @@ class TrackEnv(M2rEnv):
         amplitude_range: tuple[float, float] = (0.2, 0.6),
         frequency_range: tuple[float, float] = (0.1, 0.5),
         n_sines: int = 2,
+        reference_tries: int = 20,
         **kwargs,
     ) -> None:
         for name, r in (("amplitude_range", amplitude_range), ("frequency_range", frequency_range)):
@@ -63,6 +67,9 @@ class TrackEnv(M2rEnv):
             raise ValueError(f"amplitude_range: references must stay inside the joint limits, got {amplitude_range}")
         if n_sines < 1:
             raise ValueError(f"n_sines: expected at least 1, got {n_sines}")
+        if reference_tries < 1:
+            raise ValueError(f"reference_tries: expected at least 1, got {reference_tries}")
+        self.reference_tries = int(reference_tries)
         for name, w in (("tracking_weight", tracking_weight), ("velocity_weight", velocity_weight),
                         ("torque_weight", torque_weight)):  # fmt: skip
             if not w >= 0:
@@ -74,14 +81,29 @@ class TrackEnv(M2rEnv):
     def _start_task(self) -> None:
         rng = self.np_random
         shape = (self.n_dof, self.n_sines)
-        split = rng.dirichlet(np.ones(self.n_sines), size=self.n_dof)  # amplitudes sum to the joint's budget
-        self._amp = split * rng.uniform(*self.amplitude_range, size=(self.n_dof, 1))
-        self._omega = 2 * np.pi * rng.uniform(*self.frequency_range, size=shape)
-        self._phase = rng.uniform(0, 2 * np.pi, size=shape)
+        for _ in range(self.reference_tries):
+            split = rng.dirichlet(np.ones(self.n_sines), size=self.n_dof)  # amplitudes sum to the joint's budget
+            self._amp = split * rng.uniform(*self.amplitude_range, size=(self.n_dof, 1))
+            self._omega = 2 * np.pi * rng.uniform(*self.frequency_range, size=shape)
+            self._phase = rng.uniform(0, 2 * np.pi, size=shape)
+            if self._reference_is_collision_free():
+                break
         # start on the reference, at rest on the reference's initial angle
         q0, qd0, _ = self._references(np.zeros(1))
         self.data.qpos[: self.n_dof] = q0[0]
         self._q_d, self._qd_d = q0[0], qd0[0]
+
+    def _reference_is_collision_free(self, samples: int = 41) -> bool:
+        """Whether the reference keeps the assembly out of self-contact (kinematically, at ``samples`` times)."""
+        import mujoco
+
+        data = self.data  # at rest before the episode: its positions are set again right after
+        for q in self._references(np.linspace(0.0, self.episode_seconds, samples))[0]:
+            data.qpos[: self.n_dof] = q
+            mujoco.mj_fwdPosition(self.model, data)
+            if data.ncon:
+                return False
+        return True
 
     def _references(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``q_d,i(t) = Σ_k a_ik sin(ω_ik t + φ_ik)`` and its derivatives, for each time in ``times``."""

@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> None:
     for run in args.runs:
         meta = json.loads((run / "run.json").read_text())
         c = curves(run)
-        label = f"{meta['algo'].upper()} {meta['mode']} (seed {meta['seed']})"
+        label = f"{meta['algo'].upper()} {meta['mode']}, {meta['steps'] // 1000}k steps (seed {meta['seed']})"
         ax_r.plot(c["steps"], c["return"], label=label)
         ax_e.plot(c["steps"], c["rms_error"], label=label)
     ax_r.set_ylabel("mean episode return")

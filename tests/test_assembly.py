@@ -106,8 +106,7 @@ def test_canonical_hash_invariant_under_relabelling(assemblies):
         perm = rng.permutation(asm.n_modules).tolist()
         other = asm.relabel(perm)
         assert other.canonical_hash() == asm.canonical_hash()
-        if asm.n_modules > 1 and perm != list(range(asm.n_modules)):
-            assert other != asm or sorted(other.edges) == sorted(asm.edges)
+        assert other.canonical_string() == asm.canonical_string()
 
 
 def test_canonical_hash_differs_for_different_assemblies():

@@ -29,6 +29,10 @@ _NO_LAW = (0, np.zeros(1), np.zeros((3, 1), np.int64), np.zeros((1, 35)), np.zer
            np.zeros((1, 1)), np.zeros(1))  # fmt: skip
 
 
+# what _load sets: the state a rejected reconfiguration restores
+_LOADED = ("asm", "dyn", "model", "data", "n_dof", "ctrl_of", "mask", "_morphology", "_asm_json")
+
+
 def check_range(name: str, r: Sequence[float]) -> None:
     """``r`` must be a finite range ``0 <= lo <= hi``; a ``ValueError`` naming the argument otherwise."""
     if len(r) != 2 or not np.all(np.isfinite(r)) or not 0.0 <= r[0] <= r[1]:
@@ -298,11 +302,11 @@ class M2rEnv(gym.Env):
             new = self._try_attach(asm)
             if new is None:
                 continue
-            old_model, old_data = self.model, self.data
+            before = {k: getattr(self, k) for k in _LOADED}
             self._load(new, self._mismatch, keep_state=True)
             if self.data.ncon:  # the new module would appear inside another one at the current pose
-                self.model, self.data = old_model, old_data
-                self._load(asm, self._mismatch, keep_state=True)
+                for k, v in before.items():  # put the previous plant back as it was, without rebuilding it
+                    setattr(self, k, v)
                 continue
             self._attached.append(new.n_modules - 1)
             self._after_reconfiguration()

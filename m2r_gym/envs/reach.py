@@ -68,12 +68,16 @@ class ReachEnv(M2rEnv):
         self._tip = tips[int(rng.integers(len(tips)))] if not movable else movable[int(rng.integers(len(movable)))]
         q_star = rng.uniform(-self.target_range, self.target_range, self.n_dof)
         self._target = self.dyn.frame_pose(q_star, self._tip)[:3, 3]
+        self._tip_cache = (None, None)
         self._q_ref = np.zeros(self.n_dof)
         self._q_prev = self._q_ref.copy()
         self._q_d, self._qd_d = self._q_ref.copy(), np.zeros(self.n_dof)
 
-    def _tip_position(self, q: np.ndarray) -> np.ndarray:
-        return self.dyn.frame_pose(q, self._tip)[:3, 3]
+    def _tip_now(self) -> np.ndarray:
+        """The tip's position at the current state, computed once per agent step (reward and observation)."""
+        if self._tip_cache[0] != self.t:
+            self._tip_cache = (self.t, self.dyn.frame_pose(self.data.qpos[: self.n_dof], self._tip)[:3, 3])
+        return self._tip_cache[1]
 
     def _ik_step(self) -> None:
         """One damped-least-squares step of the reference towards the target."""
@@ -95,12 +99,12 @@ class ReachEnv(M2rEnv):
         return q, qd, np.zeros_like(q)
 
     def _reward(self, stats: dict[str, float]) -> tuple[float, dict[str, float]]:
-        distance = float(np.linalg.norm(self._tip_position(self.data.qpos[: self.n_dof]) - self._target))
+        distance = float(np.linalg.norm(self._tip_now() - self._target))
         terms = {"reward_distance": -self.weights["distance"] * distance / 0.1,
                  "reward_torque": -self.weights["torque"] * stats["mse_torque"]}  # fmt: skip
         return sum(terms.values()), {**terms, "distance": distance, "success": distance < self.success_radius,
                                      "rms_error": float(np.sqrt(stats["mse_error"]))}  # fmt: skip
 
     def _task_observation(self) -> np.ndarray:
-        tip = self._tip_position(self.data.qpos[: self.n_dof])
+        tip = self._tip_now()
         return np.concatenate([self._target, tip, self._target - tip])

@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "ad",
     "adjoint",
     "box_inertia",
     "exp_twist",
@@ -74,15 +73,6 @@ def adjoint(T: np.ndarray) -> np.ndarray:
     A[:3, :3] = R
     A[3:, 3:] = R
     A[3:, :3] = skew(p) @ R
-    return A
-
-
-def ad(V: np.ndarray) -> np.ndarray:
-    """``[ad_V]``: the 6×6 Lie bracket matrix, ``[ad_V] V' = [V, V']``."""
-    A = np.zeros((6, 6))
-    A[:3, :3] = skew(V[:3])
-    A[3:, 3:] = skew(V[:3])
-    A[3:, :3] = skew(V[3:])
     return A
 
 

@@ -4,10 +4,13 @@
 
 Hyperparameters come from ``configs/<algo>.yml`` (RL Baselines3 Zoo format, keyed by env id), so
 ``rl_zoo3 train --algo ppo --gym-packages m2r_gym --env m2r_gym/Track-v0 --conf-file configs/ppo.yml``
-trains the same agent. Training uses the train split of assemblies; the EvalCallback evaluates on the
-test split. Residual agents start from a zero residual (the actor's last layer is zeroed), so step 0 is
-exactly the analytic baseline. Each run writes ``model.zip``, ``vecnormalize.pkl``, ``run.json``
-(config, seed, steps, wall time, git commit, package versions) and CSV + TensorBoard logs in ``logs/``.
+trains the same agent. Training uses the train split of assemblies; the EvalCallback reports on the
+test split (monitoring only, nothing is selected on it). For Track-v0 a validation set of train-split
+assemblies (fixed seeds, never the test split) scores the deterministic policy every ``--val-freq``
+steps and the best checkpoint is kept in ``best/`` (with its own ``run.json``). Residual agents start
+from a zero residual (the actor's last layer is zeroed), so step 0 is exactly the analytic baseline.
+Each run writes ``model.zip``, ``vecnormalize.pkl``, ``run.json`` (config, seed, steps, wall time, git
+commit, package versions) and CSV + TensorBoard logs in ``logs/``.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ import m2r_gym
 
 ALGOS = {"ppo": PPO, "sac": SAC, "td3": TD3}
 ROOT = Path(__file__).resolve().parents[1]
+VALIDATION_SEED = 7  # train-split validation episodes; m2r compare's test protocol uses seed 2024 on the test split
 
 
 def literal(text: str) -> Any:
@@ -106,6 +110,52 @@ class TrackingLogger(BaseCallback):
             self.errors = []
 
 
+class Validation(BaseCallback):
+    """Mean RMS tracking error of the deterministic policy on fixed train-split episodes; keeps the best checkpoint.
+
+    The episodes are the evaluation protocol of ``m2r compare`` (same env settings, one episode per
+    assembly), drawn from the train split with their own seed, so selecting on them never looks at the
+    test split. Step 0 (the zero residual, i.e. the analytic controller alone) is scored too.
+    """
+
+    def __init__(self, out: Path, run: dict, freq: int, n_assemblies: int, seed: int, normalizer) -> None:
+        super().__init__()
+        from m2r_gym.compare import split_assemblies
+
+        self.out, self.run, self.freq, self.seed, self.normalizer = out, run, freq, seed, normalizer
+        self.n_modules = tuple(run["env_kwargs"]["n_modules"])
+        self.assemblies = split_assemblies(n_assemblies, seed, self.n_modules, split="train")
+        self.best, self.best_step, self.history, self._next = np.inf, -1, [], 0
+
+    def score(self) -> float:
+        from m2r_gym.compare import Agent, run_episode
+
+        agent = Agent(self.model, self.run, self.normalizer)
+        method = "residual_rl" if self.run["mode"] == "residual" else "pure_rl"
+        errors = [run_episode(method, asm, self.seed + 1000 * a, agent, 10.0, self.n_modules).rms_error
+                  for a, asm in enumerate(self.assemblies)]  # fmt: skip
+        return float(np.mean(errors))
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next:
+            self._next = self.num_timesteps + self.freq
+            value = self.score()
+            self.history.append([self.num_timesteps, value])
+            self.logger.record("val/rms_error", value)
+            if value < self.best:
+                self.best, self.best_step = value, self.num_timesteps
+                best = self.out / "best"
+                best.mkdir(parents=True, exist_ok=True)
+                self.model.save(best / "model.zip")
+                if self.normalizer is not None:
+                    self.normalizer.save(str(best / "vecnormalize.pkl"))
+        return True
+
+    def summary(self) -> dict:
+        return {"assemblies": len(self.assemblies), "split": "train", "seed": self.seed, "best_step": self.best_step,
+                "best_rms_error": self.best, "history": self.history}  # fmt: skip
+
+
 def git_commit() -> str:
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=10)
@@ -127,6 +177,8 @@ def main(argv: list[str] | None = None) -> Path:
                     help="override config entries, as in rl_zoo3 (e.g. frame_stack:4 learning_rate:1e-4)")  # fmt: skip
     ap.add_argument("--eval-freq", type=int, default=20_000, help="env steps between evaluations on the test split")
     ap.add_argument("--eval-episodes", type=int, default=4)
+    ap.add_argument("--val-freq", type=int, default=20_000, help="env steps between validation scores (Track-v0)")
+    ap.add_argument("--val-assemblies", type=int, default=8, help="train-split validation assemblies (0: none)")
     ap.add_argument("--n-modules", nargs=2, type=int, default=(2, 6), metavar=("LO", "HI"))
     ap.add_argument("--out", type=Path, help="run folder (default runs/<algo>_<mode>_<seed>)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -179,22 +231,30 @@ def main(argv: list[str] | None = None) -> Path:
     if args.mode == "residual":
         zero_residual(model)
     model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
+    run = {"algo": args.algo, "env": args.env, "mode": args.mode, "env_kwargs": env_kwargs, "seed": args.seed,
+           "steps": steps, "config": config}  # fmt: skip
+    validation = None
+    if args.val_assemblies > 0 and args.env == "m2r_gym/Track-v0":
+        validation = Validation(out, run, args.val_freq, args.val_assemblies, VALIDATION_SEED, normalizer)
     evaluation = EvalCallback(eval_env, eval_freq=max(args.eval_freq // n_envs, 1), n_eval_episodes=args.eval_episodes,
                               log_path=str(out / "eval"), deterministic=True, verbose=0)  # fmt: skip
+    callbacks = [c for c in (TrackingLogger(), validation, evaluation) if c is not None]
     start = time.time()
-    model.learn(total_timesteps=steps, callback=[evaluation, TrackingLogger()], progress_bar=not args.no_progress)
+    model.learn(total_timesteps=steps, callback=callbacks, progress_bar=not args.no_progress)
     wall = time.time() - start
 
     model.save(out / "model.zip")
     if normalizer is not None:
         normalizer.save(str(out / "vecnormalize.pkl"))
-    run = {
-        "algo": args.algo, "env": args.env, "mode": args.mode, "env_kwargs": env_kwargs, "seed": args.seed,
-        "steps": steps, "wall_time_s": round(wall, 1), "config": config, "git_commit": git_commit(),
+    run.update({
+        "wall_time_s": round(wall, 1), "git_commit": git_commit(),
         "versions": {"m2r_gym": m2r_gym.__version__, "stable_baselines3": sb3.__version__, "torch": torch.__version__,
                      "numpy": np.__version__, "python": platform.python_version()},
         "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
-    }  # fmt: skip
+    })  # fmt: skip
+    if validation is not None:  # the validation-selected checkpoint gets its own run.json
+        run["validation"] = validation.summary()
+        (out / "best" / "run.json").write_text(json.dumps({**run, "steps": run["validation"]["best_step"]}, indent=2))
     (out / "run.json").write_text(json.dumps(run, indent=2))
     print(f"saved {out} ({steps} steps in {wall:.0f} s)")
     return out

@@ -33,9 +33,28 @@ SUCCESS_RMS = 0.005  # [rad]: an episode succeeds when it stays stable with an R
 
 
 class Agent:
-    """A trained SB3 agent with its observation normalisation, as saved by ``baselines/train.py``."""
+    """A trained SB3 agent with its observation normalisation and frame stack, acting on single observations.
 
-    def __init__(self, path: str | Path) -> None:
+    ``Agent.load(path)`` reads a run saved by ``baselines/train.py``; the constructor wraps a model in
+    memory (``baselines/train.py`` validates its checkpoints this way, with the live normalisation).
+    """
+
+    def __init__(self, model, run: dict, norm=None) -> None:
+        self.model, self.run, self.norm = model, run, norm
+        self.stack = None
+        n_stack = run["config"].get("frame_stack")
+        if n_stack:  # the model saw the last n_stack (normalised) observations, as VecFrameStack gave them
+            from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
+
+            from m2r_gym.envs import TrackEnv
+
+            space = TrackEnv(n_modules=tuple(run["env_kwargs"].get("n_modules", (2, 6)))).observation_space
+            self.stack = StackedObservations(1, int(n_stack), space)
+        self._first = True
+
+    @classmethod
+    def load(cls, path: str | Path) -> Agent:
+        """The agent saved in run folder ``path`` (``model.zip``, ``run.json``, ``vecnormalize.pkl``)."""
         try:
             from stable_baselines3 import PPO, SAC, TD3
             from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
@@ -47,22 +66,14 @@ class Agent:
         path = Path(path)
         if not (path / "model.zip").exists() or not (path / "run.json").exists():
             raise ValueError(f"agent: {path} has no model.zip and run.json (train one with baselines/train.py)")
-        self.run = json.loads((path / "run.json").read_text())
-        algo = {"ppo": PPO, "sac": SAC, "td3": TD3}[self.run["algo"]]
-        self.model = algo.load(path / "model.zip", device="cpu")
-        env = TrackEnv(n_modules=tuple(self.run["env_kwargs"].get("n_modules", (2, 6))))  # the agent's spaces
-        self.norm = None
+        run = json.loads((path / "run.json").read_text())
+        model = {"ppo": PPO, "sac": SAC, "td3": TD3}[run["algo"]].load(path / "model.zip", device="cpu")
+        norm = None
         if (path / "vecnormalize.pkl").exists():
-            venv = DummyVecEnv([lambda: env])
-            self.norm = VecNormalize.load(str(path / "vecnormalize.pkl"), venv)
-            self.norm.training = False
-        self.stack = None
-        n_stack = self.run["config"].get("frame_stack")
-        if n_stack:  # the model saw the last n_stack (normalised) observations, as VecFrameStack gave them
-            from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
-
-            self.stack = StackedObservations(1, int(n_stack), env.observation_space)
-        self._first = True
+            env = TrackEnv(n_modules=tuple(run["env_kwargs"].get("n_modules", (2, 6))))  # the agent's spaces
+            norm = VecNormalize.load(str(path / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+            norm.training = False
+        return cls(model, run, norm)
 
     def reset(self) -> None:
         """Call at the start of every episode (clears the frame stack)."""
@@ -86,13 +97,13 @@ class Agent:
         return self.model.predict(obs, deterministic=True)[0]
 
 
-def test_assemblies(count: int, seed: int, n_modules: tuple[int, int] = (2, 6)) -> list[Assembly]:
-    """``count`` distinct test-split assemblies (never seen in training), fixed by ``seed``."""
+def split_assemblies(count: int, seed: int, n_modules: tuple[int, int] = (2, 6), split: str = "test") -> list[Assembly]:
+    """``count`` distinct assemblies of ``split`` (``"test"``: never seen in training), fixed by ``seed``."""
     rng = np.random.default_rng(seed)
     out: dict[str, Assembly] = {}
     while len(out) < count:
         asm = sample_assembly(rng, n_modules=n_modules, locked_terminal=True)
-        if asm.actuated and split_of(asm) == "test":
+        if asm.actuated and split_of(asm) == split:
             out.setdefault(asm.canonical_hash(), asm)
     return list(out.values())
 
@@ -158,12 +169,12 @@ def compare(
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods: unknown {unknown}; expected some of {METHODS}")
-    loaded = {m: Agent(agents[m]) for m in methods if m not in ANALYTIC}
+    loaded = {m: Agent.load(agents[m]) for m in methods if m not in ANALYTIC}
     for m, agent in loaded.items():
         trained = tuple(agent.run["env_kwargs"].get("n_modules", (2, 6)))
         if trained != tuple(n_modules):
             raise ValueError(f"n_modules: the {m} agent was trained on {trained}, not {tuple(n_modules)}")
-    assemblies = test_assemblies(n_assemblies, seed, tuple(n_modules))
+    assemblies = split_assemblies(n_assemblies, seed, tuple(n_modules))
     jobs = [(a, e) for a in range(len(assemblies)) for e in range(episodes)]
     results: dict[str, list[Episode]] = {}
     bar = tqdm(total=len(methods) * len(jobs), desc="compare", disable=not progress)

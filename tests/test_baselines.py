@@ -14,7 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _train(out: Path, mode: str) -> Path:
     cmd = [sys.executable, str(ROOT / "baselines" / "train.py"), "--steps", "256", "--eval-freq", "10000",
-           "--eval-episodes", "1", "--mode", mode, "--no-progress", "--out", str(out)]  # fmt: skip
+           "--eval-episodes", "1", "--val-freq", "10000", "--val-assemblies", "1", "--mode", mode, "--no-progress",
+           "--out", str(out)]  # fmt: skip
     subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600)
     return out
 
@@ -35,13 +36,29 @@ def test_tiny_training_run_saves_a_loadable_agent(agents):
         assert run["seed"] == 0 and run["algo"] == "ppo" and run["steps"] == 256 and len(run["git_commit"]) >= 7
         assert {"stable_baselines3", "torch", "m2r_gym"} <= set(run["versions"])
         assert run["mode"] == ("residual" if method == "residual_rl" else "pure")
-        agent = Agent(path)
+        agent = Agent.load(path)
         from m2r_gym.envs import TrackEnv
 
         obs, _ = TrackEnv(n_modules=(2, 6)).reset(seed=0)
         action = agent.predict(obs)
         assert action.shape == (5,) and np.all(np.abs(action) <= 1)
         assert (path / "logs" / "progress.csv").exists()
+
+
+def test_validation_keeps_a_checkpoint_scored_on_train_split_assemblies_only(agents):
+    from m2r_gym.compare import Agent, run_episode, split_assemblies
+    from m2r_gym.sampling import split_of
+
+    path = agents["residual_rl"]
+    run = json.loads((path / "best" / "run.json").read_text())
+    best = run["validation"]
+    # scored from the first step (the zero residual) on
+    assert best["split"] == "train" and best["assemblies"] == 1 and best["history"][0][0] == run["config"]["n_envs"]
+    (asm,) = split_assemblies(1, best["seed"], split="train")
+    assert split_of(asm) == "train"
+    # the stored score is what m2r compare's episode runner gives the saved checkpoint on that episode
+    episode = run_episode("residual_rl", asm, best["seed"], Agent.load(path / "best"), 10.0, (2, 6))
+    assert episode.rms_error == pytest.approx(best["best_rms_error"], rel=1e-12)
 
 
 def test_residual_agents_start_from_a_zero_residual():
@@ -103,7 +120,7 @@ def test_frame_stacked_agent_sees_what_vec_frame_stack_gave_it_in_training(tmp_p
     run = json.loads((path / "run.json").read_text())
     assert run["config"]["frame_stack"] == 2 and run["config"]["learning_rate"] == "lin_1e-3"
     assert run["config"]["policy_kwargs"] == {"net_arch": [32, 32]}
-    agent = Agent(path)
+    agent = Agent.load(path)
     venv = VecNormalize.load(str(path / "vecnormalize.pkl"), DummyVecEnv([lambda: TrackEnv(n_modules=(2, 6))]))
     venv.training = False
     venv = VecFrameStack(venv, 2)

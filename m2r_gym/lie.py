@@ -1,7 +1,8 @@
 """Rigid-body motion on SE(3), in the Lynch & Park (Modern Robotics) convention.
 
 Twists and wrenches are 6-vectors ordered ``[ω; v]`` (angular first). Every function is a plain
-function of numpy arrays, named after the symbol it computes.
+function of numpy arrays, named after the symbol it computes; ``skew``, ``inv_T`` and ``adjoint`` also
+take stacks (``(..., 3)``, ``(..., 4, 4)``).
 """
 
 from __future__ import annotations
@@ -22,9 +23,10 @@ __all__ = [
 
 def skew(w: np.ndarray) -> np.ndarray:
     """``[w]``: the 3×3 skew matrix with ``[w] x = w × x``."""
-    S = np.zeros((3, 3))
-    S[0, 1], S[0, 2], S[1, 2] = -w[2], w[1], -w[0]
-    S[1, 0], S[2, 0], S[2, 1] = w[2], -w[1], w[0]
+    w = np.asarray(w, float)
+    S = np.zeros((*w.shape[:-1], 3, 3))
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
     return S
 
 
@@ -59,20 +61,18 @@ def exp_twist(S: np.ndarray, theta: float) -> np.ndarray:
 
 def inv_T(T: np.ndarray) -> np.ndarray:
     """``T⁻¹`` of a homogeneous transform, without a general matrix inverse."""
-    R, p = T[:3, :3], T[:3, 3]
-    Ti = np.eye(4)
-    Ti[:3, :3] = R.T
-    Ti[:3, 3] = -R.T @ p
+    Rt, p = np.swapaxes(T[..., :3, :3], -1, -2), T[..., :3, 3:]
+    Ti = np.zeros(T.shape)
+    Ti[..., :3, :3], Ti[..., :3, 3:], Ti[..., 3, 3] = Rt, -Rt @ p, 1.0
     return Ti
 
 
 def adjoint(T: np.ndarray) -> np.ndarray:
     """``[Ad_T]``: the 6×6 map of twists from the frame of ``T``'s child to its parent."""
-    R, p = T[:3, :3], T[:3, 3]
-    A = np.zeros((6, 6))
-    A[:3, :3] = R
-    A[3:, 3:] = R
-    A[3:, :3] = skew(p) @ R
+    R, p = T[..., :3, :3], T[..., :3, 3]
+    A = np.zeros((*T.shape[:-2], 6, 6))
+    A[..., :3, :3] = A[..., 3:, 3:] = R
+    A[..., 3:, :3] = skew(p) @ R
     return A
 
 

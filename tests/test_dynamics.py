@@ -252,6 +252,8 @@ def test_locked_modules_merge_into_one_link():
         (lambda d: d.jacobian(np.zeros(6), "m9_a"), r"frame: unknown frame 'm9_a'"),
         (lambda d: d.jacobian(np.zeros(6), "m1_a", kind="world"), r"kind: expected 'space' or 'body'"),
         (lambda d: d.forward_kinematics(np.zeros(2)), r"q: expected shape \(6,\)"),
+        (lambda d: d.terms(*np.zeros((2, 6)), generate(Assembly.paper_config("c")).create_data()), r"another tree"),
+        (lambda d: d.inverse_dynamics(*np.zeros((3, 6)), data=np.zeros(500)), r"data: expected a DynamicsData"),
     ],
 )
 def test_bad_input_raises_value_error_with_expected_shape(call, pattern):
@@ -260,9 +262,38 @@ def test_bad_input_raises_value_error_with_expected_shape(call, pattern):
         call(dyn)
 
 
-def test_integer_and_list_inputs_are_accepted():
-    dyn = generate(Assembly.paper_config("c"))
-    np.testing.assert_allclose(dyn.mass_matrix([0, 0, 0]), dyn.mass_matrix(np.zeros(3)))
+@pytest.mark.parametrize("base", ["fixed", "free"])
+def test_a_non_finite_entry_anywhere_is_refused(base):
+    """Every single NaN or inf entry of q, q̇, q̈ is caught, fixed or floating base."""
+    dyn = generate(Assembly.paper_config("double_branch"), base=base)
+    rng = np.random.default_rng(1)
+    state = {"q": rng.normal(size=dyn.nq), "qd": rng.normal(size=dyn.nv), "qdd": rng.normal(size=dyn.nv)}
+    if base == "free":
+        state["q"][3:7] /= np.linalg.norm(state["q"][3:7])
+    dyn.inverse_dynamics(**state)
+    for name, x in state.items():
+        for k in range(x.shape[0]):
+            for bad in (np.nan, np.inf, -np.inf):
+                args = {n: v.copy() for n, v in state.items()}
+                args[name][k] = bad
+                with pytest.raises(ValueError, match=f"{name}: expected finite values"):
+                    dyn.inverse_dynamics(**args)
+
+
+def test_integer_list_float32_strided_and_read_only_inputs_are_accepted():
+    """The compiled entry points take only C-contiguous writeable float64 vectors; anything else is converted."""
+    dyn = generate(Assembly.paper_config("double_branch"))
+    rng = np.random.default_rng(0)
+    q, qd, qdd = rng.normal(size=(3, 6))
+    tau = dyn.inverse_dynamics(q, qd, qdd)
+    frozen = q.copy()
+    frozen.flags.writeable = False
+    strided = np.repeat(qd, 2)[::2]
+    for args in ((frozen, qd, qdd), (q, strided, qdd), (q.tolist(), qd, tuple(qdd))):
+        np.testing.assert_array_equal(dyn.inverse_dynamics(*args), tau)
+    np.testing.assert_allclose(dyn.inverse_dynamics(q, qd, qdd.astype(np.float32)), tau, rtol=1e-5, atol=1e-5)
+    np.testing.assert_array_equal(dyn.mass_matrix([0, 0, 0, 0, 0, 0]), dyn.mass_matrix(np.zeros(6)))
+    np.testing.assert_array_equal(dyn.passivity_torque(frozen, strided, qd, qdd), dyn.passivity_torque(q, qd, qd, qdd))
 
 
 def test_data_workspace_returns_views_and_defaults_return_copies():
@@ -272,3 +303,8 @@ def test_data_workspace_returns_views_and_defaults_return_copies():
     M_copy = dyn.mass_matrix(np.zeros(2))
     dyn.mass_matrix(np.array([0.5, -0.5]), data)
     assert M1 is data.M and not np.allclose(M1, M_copy)
+    # one buffer holds M | C | G | τ | workspace: no result overwrites another
+    M, C, G = (x.copy() for x in dyn.terms(np.array([0.3, 0.1]), np.array([1.0, -2.0]), data))
+    dyn.inverse_dynamics(np.zeros(2), np.ones(2), np.ones(2), data)
+    for before, after in zip((M, C, G), (data.M, data.C, data.G), strict=True):
+        np.testing.assert_array_equal(before, after)

@@ -53,7 +53,7 @@ class Controller(ABC):
         self.tau_max = float(dyn.torque_limit)
 
     def kernel_args(self) -> tuple:
-        """``(kind, gains, topo, links, consts, out, ws, theta, scratch)``: the law's arguments before the state."""
+        """``(kind, gains, topo, links, out, ws, theta, scratch)``: the law's arguments before the state."""
         return (self.kind, self.gains_vector, *self.dyn._kernel_model, self.data.out, self.data.ws, self.theta,
                 self.scratch)  # fmt: skip
 

@@ -1,10 +1,10 @@
 """The control laws as compiled kernels with one signature, so the environments can run them inside a
 compiled physics loop (``m2r_gym.envs.physics``) and the controller classes can call them one at a time.
 
-    control_law(kind, gains, topo, links, consts, out, ws, theta, scratch, q, qd, q_d, qd_d, qdd_d, tau)
+    control_law(kind, gains, topo, links, out, ws, theta, scratch, q, qd, q_d, qd_d, qdd_d, tau)
 
 ``gains`` packs the scalar gains of the law, ``theta`` is its adaptive state (unused by PD and computed
-torque), ``scratch`` its workspace; ``topo, links, consts, out, ws`` are the generated dynamics' kernel
+torque), ``scratch`` its workspace; ``topo, links, out, ws`` are the generated dynamics' kernel
 model and data. The law writes the unsaturated torque into ``tau``.
 """
 
@@ -22,14 +22,14 @@ ADAPTIVE_HEADER = 12
 
 
 @njit(cache=True, error_model="numpy")
-def _model_terms(topo, links, consts, q, qd, out, ws, mode):
+def _model_terms(topo, links, q, qd, out, ws, mode):
     n = q.shape[0]
-    K.terms(topo, links, consts, q, qd, mode, out, ws)
+    K.terms(topo, links, q, qd, mode, out, ws)
     return out[: n * n].reshape((n, n)), out[n * n : 2 * n * n].reshape((n, n)), out[2 * n * n : 2 * n * n + n]
 
 
 @njit(cache=True, error_model="numpy")
-def _adaptive(g, topo, links, consts, out, ws, theta, scratch, q, qd, q_d, qd_d, qdd_d, tau):
+def _adaptive(g, topo, links, out, ws, theta, scratch, q, qd, q_d, qd_d, qdd_d, tau):
     """``τ = M0 q̈_r + C0 q̇_r + G0 + θᵀξ + K_D s + W tanh(s/ϕ)``, then ``θ̇_i = Γ ξ_i s_i`` projected."""
     lam, kd, w, phi, gamma, theta_max, dt, w_q, w_qd = g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8]
     model_based, adapt, n_sets = g[9] > 0.5, g[10] > 0.5, int(g[11])
@@ -45,7 +45,7 @@ def _adaptive(g, topo, links, consts, out, ws, theta, scratch, q, qd, q_d, qd_d,
         qdd_r[i] = qdd_d[i] + lam * ed
         tau[i] = 0.0
     if model_based:
-        K.passivity_torque(topo, links, consts, q, qd, qd_r, qdd_r, tau, ws)  # M0 q̈_r + C0 q̇_r + G0, O(n)
+        K.passivity_torque(topo, links, q, qd, qd_r, qdd_r, tau, ws)  # M0 q̈_r + C0 q̇_r + G0, O(n)
     for i in range(n):
         basis(q[i], qd[i], c_q, c_qd, w_q, w_qd, xi, mu)
         f_hat = 0.0
@@ -65,34 +65,34 @@ def _adaptive(g, topo, links, consts, out, ws, theta, scratch, q, qd, q_d, qd_d,
 
 
 @njit(cache=True, error_model="numpy")
-def _computed_torque(g, topo, links, consts, out, ws, q, qd, q_d, qd_d, qdd_d, tau, v):
+def _computed_torque(g, topo, links, out, ws, q, qd, q_d, qd_d, qdd_d, tau, v):
     """``τ = M0 (q̈_d + K_p e + K_d ė) + C0 q̇ + G0``."""
     kp, kd = g[0], g[1]
     n = q.shape[0]
     for i in range(n):
         v[i] = qdd_d[i] + kp * (q_d[i] - q[i]) + kd * (qd_d[i] - qd[i])
-    K.passivity_torque(topo, links, consts, q, qd, qd, v, tau, ws)  # M0 v + C0 q̇ + G0
+    K.passivity_torque(topo, links, q, qd, qd, v, tau, ws)  # M0 v + C0 q̇ + G0
 
 
 @njit(cache=True, error_model="numpy")
-def _pd(g, topo, links, consts, out, ws, q, qd, q_d, qd_d, tau):
+def _pd(g, topo, links, out, ws, q, qd, q_d, qd_d, tau):
     """``τ = K_p e + K_d ė (+ G0(q))``."""
     kp, kd = g[0], g[1]
     n = q.shape[0]
     for i in range(n):
         tau[i] = kp * (q_d[i] - q[i]) + kd * (qd_d[i] - qd[i])
     if g[2] > 0.5:  # gravity compensation
-        G = _model_terms(topo, links, consts, q, qd, out, ws, K.WANT_G)[2]
+        G = _model_terms(topo, links, q, qd, out, ws, K.WANT_G)[2]
         for i in range(n):
             tau[i] += G[i]
 
 
 @njit(cache=True, error_model="numpy")
-def control_law(kind, gains, topo, links, consts, out, ws, theta, scratch, q, qd, q_d, qd_d, qdd_d, tau):
+def control_law(kind, gains, topo, links, out, ws, theta, scratch, q, qd, q_d, qd_d, qdd_d, tau):
     """Dispatch to the law ``kind`` (``ADAPTIVE``, ``COMPUTED_TORQUE`` or ``PD``)."""
     if kind == ADAPTIVE:
-        _adaptive(gains, topo, links, consts, out, ws, theta, scratch, q, qd, q_d, qd_d, qdd_d, tau)
+        _adaptive(gains, topo, links, out, ws, theta, scratch, q, qd, q_d, qd_d, qdd_d, tau)
     elif kind == COMPUTED_TORQUE:
-        _computed_torque(gains, topo, links, consts, out, ws, q, qd, q_d, qd_d, qdd_d, tau, scratch)
+        _computed_torque(gains, topo, links, out, ws, q, qd, q_d, qd_d, qdd_d, tau, scratch)
     else:
-        _pd(gains, topo, links, consts, out, ws, q, qd, q_d, qd_d, tau)
+        _pd(gains, topo, links, out, ws, q, qd, q_d, qd_d, tau)

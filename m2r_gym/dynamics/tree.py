@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from m2r_gym.dynamics import kernels as K
-from m2r_gym.lie import adjoint, inv_T
+from m2r_gym.lie import adjoint, inv_T, skew
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 
@@ -27,41 +27,70 @@ class DynamicsData:
     then views into it, overwritten by the next call.
     """
 
-    __slots__ = ("C", "G", "M", "_n_links", "out", "tau", "ws")
+    __slots__ = ("C", "G", "M", "_n_links", "buffer", "out", "tau", "ws")
 
     def __init__(self, n_links: int, nv: int) -> None:
         self._n_links = n_links
-        self.out = np.zeros(2 * nv * nv + nv)  # M | C | G, written by the kernel
-        self.M = self.out[: nv * nv].reshape(nv, nv)
-        self.C = self.out[nv * nv : 2 * nv * nv].reshape(nv, nv)
-        self.G = self.out[2 * nv * nv :]
-        self.tau = np.zeros(nv)
-        self.ws = np.zeros(max(K.workspace_size(n_links, nv), 34 * n_links + 24))
+        self.buffer = np.zeros(K.data_size(n_links, nv))  # M | C | G | τ | workspace (see kernels.py)
+        m = nv * nv
+        self.out = self.buffer[: 2 * m + nv]
+        self.M = self.out[:m].reshape(nv, nv)
+        self.C = self.out[m : 2 * m].reshape(nv, nv)
+        self.G = self.out[2 * m :]
+        self.tau = self.buffer[2 * m + nv : 2 * m + 2 * nv]
+        self.ws = self.buffer[2 * m + 2 * nv :]
 
-    def __reduce__(self):  # the result arrays are views into ``out``: rebuild rather than copy them apart
+    def __reduce__(self):  # the result arrays are views into ``buffer``: rebuild rather than copy them apart
         return (DynamicsData, (self._n_links, self.tau.shape[0]))
 
 
-def _mass_moment_inertia(G: np.ndarray, i: int) -> tuple[float, np.ndarray, np.ndarray]:
-    """``(m, h = m·com, J)`` of a spatial inertia ``[[J, [h]], [−[h], m 1]]`` (``J`` about the frame origin)."""
-    m = G[3, 3]
-    if m < 0.0 or (m == 0.0 and np.any(G)):
-        raise ValueError(f"inertia[{i}]: mass must be positive, got {m}")
-    if np.abs(G[3:, 3:] - m * np.eye(3)).max() > 1e-12 or np.abs(G - G.T).max() > 1e-12:
-        raise ValueError(f"inertia[{i}]: not a rigid-body spatial inertia (expected [[J, [h]], [-[h], m 1]])")
-    H = G[:3, 3:]
-    return m, np.array([H[2, 1], H[0, 2], H[1, 0]]), G[:3, :3]
+def _mass_moment_inertia(G: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(m, h = m·com, J)`` of stacked spatial inertias ``[[J, [h]], [−[h], m 1]]`` (``J`` about the frame origin)."""
+    m = G[:, 3, 3]
+    for i in range(G.shape[0]):
+        if m[i] < 0.0 or (m[i] == 0.0 and np.any(G[i])):
+            raise ValueError(f"inertia[{i}]: mass must be positive, got {m[i]}")
+    bad = (np.abs(G[:, 3:, 3:] - m[:, None, None] * np.eye(3)).max(axis=(1, 2)) > 1e-12) | (
+        np.abs(G - np.swapaxes(G, 1, 2)).max(axis=(1, 2)) > 1e-12
+    )
+    if bad.any():
+        raise ValueError(
+            f"inertia[{int(np.argmax(bad))}]: not a rigid-body spatial inertia (expected [[J, [h]], [-[h], m 1]])"
+        )
+    H = G[:, :3, 3:]
+    return m, np.stack([H[:, 2, 1], H[:, 0, 2], H[:, 1, 0]], axis=1), G[:, :3, :3]
+
+
+def _joint_frames(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Frames ``N_i`` (poses in the link frames) on the axes of screws ``A_i`` (rows), z along them, with
+    ``A_i = Ad_{N_i} (0, 0, w_i, 0, 0, u_i)``.
+
+    Revolute or helical (``ω ≠ 0``): origin ``ω × v / |ω|²``, ``w = |ω|``, ``u = ω·v / |ω|``;
+    prismatic: z along ``v``, ``w = 0``, ``u = |v|``; no motion: ``N = 1``, ``w = u = 0``.
+    """
+    omega, v = A[:, :3], A[:, 3:]
+    s, n = np.linalg.norm(omega, axis=1), np.linalg.norm(v, axis=1)
+    rev, pri = s > 0.0, (s == 0.0) & (n > 0.0)
+    s_, n_ = np.where(rev, s, 1.0)[:, None], np.where(pri, n, 1.0)[:, None]
+    z = np.where(rev[:, None], omega / s_, np.where(pri[:, None], v / n_, [0.0, 0.0, 1.0]))
+    origin = np.where(rev[:, None], (skew(omega) @ v[:, :, None])[:, :, 0] / s_**2, 0.0)
+    x = (skew(z) @ np.eye(3)[np.argmin(np.abs(z), axis=1)][:, :, None])[:, :, 0]
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    N = np.zeros((A.shape[0], 4, 4))
+    N[:, :3, 0], N[:, :3, 1], N[:, :3, 2], N[:, :3, 3], N[:, 3, 3] = x, (skew(z) @ x[:, :, None])[:, :, 0], z, origin, 1
+    u = np.where(rev, np.einsum("ij,ij->i", omega, v) / s_[:, 0], np.where(pri, n, 0.0))
+    return N, s, u
 
 
 _F64 = np.dtype(np.float64)
 
 
 def _as_vector(x: object, name: str) -> np.ndarray:
-    """``x`` as a 1-D float64 array (shapes and finiteness are checked by the kernels)."""
-    if type(x) is np.ndarray and x.dtype is _F64 and x.ndim == 1:
+    """``x`` as a C-contiguous, writeable 1-D float64 array (shapes and finiteness are checked by the kernels)."""
+    if type(x) is np.ndarray and x.dtype is _F64 and x.ndim == 1 and x.flags.c_contiguous and x.flags.writeable:
         return x
     try:
-        x = np.ascontiguousarray(x, dtype=np.float64)
+        x = np.array(x, dtype=np.float64)
     except (TypeError, ValueError):
         raise ValueError(f"{name}: expected a 1-D float array, got {type(x).__name__}") from None
     if x.ndim != 1:
@@ -113,20 +142,40 @@ class RigidBodyTree:
                 raise ValueError(f"{name}: expected finite values of shape {shape}, got {arr.shape}")
             arr.flags.writeable = False
             object.__setattr__(self, name, arr)
-        # the kernels' flat layout (see kernels.py)
+        # the kernels' flat layout (see kernels.py): one model buffer, links then topo
         nroot = 6 if self.floating else 0
-        topo = np.empty((3, nl), dtype=np.int64)
+        model = np.zeros(nl * (K.LINK_SIZE + 3))
+        links = model[: nl * K.LINK_SIZE].reshape(nl, K.LINK_SIZE)
+        topo = model[nl * K.LINK_SIZE :].view(np.int64).reshape(3, nl)
         topo[0] = parent
         topo[1] = np.concatenate([[0], nroot + np.arange(nl - 1)])
         topo[2] = np.concatenate([[nroot], nroot + np.arange(1, nl)])
-        links = np.zeros((nl, K.LINK_SIZE))
-        for i in range(nl):
-            links[i, K.HOME : K.SCREW] = self.home[i].ravel()
-            links[i, K.SCREW : K.MASS] = self.screw[i]
-            m, h, J = _mass_moment_inertia(self.inertia[i], i)
-            links[i, K.MASS], links[i, K.MASS + 1 : K.MASS + 4], links[i, K.MASS + 4 :] = m, h, J.ravel()
-        consts = np.concatenate([self.gravity_vector, self.armature])
-        object.__setattr__(self, "_kernel_model", (topo, links, consts))
+        # joint-aligned link frames N_i: T_λ,i(q) = M_i exp([A_i] q) = N_λ C_i Z(q) N_i⁻¹, C_i = N_λ⁻¹ M_i N_i
+        _mass_moment_inertia(self.inertia)  # validate in the given frames
+        N, w, u = np.tile(np.eye(4), (nl, 1, 1)), np.zeros(nl), np.zeros(nl)
+        if nl > 1:
+            N[1:], w[1:], u[1:] = _joint_frames(self.screw[1:])
+        C = inv_T(N[parent]) @ self.home @ N
+        C[0] = self.home[0]
+        Ad = adjoint(N)
+        m, h, J = _mass_moment_inertia(np.swapaxes(Ad, 1, 2) @ self.inertia @ Ad)
+        links[:, K.ROT : K.POS], links[:, K.POS : K.JOINT] = C[:, :3, :3].reshape(nl, 9), C[:, :3, 3]
+        links[:, K.JOINT], links[:, K.JOINT + 1] = w, u
+        links[:, K.MASS], links[:, K.MASS + 1 : K.MASS + 4], links[:, K.MASS + 4 : K.ARMATURE] = m, h, J.reshape(nl, 9)
+        links[1:, K.ARMATURE] = self.armature[nroot:]
+        links[0, K.ARMATURE : K.ARMATURE + nroot] = self.armature[:nroot]
+        links[0, K.GRAVITY : K.LINK_SIZE] = self.gravity_vector
+        object.__setattr__(self, "_kernel_model", (topo, links))  # views of ``_model`` for compiled callers
+        object.__setattr__(self, "_model", model)
+        object.__setattr__(self, "_from_joint_frames", inv_T(N))  # link frame i in N_i
+        names = list(self.frames)
+        if names:  # named frames in the joint-aligned link frames, in one batched product
+            idx = np.array([self.frames[k][0] for k in names])
+            T = self._from_joint_frames[idx] @ np.stack([self.frames[k][1] for k in names])
+            offsets = {k: (int(i), T[j]) for j, (k, i) in enumerate(zip(names, idx, strict=True))}
+        else:
+            offsets = {}
+        object.__setattr__(self, "_joint_frame_offsets", offsets)
         object.__setattr__(self, "_data", DynamicsData(self.n_links, self.nv))
         object.__setattr__(self, "_zeros", np.zeros(self.nv))
 
@@ -185,16 +234,28 @@ class RigidBodyTree:
         )
 
     # ---------------------------------------------------------------- equations of motion
+    # The hot methods call the typed kernels straight away and convert their inputs only when the kernel
+    # refuses them (TypeError): that saves the Python-side checks, a third of a call at 6 modules.
     def _run(self, q, qd, mode: int, data: DynamicsData | None) -> DynamicsData:
-        q = _as_vector(q, "q")
-        qd = self._zeros if qd is None else _as_vector(qd, "qd")
+        qd = self._zeros if qd is None else qd
         d = self._data if data is None else data
-        status = K.terms(*self._kernel_model, q, qd, mode, d.out, d.ws)
-        if status != K.OK:
+        try:
+            status = K.terms_into(self._model, q, qd, mode, d.buffer)
+        except (TypeError, AttributeError):  # not float64 vectors, or no DynamicsData
+            q, qd, d = _as_vector(q, "q"), _as_vector(qd, "qd"), self._check_data(d)
+            status = K.terms_into(self._model, q, qd, mode, d.buffer)
+        if status:
             self._raise(status, q=q, qd=qd)
         return d
 
+    def _check_data(self, data: object) -> DynamicsData:
+        if not isinstance(data, DynamicsData):
+            raise ValueError(f"data: expected a DynamicsData from create_data(), got {type(data).__name__}")
+        return data
+
     def _raise(self, status: int, **vectors: np.ndarray) -> None:
+        if status == K.BAD_DATA:
+            raise ValueError("data: this workspace belongs to another tree (use this tree's create_data())")
         sizes = {"q": self.nq, "tau": self.nv}
         for name, x in vectors.items():
             n = sizes.get(name, self.nv)
@@ -230,10 +291,14 @@ class RigidBodyTree:
         self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, data: DynamicsData | None = None
     ) -> np.ndarray:
         """``τ = M q̈ + C q̇ + G`` by recursive Newton–Euler."""
-        q, qd, qdd = _as_vector(q, "q"), _as_vector(qd, "qd"), _as_vector(qdd, "qdd")
         d = self._data if data is None else data
-        status = K.rnea(*self._kernel_model, q, qd, qdd, d.tau, d.ws)
-        if status != K.OK:
+        try:
+            status = K.rnea_into(self._model, q, qd, qdd, d.buffer)
+        except (TypeError, AttributeError):  # not float64 vectors, or no DynamicsData
+            q, qd, qdd = _as_vector(q, "q"), _as_vector(qd, "qd"), _as_vector(qdd, "qdd")
+            d = self._check_data(d)
+            status = K.rnea_into(self._model, q, qd, qdd, d.buffer)
+        if status:
             self._raise(status, q=q, qd=qd, qdd=qdd)
         return d.tau if data is not None else d.tau.copy()
 
@@ -245,11 +310,14 @@ class RigidBodyTree:
         O(n) Newton–Euler (:func:`~m2r_gym.dynamics.kernels.passivity_torque`), with the same
         Christoffel-consistent ``C`` as :meth:`coriolis_matrix`, without forming ``M`` or ``C``.
         """
-        q, qd = _as_vector(q, "q"), _as_vector(qd, "qd")
-        qd_r, qdd_r = _as_vector(qd_r, "qd_r"), _as_vector(qdd_r, "qdd_r")
         d = self._data if data is None else data
-        status = K.passivity_torque(*self._kernel_model, q, qd, qd_r, qdd_r, d.tau, d.ws)
-        if status != K.OK:
+        try:
+            status = K.passivity_torque_into(self._model, q, qd, qd_r, qdd_r, d.buffer)
+        except (TypeError, AttributeError):  # not float64 vectors, or no DynamicsData
+            q, qd = _as_vector(q, "q"), _as_vector(qd, "qd")
+            qd_r, qdd_r, d = _as_vector(qd_r, "qd_r"), _as_vector(qdd_r, "qdd_r"), self._check_data(d)
+            status = K.passivity_torque_into(self._model, q, qd, qd_r, qdd_r, d.buffer)
+        if status:
             self._raise(status, q=q, qd=qd, qd_r=qd_r, qdd_r=qdd_r)
         return d.tau if data is not None else d.tau.copy()
 
@@ -263,20 +331,23 @@ class RigidBodyTree:
         return np.linalg.solve(L.T, np.linalg.solve(L, tau - bias))
 
     # ---------------------------------------------------------------- kinematics
-    def link_poses(self, q: np.ndarray) -> np.ndarray:
-        """World pose of every link, ``(nl, 4, 4)``."""
+    def _joint_frame_poses(self, q: np.ndarray) -> np.ndarray:
         q = _as_vector(q, "q")
         status = K.check_q(self._kernel_model[0], q)
         if status != K.OK:
             self._raise(status, q=q)
         T = np.empty((self.n_links, 4, 4))
-        K.link_poses(self._kernel_model[0], self._kernel_model[1], q, T, np.empty((4, 4)), np.empty((3, 4)))
+        K.link_poses(self._kernel_model[0], self._kernel_model[1], q, T)
         return T
+
+    def link_poses(self, q: np.ndarray) -> np.ndarray:
+        """World pose of every link, ``(nl, 4, 4)``."""
+        return self._joint_frame_poses(q) @ self._from_joint_frames
 
     def frame_pose(self, q: np.ndarray, frame: str) -> np.ndarray:
         """World pose of a named frame."""
         link, offset = self._frame(frame)
-        return self.link_poses(q)[link] @ offset
+        return self._joint_frame_poses(q)[link] @ offset
 
     def jacobian(self, q: np.ndarray, frame: str, kind: str = "space") -> np.ndarray:
         """``6 × nv`` Jacobian of a named frame: ``"space"`` (``V_s = J_s q̇``) or ``"body"`` (``V_b = J_b q̇``)."""
@@ -291,7 +362,8 @@ class RigidBodyTree:
         return adjoint(inv_T(T @ offset)) @ J if kind == "body" else J
 
     def _frame(self, frame: str) -> tuple[int, np.ndarray]:
+        """The frame's link and its pose in that link's joint-aligned frame (the kernels' link frame)."""
         if frame not in self.frames:
             names = ", ".join(list(self.frames)[:6])
             raise ValueError(f"frame: unknown frame {frame!r} (e.g. {names}, ...)")
-        return self.frames[frame]
+        return self._joint_frame_offsets[frame]

@@ -27,7 +27,7 @@ BASE_CONTROLLERS = (*CONTROLLERS, None)
 JOINT_FEATURES = 6  # q, q̇, q_d, q̇_d, q_d − q, τ_base / τ_max
 MORPHOLOGY_FEATURES = N_WAYS + 5  # way one-hot, reversed, parent slot, depth, locked, present
 # a placeholder law for pure RL (never called): kind, gains, kernel model, data, theta, scratch
-_NO_LAW = (0, np.zeros(1), np.zeros((3, 1), np.int64), np.zeros((1, 35)), np.zeros(3), np.zeros(1), np.zeros(1),
+_NO_LAW = (0, np.zeros(1), np.zeros((3, 1), np.int64), np.zeros((1, 1)), np.zeros(1), np.zeros(1),
            np.zeros((1, 1)), np.zeros(1))  # fmt: skip
 
 

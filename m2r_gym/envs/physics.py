@@ -48,7 +48,7 @@ def blown_up(qacc: np.ndarray, qvel: np.ndarray) -> bool:
 
 
 @njit(cache=True, error_model="numpy")
-def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, consts, out, ws, theta, scratch,
+def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, ws, theta, scratch,
                  qpos, qvel, qacc, ctrl, qfrc_applied, q_d, qd_d, qdd_d, disturbance, residual, tau_max, ctrl_of,
                  tau, tau_base, sums) -> bool:  # fmt: skip
     """Step the plant ``len(disturbance)`` times; returns whether it blew up (then it stops early).
@@ -61,7 +61,7 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, const
         if blown_up(qacc, qvel):
             return True
         if has_law:
-            control_law(kind, gains, topo, links, consts, out, ws, theta, scratch, qpos, qvel, q_d[i], qd_d[i],
+            control_law(kind, gains, topo, links, out, ws, theta, scratch, qpos, qvel, q_d[i], qd_d[i],
                         qdd_d[i], tau)  # fmt: skip
         for j in range(n):
             base = min(max(tau[j], -tau_max), tau_max) if has_law else 0.0

@@ -29,6 +29,7 @@ import numpy as np
 import stable_baselines3 as sb3
 import torch
 import yaml
+from sb3_contrib import RecurrentPPO
 from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
@@ -38,7 +39,7 @@ from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
 import m2r_gym
 
-ALGOS = {"ppo": PPO, "sac": SAC, "td3": TD3}
+ALGOS = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3}
 ROOT = Path(__file__).resolve().parents[1]
 VALIDATION_SEED = 7  # train-split validation episodes; m2r compare's test protocol uses seed 2024 on the test split
 
@@ -80,7 +81,7 @@ def linear_schedule(initial: float):
 
 def zero_residual(model) -> None:
     """Zero the actor's last layer: the initial policy's mean action is 0, i.e. the analytic baseline."""
-    if isinstance(model, PPO):
+    if isinstance(model, (PPO, RecurrentPPO)):
         layer = model.policy.action_net
     elif isinstance(model, SAC):
         layer = model.policy.actor.mu

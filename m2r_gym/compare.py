@@ -50,16 +50,19 @@ class Agent:
 
             space = TrackEnv(n_modules=tuple(run["env_kwargs"].get("n_modules", (2, 6)))).observation_space
             self.stack = StackedObservations(1, int(n_stack), space)
-        self._first = True
+        self.reset()
 
     @classmethod
     def load(cls, path: str | Path) -> Agent:
         """The agent saved in run folder ``path`` (``model.zip``, ``run.json``, ``vecnormalize.pkl``)."""
         try:
+            from sb3_contrib import RecurrentPPO
             from stable_baselines3 import PPO, SAC, TD3
             from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
         except ImportError:
-            raise ValueError("agent: loading agents needs stable-baselines3: pip install 'm2r_gym[train]'") from None
+            raise ValueError(
+                "agent: loading agents needs stable-baselines3 and sb3-contrib: pip install 'm2r_gym[train]'"
+            ) from None
 
         from m2r_gym.envs import TrackEnv
 
@@ -67,7 +70,8 @@ class Agent:
         if not (path / "model.zip").exists() or not (path / "run.json").exists():
             raise ValueError(f"agent: {path} has no model.zip and run.json (train one with baselines/train.py)")
         run = json.loads((path / "run.json").read_text())
-        model = {"ppo": PPO, "sac": SAC, "td3": TD3}[run["algo"]].load(path / "model.zip", device="cpu")
+        algos = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3}
+        model = algos[run["algo"]].load(path / "model.zip", device="cpu")
         norm = None
         if (path / "vecnormalize.pkl").exists():
             env = TrackEnv(n_modules=tuple(run["env_kwargs"].get("n_modules", (2, 6))))  # the agent's spaces
@@ -76,8 +80,8 @@ class Agent:
         return cls(model, run, norm)
 
     def reset(self) -> None:
-        """Call at the start of every episode (clears the frame stack)."""
-        self._first = True
+        """Call at the start of every episode (clears the frame stack and a recurrent policy's state)."""
+        self._first, self._state = True, None
 
     @property
     def residual(self) -> bool:
@@ -93,8 +97,10 @@ class Agent:
             else:
                 obs, _ = self.stack.update(batch, np.zeros(1, bool), [{}])
             obs = {k: v[0] for k, v in obs.items()}
+        action, self._state = self.model.predict(obs, state=self._state, episode_start=np.array([self._first]),
+                                                 deterministic=True)  # fmt: skip
         self._first = False
-        return self.model.predict(obs, deterministic=True)[0]
+        return action
 
 
 def split_assemblies(count: int, seed: int, n_modules: tuple[int, int] = (2, 6), split: str = "test") -> list[Assembly]:

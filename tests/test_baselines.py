@@ -12,10 +12,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _train(out: Path, mode: str) -> Path:
+def _train(out: Path, mode: str, *extra: str) -> Path:
     cmd = [sys.executable, str(ROOT / "baselines" / "train.py"), "--steps", "256", "--eval-freq", "10000",
            "--eval-episodes", "1", "--val-freq", "10000", "--val-assemblies", "1", "--mode", mode, "--no-progress",
-           "--out", str(out)]  # fmt: skip
+           "--out", str(out), *extra]  # fmt: skip
     subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600)
     return out
 
@@ -136,3 +136,33 @@ def test_frame_stacked_agent_sees_what_vec_frame_stack_gave_it_in_training(tmp_p
         ref_obs, *_ = venv.step(expected[None])
         obs, *_ = env.step(action)
     assert np.abs(expected).max() > 0  # a trained (not zero) residual, so the comparison can fail
+
+
+def test_recurrent_agent_carries_its_lstm_state_and_resets_it_per_episode(tmp_path):
+    from m2r_gym.compare import Agent
+    from m2r_gym.envs import TrackEnv
+
+    # pure mode: its actions are not zeroed at the start, so they depend on the LSTM state
+    path = _train(tmp_path / "lstm", "pure", "--algo", "recurrentppo", "--hyperparams",
+                  "policy_kwargs:dict(net_arch=[16], lstm_hidden_size=8)")  # fmt: skip
+    agent = Agent.load(path)
+    env = TrackEnv(n_modules=(2, 6))
+    episodes = []
+    for _ in range(2):
+        obs, _ = env.reset(seed=5)
+        agent.reset()
+        actions = []
+        for _ in range(6):
+            actions.append(agent.predict(obs))
+            obs, *_ = env.step(actions[-1])
+        episodes.append(np.array(actions))
+    np.testing.assert_array_equal(episodes[0], episodes[1])  # reset() clears the LSTM state
+    # the same steps with the policy's state passed by hand, as SB3 documents it
+    obs, _ = env.reset(seed=5)
+    state, start = None, np.array([True])
+    for expected in episodes[0]:
+        obs_n = agent.norm.normalize_obs(obs)
+        action, state = agent.model.predict(obs_n, state=state, episode_start=start, deterministic=True)
+        start = np.array([False])
+        np.testing.assert_array_equal(action, expected)
+        obs, *_ = env.step(action)

@@ -166,3 +166,22 @@ def test_recurrent_agent_carries_its_lstm_state_and_resets_it_per_episode(tmp_pa
         start = np.array([False])
         np.testing.assert_array_equal(action, expected)
         obs, *_ = env.step(action)
+
+
+def test_error_budget_oracle_friction_feed_forward_lowers_the_error():
+    """A residual that knows the hidden friction must beat the adaptive controller alone (the budget's premise)."""
+    sys.path.insert(0, str(ROOT / "baselines"))
+    import error_budget
+
+    from m2r_gym.compare import split_assemblies
+
+    class Bar:
+        def update(self):
+            pass
+
+    asms = split_assemblies(1, 2024)
+    kw = {"assemblies": asms, "episodes": 1, "seed": 2024, "bar": Bar()}
+    alone = error_budget.mean_rms(error_budget.zero, {}, **kw)
+    oracle = error_budget.mean_rms(error_budget.oracle_friction(1.0), {}, **kw)
+    clean = error_budget.mean_rms(error_budget.zero, error_budget.SETTINGS["without any of them"], **kw)
+    assert clean < oracle < alone

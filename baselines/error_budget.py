@@ -1,0 +1,101 @@
+"""Where the adaptive controller's tracking error comes from, and how much a residual could remove.
+
+    python baselines/error_budget.py --out out/error_budget.md
+
+On the episodes of ``m2r compare`` (test split, same seeds), the adaptive controller alone is run with
+each randomised effect switched off in turn (Coulomb and viscous friction, disturbance, payload, mass
+errors), and with an *oracle* residual that knows the episode's hidden joint friction and feeds it
+forward at the agents' 50 Hz, ``τ_res = c·sign(q̇_d) + b·q̇_d`` held over each agent step. The oracle is
+not a method (it reads hidden parameters); it bounds what a learned residual can gain from friction alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from m2r_gym.compare import split_assemblies
+from m2r_gym.envs import TrackEnv
+
+OFF = (0.0, 0.0)
+SETTINGS = {
+    "adaptive (all effects)": {},
+    "without Coulomb friction": {"coulomb_range": OFF},
+    "without viscous friction": {"viscous_range": OFF},
+    "without disturbance": {"disturbance_range": OFF},
+    "without payload": {"payload_range": OFF},
+    "without mass errors": {"mass_spread": 0.0},
+    "without any of them": {
+        "coulomb_range": OFF,
+        "viscous_range": OFF,
+        "disturbance_range": OFF,
+        "payload_range": OFF,
+        "mass_spread": 0.0,
+    },
+}
+
+
+def oracle_friction(scale: float):
+    """Residual action feeding forward ``scale`` × the plant's joint friction along the reference velocity."""
+
+    def act(env: TrackEnv, obs: dict) -> np.ndarray:
+        n = env.n_dof
+        qd_d = obs["joints"][:n, 3]
+        tau = scale * (env.model.dof_frictionloss[:n] * np.sign(qd_d) + env.model.dof_damping[:n] * qd_d)
+        a = np.zeros(env.action_space.shape, np.float32)
+        a[:n] = tau / (env.residual_scale * env.tau_max)
+        return np.clip(a, -1.0, 1.0)
+
+    return act
+
+
+def zero(env: TrackEnv, obs: dict) -> np.ndarray:
+    return np.zeros(env.action_space.shape, np.float32)
+
+
+def mean_rms(policy, env_kwargs: dict, assemblies, episodes: int, seed: int, bar) -> float:
+    """Mean over episodes of the RMS tracking error, on ``m2r compare``'s episodes."""
+    rms = []
+    for a, asm in enumerate(assemblies):
+        for e in range(episodes):
+            env = TrackEnv(assembly=asm, split=None, max_dof=5, max_modules=6, **env_kwargs)
+            obs, _ = env.reset(seed=seed + 1000 * a + e)
+            mse, done = [], False
+            while not done:
+                obs, _, terminated, truncated, info = env.step(policy(env, obs))
+                mse.append(info["mse_error"])
+                done = terminated or truncated
+            rms.append(np.sqrt(np.mean(mse)))
+            bar.update()
+    return float(np.mean(rms))
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--assemblies", type=int, default=10)
+    ap.add_argument("--episodes", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=2024, help="m2r compare's protocol seed")
+    ap.add_argument("--out", type=Path, help="also write the table here (markdown)")
+    args = ap.parse_args(argv)
+
+    assemblies = split_assemblies(args.assemblies, args.seed)
+    runs = [(name, zero, kw) for name, kw in SETTINGS.items()]
+    runs += [(f"oracle friction feed-forward × {s:g} (50 Hz)", oracle_friction(s), {}) for s in (0.5, 1.0)]
+    bar = tqdm(total=len(runs) * len(assemblies) * args.episodes, desc="error budget")
+    results = {name: mean_rms(policy, kw, assemblies, args.episodes, args.seed, bar) for name, policy, kw in runs}
+    bar.close()
+    base = results["adaptive (all effects)"]
+    lines = ["| setting | mean RMS error [rad] | vs adaptive with all effects |", "|---|---:|---:|"]
+    lines += [f"| {name} | {v:.6f} | {100 * (1 - v / base):+.1f} % |" for name, v in results.items()]
+    table = "\n".join(lines) + "\n"
+    print(table)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(table)
+
+
+if __name__ == "__main__":
+    main()

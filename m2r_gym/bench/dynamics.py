@@ -8,13 +8,31 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from m2r_gym.bench.timing import median_record, timeit
+from m2r_gym.dynamics.kernels import rnea_into
 from m2r_gym.model import build_mjspec
 from m2r_gym.sampling import sample_assembly
 
 US = 1e6
 PIN_MCG = "Pinocchio crba+computeCoriolisMatrix+computeGeneralizedGravity"
+LOOP = 200  # kernel calls per timed call of the compiled loop
+
+
+@njit(cache=True)
+def _rnea_loop(model, q, qd, qdd, data):
+    """The inverse-dynamics kernel called ``LOOP`` times from compiled code: its cost without the call from Python."""
+    status = 0
+    for _ in range(LOOP):
+        status |= rnea_into(model, q, qd, qdd, data)
+    return status
+
+
+@njit("int64(float64[::1], float64[::1], float64[::1], float64[::1], float64[::1])", cache=True)
+def _empty(model, q, qd, qdd, data):
+    """Nothing, with inverse dynamics' five array arguments: the cost of a call from Python into numba."""
+    return 0
 
 
 def dynamics_case(n_modules: int, seed: int) -> dict[str, Any]:
@@ -85,6 +103,10 @@ def bench_dynamics(n_modules: int = 6, repeats: int = 30, seed: int = 6) -> list
     ms = 1e3
     t_gen = timeit(lambda: generate(c["asm"]), repeats=repeats, inner=5) * ms
     t_build = timeit(lambda: build_mjspec(c["asm"]).compile(), repeats=repeats, inner=5) * ms
+    args = (c["dyn"]._model, c["q"], c["qd"], c["qdd"], c["data"].buffer)
+    _rnea_loop(*args)
+    t_kernel = timeit(lambda: _rnea_loop(*args), repeats=repeats, inner=20) * US / LOOP
+    t_call = timeit(lambda: _empty(*args), repeats=repeats, inner=200) * US
     return [
         median_record(f"M+C+G, fused terms() {tag}", t["ours_terms"], "us", PIN_MCG, t["pin_mcg"]),
         median_record(f"M+C+G, 3 calls {tag}", t["ours_mcg"], "us", PIN_MCG, t["pin_mcg"]),
@@ -100,4 +122,9 @@ def bench_dynamics(n_modules: int = 6, repeats: int = 30, seed: int = 6) -> list
             f"inverse dynamics vs MuJoCo {tag}", t["ours_rnea"], "us", "MuJoCo mj_inverse", t["mujoco_inverse"]
         ),
         median_record(f"generate() {tag}", t_gen, "ms", "MjSpec build+compile", t_build),
+        # where inverse dynamics' time goes: the kernel itself, and passing its arguments from Python
+        median_record(
+            f"inverse dynamics, kernel in a compiled loop {tag}", t_kernel, "us", "Pinocchio rnea", t["pin_rnea"]
+        ),
+        median_record("call into numba, 5 arrays, empty body", t_call, "us", "Pinocchio rnea", t["pin_rnea"]),
     ]

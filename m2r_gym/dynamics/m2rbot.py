@@ -116,10 +116,10 @@ def generate(
 
     inertia = np.zeros((len(links), 6, 6))
     frames: dict[str, tuple[int, np.ndarray]] = {}
+    X = adjoint(inv_T(offset))  # twists of each block's link, seen in the block frame
     for b, blk in enumerate(blocks):
         bp = p.ua if blk.side == "a" else p.ub
-        X = adjoint(inv_T(offset[b]))  # twists of the link, seen in the block frame
-        inertia[link_of[b]] += X.T @ bp.spatial_inertia @ X
+        inertia[link_of[b]] += X[b].T @ bp.spatial_inertia @ X[b]
         frames[blk.name] = (int(link_of[b]), offset[b])
         for k in (1,) if blk.side == "b" else (2, 3, 4):
             frames[f"m{blk.module}_c{k}"] = (int(link_of[b]), offset[b] @ _connector_pose(k, p.d))

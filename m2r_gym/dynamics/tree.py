@@ -44,12 +44,13 @@ class DynamicsData:
         return (DynamicsData, (self._n_links, self.tau.shape[0]))
 
 
-def _mass_moment_inertia(G: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(m, h = m·com, J)`` of stacked spatial inertias ``[[J, [h]], [−[h], m 1]]`` (``J`` about the frame origin)."""
+def _check_inertia(G: np.ndarray) -> None:
+    """Each of the stacked ``G`` must be a rigid-body spatial inertia ``[[J, [h]], [−[h], m 1]]``, ``m > 0``."""
     m = G[:, 3, 3]
-    for i in range(G.shape[0]):
-        if m[i] < 0.0 or (m[i] == 0.0 and np.any(G[i])):
-            raise ValueError(f"inertia[{i}]: mass must be positive, got {m[i]}")
+    bad_mass = (m < 0.0) | ((m == 0.0) & np.any(G.reshape(len(G), -1) != 0.0, axis=1))
+    if bad_mass.any():
+        i = int(np.argmax(bad_mass))
+        raise ValueError(f"inertia[{i}]: mass must be positive, got {m[i]}")
     bad = (np.abs(G[:, 3:, 3:] - m[:, None, None] * np.eye(3)).max(axis=(1, 2)) > 1e-12) | (
         np.abs(G - np.swapaxes(G, 1, 2)).max(axis=(1, 2)) > 1e-12
     )
@@ -57,8 +58,12 @@ def _mass_moment_inertia(G: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
         raise ValueError(
             f"inertia[{int(np.argmax(bad))}]: not a rigid-body spatial inertia (expected [[J, [h]], [-[h], m 1]])"
         )
+
+
+def _mass_moment_inertia(G: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(m, h = m·com, J)`` of stacked spatial inertias ``[[J, [h]], [−[h], m 1]]`` (``J`` about the frame origin)."""
     H = G[:, :3, 3:]
-    return m, np.stack([H[:, 2, 1], H[:, 0, 2], H[:, 1, 0]], axis=1), G[:, :3, :3]
+    return G[:, 3, 3], np.stack([H[:, 2, 1], H[:, 0, 2], H[:, 1, 0]], axis=1), G[:, :3, :3]
 
 
 def _joint_frames(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -151,7 +156,7 @@ class RigidBodyTree:
         topo[1] = np.concatenate([[0], nroot + np.arange(nl - 1)])
         topo[2] = np.concatenate([[nroot], nroot + np.arange(1, nl)])
         # joint-aligned link frames N_i: T_λ,i(q) = M_i exp([A_i] q) = N_λ C_i Z(q) N_i⁻¹, C_i = N_λ⁻¹ M_i N_i
-        _mass_moment_inertia(self.inertia)  # validate in the given frames
+        _check_inertia(self.inertia)
         N, w, u = np.tile(np.eye(4), (nl, 1, 1)), np.zeros(nl), np.zeros(nl)
         if nl > 1:
             N[1:], w[1:], u[1:] = _joint_frames(self.screw[1:])

@@ -61,6 +61,20 @@ def literal(text: str) -> Any:
     return value(ast.parse(text, mode="eval").body)
 
 
+def key_values(items: list[str], flag: str) -> dict[str, Any]:
+    """rl_zoo3-style ``KEY:VALUE`` strings as a dict (values parsed by :func:`literal`, bare words kept as text)."""
+    out = {}
+    for item in items:
+        key, sep, text = item.partition(":")
+        if not sep:
+            raise SystemExit(f"{flag}: expected KEY:VALUE, got {item!r}")
+        try:
+            out[key] = literal(text)
+        except (ValueError, SyntaxError):
+            out[key] = text  # a bare word such as a noise type
+    return out
+
+
 def load_hyperparams(algo: str, env_id: str, path: Path | None = None) -> dict[str, Any]:
     """The ``env_id`` section of ``configs/<algo>.yml`` (``yaml.safe_load``; strings parsed by :func:`literal`)."""
     path = path or ROOT / "configs" / f"{algo}.yml"
@@ -176,6 +190,8 @@ def main(argv: list[str] | None = None) -> Path:
     ap.add_argument("--conf-file", type=Path, help="hyperparameter file (default configs/<algo>.yml)")
     ap.add_argument("--hyperparams", nargs="+", default=[], metavar="KEY:VALUE",
                     help="override config entries, as in rl_zoo3 (e.g. frame_stack:4 learning_rate:1e-4)")  # fmt: skip
+    ap.add_argument("--env-kwargs", nargs="+", default=[], metavar="KEY:VALUE",
+                    help="environment options, as in rl_zoo3 (e.g. friction_feedforward:True)")  # fmt: skip
     ap.add_argument("--eval-freq", type=int, default=20_000, help="env steps between evaluations on the test split")
     ap.add_argument("--eval-episodes", type=int, default=4)
     ap.add_argument("--val-freq", type=int, default=20_000, help="env steps between validation scores (Track-v0)")
@@ -186,15 +202,7 @@ def main(argv: list[str] | None = None) -> Path:
     args = ap.parse_args(argv)
 
     torch.set_num_threads(1)  # small networks: threads only fight the simulation for the 2 cores
-    hp = load_hyperparams(args.algo, args.env, args.conf_file)
-    for item in args.hyperparams:
-        key, sep, text = item.partition(":")
-        if not sep:
-            ap.error(f"--hyperparams: expected KEY:VALUE, got {item!r}")
-        try:
-            hp[key] = literal(text)
-        except (ValueError, SyntaxError):
-            hp[key] = text  # a bare word such as a noise type
+    hp = load_hyperparams(args.algo, args.env, args.conf_file) | key_values(args.hyperparams, "--hyperparams")
     config = dict(hp)
     steps = int(args.steps or hp.pop("n_timesteps"))
     hp.pop("n_timesteps", None)
@@ -210,7 +218,7 @@ def main(argv: list[str] | None = None) -> Path:
         if isinstance(hp.get(key), str) and hp[key].startswith("lin_"):
             hp[key] = linear_schedule(float(hp[key][4:]))
 
-    env_kwargs = {"n_modules": tuple(args.n_modules), "split": "train"}
+    env_kwargs = {"n_modules": tuple(args.n_modules), "split": "train"} | key_values(args.env_kwargs, "--env-kwargs")
     if args.mode == "pure":
         env_kwargs["base_controller"] = None
     env = make_vec_env(args.env, n_envs=n_envs, seed=args.seed, env_kwargs=env_kwargs)

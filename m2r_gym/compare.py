@@ -133,8 +133,10 @@ def run_episode(
 
     base = method if method in ANALYTIC else ("adaptive" if agent is not None and agent.residual else None)
     hi = n_modules[1]
+    # the agent's action space: its run may have trained with the friction feed-forward half
+    feedforward = agent is not None and bool(agent.run["env_kwargs"].get("friction_feedforward", False))
     env = TrackEnv(assembly=asm, base_controller=base, split=None, episode_seconds=episode_seconds,
-                   max_dof=hi - 1, max_modules=hi)  # fmt: skip
+                   max_dof=hi - 1, max_modules=hi, friction_feedforward=feedforward)  # fmt: skip
     obs, _ = env.reset(seed=seed)
     if agent is not None:
         agent.reset()

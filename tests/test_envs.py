@@ -91,6 +91,26 @@ def test_out_of_range_actions_are_clipped():
     assert np.array_equal(env.step(big)[0]["joints"], clone.step(np.clip(big, -1, 1))[0]["joints"])
 
 
+def test_friction_feedforward_switches_with_the_reference_velocity_at_every_physics_step():
+    """The second half of the action adds f·sign(q̇_d(t)) at 1 kHz; a zero action is still the baseline."""
+    asm = Assembly.paper_config("double_branch")
+    env = TrackEnv(assembly=asm, split=None, base_controller=None, residual_scale=0.5, friction_feedforward=True)
+    plain = TrackEnv(assembly=asm, split=None, base_controller=None, residual_scale=0.5)
+    assert env.action_space.shape == (2 * env.max_dof,)
+    f = np.linspace(-0.9, 0.9, env.max_dof)
+    env.reset(seed=3)
+    plain.reset(seed=3)
+    for _ in range(20):
+        env.step(np.concatenate([np.zeros(env.max_dof), f]))
+        # ctrl holds the last physics step's command: f at the sign of that step's reference velocity
+        expected = 0.5 * env.tau_max * f[: env.n_dof] * np.sign(env._qd_d)
+        np.testing.assert_allclose(env.data.ctrl[env.ctrl_of], np.clip(expected, -env.tau_max, env.tau_max))
+    env.reset(seed=3)
+    for _ in range(5):
+        a = env.step(np.zeros(2 * env.max_dof))[0]["joints"]
+        np.testing.assert_array_equal(a, plain.step(np.zeros(plain.max_dof))[0]["joints"])
+
+
 @pytest.mark.parametrize(
     ("action", "pattern"),
     [([np.nan, 0, 0], "finite"), ([np.inf, 0, 0], "finite"), ([0.0], r"expected shape \(3,\)"), ("go", "expected")],

@@ -77,6 +77,7 @@ class M2rEnv(gym.Env):
         max_modules: int | None = None,
         base_controller: str | None = "adaptive",
         residual_scale: float | None = None,
+        friction_feedforward: bool = False,
         control_hz: int = 50,
         episode_seconds: float = 10.0,
         obs_mode: str = "dict",
@@ -138,6 +139,7 @@ class M2rEnv(gym.Env):
         self.n_range, self.branching, self.locked_terminal, self.split = (lo, hi), branching, locked_terminal, split
         self.fixed_assembly = assembly
         self.base_controller, self.residual_scale = base_controller, float(residual_scale)
+        self.friction_feedforward = bool(friction_feedforward)
         self.control_hz, self.episode_seconds, self.obs_mode = int(control_hz), float(episode_seconds), obs_mode
         self.reconfigure_prob, self.max_attached = float(reconfigure_prob), int(max_attached)
         needed = hi + (self.max_attached if reconfigure_prob > 0 else 0)
@@ -150,7 +152,8 @@ class M2rEnv(gym.Env):
         self.dt = self.substeps * self.dt_physics
         self.tau_max = self.params.torque_limit
 
-        self.action_space = spaces.Box(-1.0, 1.0, (self.max_dof,), np.float32)
+        n_actions = self.max_dof * (2 if self.friction_feedforward else 1)
+        self.action_space = spaces.Box(-1.0, 1.0, (n_actions,), np.float32)
         parts = {
             "joints": spaces.Box(-np.inf, np.inf, (self.max_dof, JOINT_FEATURES), np.float32),
             "mask": spaces.Box(0.0, 1.0, (self.max_dof,), np.float32),
@@ -235,8 +238,11 @@ class M2rEnv(gym.Env):
 
     def step(self, action):
         a = self._check_action(action)
-        residual = self.residual_scale * self.tau_max * a[: self.n_dof]
-        stats = self._simulate(residual)
+        scale = self.residual_scale * self.tau_max
+        residual = scale * a[: self.n_dof]
+        # friction feed-forward: magnitudes applied along sign(q̇_d) at every physics step (zero when off)
+        feedforward = scale * a[self.max_dof : self.max_dof + self.n_dof] if self.friction_feedforward else 0 * residual
+        stats = self._simulate(residual, feedforward)
         self.steps += 1
         terms = {}
         unstable = stats.pop("unstable")
@@ -255,18 +261,19 @@ class M2rEnv(gym.Env):
 
     def _check_action(self, action) -> np.ndarray:
         """Actions outside [-1, 1] are clipped; NaN, inf or a wrong shape is a ``ValueError``."""
+        n = self.action_space.shape[0]
         try:
             a = np.asarray(action, dtype=np.float64)
         except (TypeError, ValueError):
-            raise ValueError(f"action: expected {self.max_dof} numbers, got {type(action).__name__}") from None
-        if a.shape != (self.max_dof,):
-            raise ValueError(f"action: expected shape ({self.max_dof},), got {a.shape}")
+            raise ValueError(f"action: expected {n} numbers, got {type(action).__name__}") from None
+        if a.shape != (n,):
+            raise ValueError(f"action: expected shape ({n},), got {a.shape}")
         lo, hi = a.min(initial=0.0), a.max(initial=0.0)
         if not (np.isfinite(lo) and np.isfinite(hi)):
             raise ValueError("action: expected finite values, got NaN or inf")
         return a if -1.0 <= lo and hi <= 1.0 else np.clip(a, -1.0, 1.0)
 
-    def _simulate(self, residual: np.ndarray) -> dict[str, Any]:
+    def _simulate(self, residual: np.ndarray, feedforward: np.ndarray) -> dict[str, Any]:
         """``substeps`` physics steps at 1 kHz with the base controller at each; tracking statistics."""
         times = self.t + np.arange(self.substeps) * self.dt_physics
         q_d, qd_d, qdd_d = self._references(times)
@@ -276,7 +283,7 @@ class M2rEnv(gym.Env):
         tau = ctrl._tau if ctrl is not None else self._tau_base
         unstable = run_substeps(MJ_STEP, m._address, d._address, ctrl is not None, *law, d.qpos, d.qvel, d.qacc,
                                 d.ctrl, d.qfrc_applied, q_d, qd_d, qdd_d, self._disturbance(times), residual,
-                                self.tau_max, self.ctrl_of, tau, self._tau_base, sums)  # fmt: skip
+                                feedforward, self.tau_max, self.ctrl_of, tau, self._tau_base, sums)  # fmt: skip
         self.t = float(times[-1] + self.dt_physics)
         self._q_d, self._qd_d = q_d[-1], qd_d[-1]
         n = max(self.n_dof, 1) * self.substeps

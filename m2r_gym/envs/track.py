@@ -13,7 +13,10 @@ class TrackEnv(M2rEnv):
     disturbance and payload, with the analytic controller as base policy (residual RL) or alone (pure RL).
 
     **Action** — ``Box(-1, 1, (max_dof,))``: joint ``i`` gets ``τ_base,i + residual_scale · τ_max · a_i``
-    (pure RL: ``base_controller=None``, ``residual_scale`` 1 by default). Padding slots are ignored;
+    (pure RL: ``base_controller=None``, ``residual_scale`` 1 by default). With ``friction_feedforward=True``
+    it is ``Box(-1, 1, (2·max_dof,))`` and the second half ``f`` adds ``residual_scale · τ_max · f_i ·
+    sign(q̇_d,i(t))`` at every physics step: a learned friction feed-forward that switches with the
+    reference velocity at 1 kHz, not at the agent's rate (``baselines/error_budget.py``). Padding slots are ignored;
     values outside [-1, 1] are clipped; NaN, inf or a wrong shape raise ``ValueError``. ``a = 0`` is the
     analytic baseline (:class:`~m2r_gym.envs.base.AnalyticBaseline`).
 

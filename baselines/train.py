@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import importlib
 import json
 import platform
 import subprocess
@@ -214,6 +215,10 @@ def main(argv: list[str] | None = None) -> Path:
         hp["policy_kwargs"] = literal(hp["policy_kwargs"])
     noise_type, noise_std = hp.pop("noise_type", None), hp.pop("noise_std", 0.1)
     frame_stack = hp.pop("frame_stack", None)
+    wrapper = hp.pop("env_wrapper", None)  # zoo's key: "package.module.Class", applied to each env
+    if wrapper is not None:
+        module, _, name = str(wrapper).rpartition(".")
+        wrapper = getattr(importlib.import_module(module), name)
     for key in ("learning_rate", "clip_range"):  # zoo's "lin_3e-4": decays linearly to 0 over training
         if isinstance(hp.get(key), str) and hp[key].startswith("lin_"):
             hp[key] = linear_schedule(float(hp[key][4:]))
@@ -221,8 +226,9 @@ def main(argv: list[str] | None = None) -> Path:
     env_kwargs = {"n_modules": tuple(args.n_modules), "split": "train"} | key_values(args.env_kwargs, "--env-kwargs")
     if args.mode == "pure":
         env_kwargs["base_controller"] = None
-    env = make_vec_env(args.env, n_envs=n_envs, seed=args.seed, env_kwargs=env_kwargs)
-    eval_env = make_vec_env(args.env, n_envs=1, seed=args.seed + 10_000, env_kwargs={**env_kwargs, "split": "test"})
+    env = make_vec_env(args.env, n_envs=n_envs, seed=args.seed, env_kwargs=env_kwargs, wrapper_class=wrapper)
+    eval_env = make_vec_env(args.env, n_envs=1, seed=args.seed + 10_000, env_kwargs={**env_kwargs, "split": "test"},
+                            wrapper_class=wrapper)  # fmt: skip
     normalizer = None
     if norm_kwargs is not None:
         env = normalizer = VecNormalize(env, gamma=hp.get("gamma", 0.99), **norm_kwargs)

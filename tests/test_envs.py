@@ -271,3 +271,17 @@ def test_vector_envs(env_id):
             obs, _r, _done, _ = vec.step(np.zeros((2, *vec.action_space.shape), np.float32))
         assert obs.shape[0] == 2
         vec.close()
+
+
+def test_log_tracking_reward_is_minus_log10_of_the_step_error_and_keeps_the_env_reward():
+    from m2r_gym.envs.wrappers import LogTrackingReward
+
+    env, raw = LogTrackingReward(TrackEnv(**SMALL)), TrackEnv(**SMALL)
+    env.reset(seed=2)
+    raw.reset(seed=2)
+    for _ in range(5):
+        a = np.full(raw.max_dof, 0.3)
+        _, reward, *_, info = env.step(a)
+        _, raw_reward, *_, raw_info = raw.step(a)
+        assert info["reward_env"] == raw_reward and info["mse_error"] == raw_info["mse_error"]
+        assert reward == pytest.approx(-np.log10(raw_info["mse_error"] + 1e-12))

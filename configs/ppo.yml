@@ -5,6 +5,9 @@
 m2r_gym/Track-v0:
   n_timesteps: !!float 3e5
   policy: 'MultiInputPolicy'
+  # train on −log10 of the squared tracking error: with the env's squared-error reward the few episodes
+  # with the largest errors dominate the return (docs/results.md)
+  env_wrapper: m2r_gym.envs.wrappers.LogTrackingReward
   normalize: "dict(norm_obs=True, norm_reward=True)"
   n_envs: 2
   n_steps: 1024

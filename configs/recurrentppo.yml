@@ -1,7 +1,7 @@
 # RecurrentPPO (sb3-contrib, LSTM policy) in RL Baselines3 Zoo format (keyed by env id):
 #   python baselines/train.py --algo recurrentppo --env m2r_gym/Track-v0
 #   rl_zoo3 train --algo ppo_lstm --gym-packages m2r_gym --env m2r_gym/Track-v0 --conf-file configs/recurrentppo.yml
-# The same settings as configs/ppo.yml plus an LSTM: the hidden friction, disturbance and payload of an
+# The settings of configs/ppo.yml (before its log-scale reward) plus an LSTM: the hidden friction, disturbance and payload of an
 # episode can only be inferred from the history of the tracking error.
 m2r_gym/Track-v0:
   n_timesteps: !!float 3e5

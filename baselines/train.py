@@ -143,12 +143,16 @@ class Validation(BaseCallback):
         self.assemblies = split_assemblies(n_assemblies, seed, self.n_modules, split="train")
         self.best, self.best_step, self.history, self._next = np.inf, -1, [], 0
 
-    def score(self) -> float:
-        from m2r_gym.compare import Agent, run_episode
+    def _on_training_start(self) -> None:
+        from m2r_gym.compare import Agent
 
-        agent = Agent(self.model, self.run, self.normalizer)
+        self.agent = Agent(self.model, self.run, self.normalizer)  # the live model and normalisation
+
+    def score(self) -> float:
+        from m2r_gym.compare import run_episode
+
         method = "residual_rl" if self.run["mode"] == "residual" else "pure_rl"
-        errors = [run_episode(method, asm, self.seed + 1000 * a, agent, 10.0, self.n_modules).rms_error
+        errors = [run_episode(method, asm, self.seed + 1000 * a, self.agent, 10.0, self.n_modules).rms_error
                   for a, asm in enumerate(self.assemblies)]  # fmt: skip
         return float(np.mean(errors))
 

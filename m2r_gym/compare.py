@@ -46,9 +46,7 @@ class Agent:
         if n_stack:  # the model saw the last n_stack (normalised) observations, as VecFrameStack gave them
             from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
 
-            from m2r_gym.envs import TrackEnv
-
-            space = TrackEnv(n_modules=tuple(run["env_kwargs"].get("n_modules", (2, 6)))).observation_space
+            space = norm.observation_space if norm is not None else _spaces_env(run).observation_space
             self.stack = StackedObservations(1, int(n_stack), space)
         self.reset()
 
@@ -64,8 +62,6 @@ class Agent:
                 "agent: loading agents needs stable-baselines3 and sb3-contrib: pip install 'm2r_gym[train]'"
             ) from None
 
-        from m2r_gym.envs import TrackEnv
-
         path = Path(path)
         if not (path / "model.zip").exists() or not (path / "run.json").exists():
             raise ValueError(f"agent: {path} has no model.zip and run.json (train one with baselines/train.py)")
@@ -74,7 +70,7 @@ class Agent:
         model = algos[run["algo"]].load(path / "model.zip", device="cpu")
         norm = None
         if (path / "vecnormalize.pkl").exists():
-            env = TrackEnv(n_modules=tuple(run["env_kwargs"].get("n_modules", (2, 6))))  # the agent's spaces
+            env = _spaces_env(run)
             norm = VecNormalize.load(str(path / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
             norm.training = False
         return cls(model, run, norm)
@@ -101,6 +97,13 @@ class Agent:
                                                  deterministic=True)  # fmt: skip
         self._first = False
         return action
+
+
+def _spaces_env(run: dict):
+    """A Track-v0 env with the observation space of the agent of ``run`` (single frame)."""
+    from m2r_gym.envs import TrackEnv
+
+    return TrackEnv(n_modules=tuple(run["env_kwargs"].get("n_modules", (2, 6))))
 
 
 def split_assemblies(count: int, seed: int, n_modules: tuple[int, int] = (2, 6), split: str = "test") -> list[Assembly]:

@@ -1,0 +1,1 @@
+"""Evaluation: the protocol (held-out assemblies, seeds), agents, episodes, statistics and reports."""

@@ -18,13 +18,14 @@ from __future__ import annotations
 
 import importlib
 import json
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from m2r_gym.bench.timing import record, rss_mb, timeit
 
-__all__ = ["SUITES", "record", "rss_mb", "run", "timeit"]
+__all__ = ["SUITES", "markdown_table", "record", "rss_mb", "run", "timeit"]
 
 
 # suite → (module of m2r_gym.bench, its function, full-run kwargs, --quick kwargs); imported when run
@@ -89,11 +90,59 @@ def run(
     return records
 
 
-def markdown_table(records: list[dict[str, Any]]) -> str:
-    """The records as one markdown table: suite, figure, median ± IQR, reference (same run), ratio."""
-    lines = ["| suite | figure | median (IQR) | reference, same run | ratio |", "|---|---|---:|---|---:|"]
-    for r in records:
-        value = f"{r['value']:.4g} {r['unit']}" + (f" ({r['spread']:.2g})" if r["spread"] else "")
-        ref = f"{r['reference']}: {r['reference_value']:.4g}"
-        lines.append(f"| {r.get('suite', '')} | {r['name']} | {value} | {ref} | {r['ratio']:.2f} |")
+UNITS = {"us": "µs", "-": ""}  # how a record's unit is printed
+
+
+def fmt_number(x: float, digits: int = 3) -> str:
+    """``x`` to ``digits`` significant digits, thousands set off by a space: ``5 741``, ``2.15``, ``0.406``."""
+    if not math.isfinite(x):
+        return str(x)
+    if x == 0:
+        return "0"
+    decimals = max(digits - 1 - math.floor(math.log10(abs(x))), 0)
+    return f"{x:,.{decimals}f}".replace(",", " ")
+
+
+def fmt_value(x: float, unit: str, digits: int = 3) -> str:
+    """A number with its unit as printed in the docs: ``2.15 µs``, ``5 741 steps/s``."""
+    shown = UNITS.get(unit, unit)
+    return f"{fmt_number(x, digits)} {shown}".rstrip()
+
+
+def fmt_ratio(x: float) -> str:
+    """A ratio: two decimals (``0.72``), two significant digits below 0.1 (``0.035``)."""
+    return f"{x:.2f}" if not math.isfinite(x) or abs(x) >= 0.1 else fmt_number(x, 2)
+
+
+def split_reference(reference: str) -> tuple[str, str]:
+    """``"Pinocchio rnea; ratio < 1: ours faster"`` → ``("Pinocchio rnea", "< 1: ours faster")``."""
+    what, sep, direction = reference.rpartition("; ratio ")
+    return (what, direction) if sep else (reference, "")
+
+
+def markdown_row(r: dict[str, Any], suite_column: bool = True) -> str:
+    """One record as a markdown table row (see :func:`markdown_table`)."""
+    value = fmt_value(r["value"], r["unit"]) + (f" ({fmt_number(r['spread'], 2)})" if r["spread"] else "")
+    what, direction = split_reference(r["reference"])
+    shown = UNITS.get(r["unit"], r["unit"])  # "… steps/s: 4 736", not "… steps/s: 4 736 steps/s"
+    ref_value = fmt_number(r["reference_value"]) if what.endswith(shown) else fmt_value(r["reference_value"], r["unit"])
+    ref = f"{what}: {ref_value}"
+    ratio = fmt_ratio(r["ratio"]) + (f" ({direction})" if direction else "")
+    cells = [r.get("suite", "")] if suite_column else []
+    cells += [r["name"], value, ref, ratio]
+    return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
+
+
+def markdown_table(records: list[dict[str, Any]], suite_column: bool = True) -> str:
+    """The records as one markdown table: [suite,] figure, median (IQR), reference (same run), ratio.
+
+    The ratio is value ÷ reference; its direction (e.g. ``< 1: ours faster``), where the reference string
+    states it after ``"; ratio "``, is printed beside it.
+    """
+    head = ["figure", "median (IQR)", "reference, same run", "ratio (value ÷ reference)"]
+    align = ["---", "---:", "---", "---:"]
+    if suite_column:
+        head, align = ["suite", *head], ["---", *align]
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(align) + "|"]
+    lines += [markdown_row(r, suite_column) for r in records]
     return "\n".join(lines) + "\n"

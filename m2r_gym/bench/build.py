@@ -22,7 +22,7 @@ def bench_build(n_modules: int = 6, repeats: int = 200, seed: int = 0) -> list[d
     t_ours = timeit(ours, repeats) * ms
     t_sample = timeit(lambda: sample_assembly(rng, n_modules=n_modules), repeats) * ms
     t_ant = compile_ant_ms(repeats)
-    ref = "compile Ant-v5 XML"
+    ref = "compile Ant-v5 XML; ratio < 1: ours faster"
     return [
         median_record(f"sample+build+compile ({n_modules} modules)", t_ours, "ms", ref, t_ant),
         median_record(f"sample only ({n_modules} modules)", t_sample, "ms", ref, t_ant),

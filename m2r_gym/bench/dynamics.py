@@ -1,4 +1,17 @@
-"""``m2r bench dynamics``: generated ``M + C + G`` and inverse dynamics vs Pinocchio and MuJoCo, same model."""
+"""``m2r bench dynamics``: generated ``M + C + G`` and inverse dynamics vs Pinocchio and MuJoCo, same model.
+
+``M + C + G`` is compared two ways, both against Pinocchio's cheapest way to get the three terms, three
+calls ``crba`` + ``computeCoriolisMatrix`` + ``computeGeneralizedGravity`` (:data:`PIN_MCG`):
+
+* **3 calls vs 3 calls**: our ``mass_matrix`` + ``coriolis_matrix`` + ``gravity`` (like for like);
+* **fused**: our one call ``terms()``. Pinocchio has no single call that returns ``C``: its fused
+  ``computeAllTerms`` gives ``M``, the nonlinear effects and ``g`` (plus Jacobians, centre-of-mass and
+  centroidal terms) but not ``C``, so its closest fused route is ``computeAllTerms`` +
+  ``computeCoriolisMatrix``; the suite times that route too (a record against the three calls) and it
+  costs more than the three calls, so the three calls stay the reference of the fused figure.
+
+Every ratio is our time ÷ the reference's (ratio < 1: ours faster).
+"""
 
 from __future__ import annotations
 
@@ -10,13 +23,16 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from m2r_gym.bench.timing import median_record, timeit
+from m2r_gym.bench.timing import LOWER_IS_FASTER, median_record, timeit
 from m2r_gym.dynamics.kernels import rnea_into
 from m2r_gym.model import build_mjspec
 from m2r_gym.sampling import sample_assembly
 
 US = 1e6
-PIN_MCG = "Pinocchio crba+computeCoriolisMatrix+computeGeneralizedGravity"
+PIN_MCG = "Pinocchio crba+computeCoriolisMatrix+computeGeneralizedGravity (3 calls)"
+PIN_ALL = "Pinocchio computeAllTerms+computeCoriolisMatrix (2 calls)"
+FUSED = "M+C+G, fused terms() (1 call) vs Pinocchio's cheapest (3 calls)"  # figure names; + " (n modules)"
+THREE = "M+C+G, 3 calls vs 3 calls"
 LOOP = 200  # kernel calls per timed call of the compiled loop
 
 
@@ -57,8 +73,14 @@ def dynamics_case(n_modules: int, seed: int) -> dict[str, Any]:
             "mjdata": mujoco.MjData(model), "q": q, "qd": qd, "qdd": qdd, "qp": qp, "vp": vp, "ap": ap}  # fmt: skip
 
 
-def dynamics_timings(c: dict[str, Any], repeats: int, inner: int = 200) -> dict[str, np.ndarray]:
-    """Microseconds per call of each dynamics computation on one case, all measured in this run."""
+def dynamics_timings(
+    c: dict[str, Any], repeats: int, inner: int = 200, alternatives: bool = False
+) -> dict[str, np.ndarray]:
+    """Microseconds per call of each dynamics computation on one case, all measured in this run.
+
+    ``alternatives``: also time Pinocchio's fused route to M, C, G (``computeAllTerms`` +
+    ``computeCoriolisMatrix``), key ``pin_allterms_coriolis``.
+    """
     import pinocchio as pin
 
     dyn, data, pm, pd, q, qd, qdd = c["dyn"], c["data"], c["pm"], c["pd"], c["q"], c["qd"], c["qdd"]
@@ -70,6 +92,10 @@ def dynamics_timings(c: dict[str, Any], repeats: int, inner: int = 200) -> dict[
         pin.crba(pm, pd, qp)
         pin.computeCoriolisMatrix(pm, pd, qp, vp)
         pin.computeGeneralizedGravity(pm, pd, qp)
+
+    def pin_allterms_coriolis() -> None:
+        pin.computeAllTerms(pm, pd, qp, vp)  # M, nle, g (and Jacobians, CoM, centroidal terms); no C
+        pin.computeCoriolisMatrix(pm, pd, qp, vp)
 
     def ours_mcg() -> None:
         dyn.mass_matrix(q, data)
@@ -90,6 +116,8 @@ def dynamics_timings(c: dict[str, Any], repeats: int, inner: int = 200) -> dict[
         "mujoco_fwd_fullm": timeit(mujoco_m, **kw),
         "mujoco_inverse": timeit(lambda: mujoco.mj_inverse(model, mjd), **kw),
     }
+    if alternatives:
+        t["pin_allterms_coriolis"] = timeit(pin_allterms_coriolis, **kw)
     return {k: v * US for k, v in t.items()}
 
 
@@ -98,7 +126,7 @@ def bench_dynamics(n_modules: int = 6, repeats: int = 30, seed: int = 6) -> list
     from m2r_gym.dynamics import generate
 
     c = dynamics_case(n_modules, seed)
-    t = dynamics_timings(c, repeats)
+    t = dynamics_timings(c, repeats, alternatives=True)
     tag = f"({n_modules} modules)"
     ms = 1e3
     t_gen = timeit(lambda: generate(c["asm"]), repeats=repeats, inner=5) * ms
@@ -107,24 +135,39 @@ def bench_dynamics(n_modules: int = 6, repeats: int = 30, seed: int = 6) -> list
     _rnea_loop(*args)
     t_kernel = timeit(lambda: _rnea_loop(*args), repeats=repeats, inner=20) * US / LOOP
     t_call = timeit(lambda: _empty(*args), repeats=repeats, inner=200) * US
+    pin_mcg = f"{PIN_MCG}; {LOWER_IS_FASTER}"
+    rnea = f"Pinocchio rnea; {LOWER_IS_FASTER}"
     return [
-        median_record(f"M+C+G, fused terms() {tag}", t["ours_terms"], "us", PIN_MCG, t["pin_mcg"]),
-        median_record(f"M+C+G, 3 calls {tag}", t["ours_mcg"], "us", PIN_MCG, t["pin_mcg"]),
-        median_record(f"inverse dynamics {tag}", t["ours_rnea"], "us", "Pinocchio rnea", t["pin_rnea"]),
+        median_record(f"{FUSED} {tag}", t["ours_terms"], "us", pin_mcg, t["pin_mcg"]),
+        median_record(f"{THREE} {tag}", t["ours_mcg"], "us", pin_mcg, t["pin_mcg"]),
+        # why the 3 calls are Pinocchio's closest to a fused call: its fused computeAllTerms (+ C) costs more
+        median_record(
+            f"{PIN_ALL} {tag}",
+            t["pin_allterms_coriolis"],
+            "us",
+            f"{PIN_MCG}; ratio > 1: the 3 calls are cheaper",
+            t["pin_mcg"],
+        ),
+        median_record(f"inverse dynamics {tag}", t["ours_rnea"], "us", rnea, t["pin_rnea"]),
+        # MuJoCo computes more than the figure (collisions, constraints, forward dynamics) and no C matrix
         median_record(
             f"M+C+G, fused terms() vs MuJoCo {tag}",
             t["ours_terms"],
             "us",
-            "MuJoCo mj_forward+mj_fullM",
+            f"MuJoCo mj_forward+mj_fullM (whole forward pass, no C matrix); {LOWER_IS_FASTER}",
             t["mujoco_fwd_fullm"],
         ),
         median_record(
-            f"inverse dynamics vs MuJoCo {tag}", t["ours_rnea"], "us", "MuJoCo mj_inverse", t["mujoco_inverse"]
+            f"inverse dynamics vs MuJoCo {tag}",
+            t["ours_rnea"],
+            "us",
+            f"MuJoCo mj_inverse (with its position and velocity stages); {LOWER_IS_FASTER}",
+            t["mujoco_inverse"],
         ),
-        median_record(f"generate() {tag}", t_gen, "ms", "MjSpec build+compile", t_build),
-        # where inverse dynamics' time goes: the kernel itself, and passing its arguments from Python
         median_record(
-            f"inverse dynamics, kernel in a compiled loop {tag}", t_kernel, "us", "Pinocchio rnea", t["pin_rnea"]
+            f"generate() {tag}", t_gen, "ms", f"MjSpec build+compile of the same assembly; {LOWER_IS_FASTER}", t_build
         ),
-        median_record("call into numba, 5 arrays, empty body", t_call, "us", "Pinocchio rnea", t["pin_rnea"]),
+        # where inverse dynamics' time goes: the kernel itself, and passing its arguments from Python
+        median_record(f"inverse dynamics, kernel in a compiled loop {tag}", t_kernel, "us", rnea, t["pin_rnea"]),
+        median_record("call into numba, 5 arrays, empty body", t_call, "us", rnea, t["pin_rnea"]),
     ]

@@ -1,10 +1,31 @@
-"""``m2r bench envs``: Track-v0 / Reach-v0 env steps/s vs Gymnasium ``Ant-v5`` in the same run; reset time."""
+"""``m2r bench envs``: Track-v0 / Reach-v0 vs Gymnasium ``Ant-v5`` in the same run; reset time.
+
+An env step is not the same work in both: a Track-v0 / Reach-v0 step is 20 physics steps of 1 ms (0.02 s
+simulated, fixed-base arm, with the base controller at every physics step), an Ant-v5 step 5 of 10 ms
+(0.05 s simulated, floating quadruped). So each env is reported three ways, from the same timed runs:
+
+* env steps per second (what an RL algorithm sees per sample), ratio > 1: ours faster;
+* simulated seconds per wall-clock second (env steps/s × the env's ``dt``), ratio > 1: ours faster;
+* wall time per physics step (wall time per env step ÷ physics steps per env step: ``substeps`` here,
+  ``frame_skip`` for Ant-v5), ratio < 1: ours cheaper.
+
+``dt`` and the physics steps per env step are read from the envs (``env.unwrapped.dt``, ``substeps``,
+``frame_skip``, the model's timestep) and stored in each record's ``details``.
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
-from m2r_gym.bench.timing import compile_ant_ms, env_steps_per_second, median_record, timeit
+import numpy as np
+
+from m2r_gym.bench.timing import (
+    HIGHER_IS_FASTER,
+    compile_ant_ms,
+    env_steps_per_second,
+    median_record,
+    timeit,
+)
 
 ENV_KWARGS = {"n_modules": 6, "split": None}  # the benchmark assembly size of every env figure
 
@@ -23,8 +44,27 @@ def make_envs() -> dict[str, Any]:
     }
 
 
+def physics_of(env) -> dict[str, Any]:
+    """What one env step simulates: ``env_dt`` [s], ``physics_steps`` per env step, ``physics_dt`` [s].
+
+    Read from the env: ``substeps`` (m2r_gym) or ``frame_skip`` (Gymnasium's MuJoCo envs), ``dt``, and the
+    MuJoCo model's timestep.
+    """
+    u = env.unwrapped
+    steps = getattr(u, "substeps", None)
+    if steps is None:
+        steps = u.frame_skip
+    return {"env_dt": float(u.dt), "physics_steps": int(steps), "physics_dt": float(u.model.opt.timestep)}
+
+
+def describe_physics(p: dict[str, Any]) -> str:
+    """``"20 × 1 ms physics steps"`` for the :func:`physics_of` of an env."""
+    return f"{p['physics_steps']} × {p['physics_dt'] * 1e3:g} ms physics steps"
+
+
 def bench_envs(repeats: int = 15, steps: int = 400) -> list[dict[str, Any]]:
-    """Env steps/s of each env vs ``Ant-v5`` (interleaved, so machine load hits all alike), and reset times.
+    """Each env vs ``Ant-v5`` (interleaved, so machine load hits all alike): env steps/s, simulated seconds
+    per second and wall time per physics step, from the same timed runs; and reset times.
 
     Many short interleaved repeats rather than a few long ones: a burst of load on the machine then spoils
     a few repeats of every env, and the medians stay comparable.
@@ -38,10 +78,53 @@ def bench_envs(repeats: int = 15, steps: int = 400) -> list[dict[str, Any]]:
         rates["Ant-v5"].append(env_steps_per_second(ant, steps, seed=r))
         for name, env in envs.items():
             rates[name].append(env_steps_per_second(env, steps, seed=r))
-    ref = "Ant-v5 steps/s"
-    records = [median_record(f"{name} (6 modules, 20 physics steps/step)", v, "steps/s", ref, rates["Ant-v5"])
-               for name, v in rates.items() if name != "Ant-v5"]  # fmt: skip
-    records.append(median_record("Ant-v5 (reference)", rates["Ant-v5"], "steps/s", ref, rates["Ant-v5"]))
+    physics = {"Ant-v5": physics_of(ant), **{name: physics_of(env) for name, env in envs.items()}}
+
+    def derived(name: str) -> dict[str, np.ndarray]:
+        """Per repeat: env steps/s, simulated s per wall-clock s, µs of wall time per physics step."""
+        rate, p = np.asarray(rates[name]), physics[name]
+        return {"rate": rate, "sim": rate * p["env_dt"], "per_step": 1e6 / rate / p["physics_steps"]}
+
+    ant_p, ant_d = physics["Ant-v5"], derived("Ant-v5")
+    ant_steps = describe_physics(ant_p)
+    refs = {
+        "rate": f"Ant-v5 env steps/s ({ant_steps}); {HIGHER_IS_FASTER}",
+        "sim": f"Ant-v5 simulated s per wall-clock s (env dt {ant_p['env_dt']:g} s); {HIGHER_IS_FASTER}",
+        "per_step": f"Ant-v5 wall time per physics step (env step ÷ frame_skip {ant_p['physics_steps']}); "
+        "ratio < 1: ours cheaper",
+    }
+    records = []
+    for name in envs:
+        d, p = derived(name), physics[name]
+        details = {**p, **{f"reference_{k}": v for k, v in ant_p.items()}}
+        records += [
+            median_record(
+                f"{name} (6 modules, {describe_physics(p)}), env steps/s",
+                d["rate"],
+                "steps/s",
+                refs["rate"],
+                ant_d["rate"],
+                details,
+            ),
+            median_record(
+                f"{name} (6 modules), simulated s per wall-clock s",
+                d["sim"],
+                "sim s/s",
+                refs["sim"],
+                ant_d["sim"],
+                details,
+            ),
+            median_record(
+                f"{name} (6 modules), wall time per physics step",
+                d["per_step"],
+                "us",
+                refs["per_step"],
+                ant_d["per_step"],
+                details,
+            ),
+        ]
+    records.append(median_record("Ant-v5 (reference)", rates["Ant-v5"], "steps/s", refs["rate"], rates["Ant-v5"],
+                                 ant_p))  # fmt: skip
 
     # reset = sample + build + compile + generate: compiling one Ant-v5 model is the like-for-like reference
     n = max(repeats, 5) * 4
@@ -50,5 +133,5 @@ def bench_envs(repeats: int = 15, steps: int = 400) -> list[dict[str, Any]]:
         env = envs[name].unwrapped
         t_reset = timeit(lambda env=env: env.reset(), repeats=n) * 1e3
         label = f"{name.split()[0]} reset (6 modules: sample, build, compile, generate)"
-        records.append(median_record(label, t_reset, "ms", "compile Ant-v5 XML", t_compile))
+        records.append(median_record(label, t_reset, "ms", "compile Ant-v5 XML; ratio < 1: ours faster", t_compile))
     return records

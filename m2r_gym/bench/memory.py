@@ -45,6 +45,15 @@ def bench_memory(count: int = 10, resets: int = 10_000) -> list[dict[str, Any]]:
     gc.collect()
     grown = rss_mb() - before
     return [
-        record(f"RSS per Track-v0 env (6 modules, {count} envs)", track, "MB", "RSS per Ant-v5 env", ant, 0.0),
-        record(f"RSS growth over {resets} Track-v0 resets", grown, "MB", "target 50 MB", 50.0, 0.0),
+        record(
+            f"RSS per Track-v0 env (6 modules, {count} envs)",
+            track,
+            "MB",
+            "RSS per Ant-v5 env; ratio < 1: ours smaller",
+            ant,
+            0.0,
+        ),
+        record(
+            f"RSS growth over {resets} Track-v0 resets", grown, "MB", "target 50 MB; ratio < 1: target met", 50.0, 0.0
+        ),
     ]

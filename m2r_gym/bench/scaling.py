@@ -3,8 +3,13 @@
 Expected order for a tree of ``n`` links and depth ``d`` (``d = n`` for a chain): the composite mass
 matrix and the Coriolis matrix are O(n·d), inverse dynamics (RNEA) O(n); an env step is 20 MuJoCo steps
 (O(n·d) with MuJoCo's sparse factorisation, plus collision detection) and 20 evaluations of the
-adaptive law (O(n²): it forms M and C). At these sizes a fixed cost per call hides part of the growth,
+adaptive law (O(n): ``passivity_torque``). At these sizes a fixed cost per call hides part of the growth,
 so the measured exponents (the slope of log cost vs log n) are below the asymptotic ones.
+
+As in the dynamics suite, ``M + C + G`` is reported both as our fused ``terms()`` (1 call) and as our 3
+calls, each against Pinocchio's 3 calls; as in the envs suite, an env step is reported both per env step
+and per simulated second against Ant-v5 (whose step simulates 50 ms in 5 physics steps, ours 20 ms in
+20), from the same timed runs.
 """
 
 from __future__ import annotations
@@ -15,8 +20,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from m2r_gym.bench.dynamics import PIN_MCG, dynamics_case, dynamics_timings
-from m2r_gym.bench.timing import env_steps_per_second, median_record, record, timeit
+from m2r_gym.bench.dynamics import FUSED, PIN_MCG, THREE, dynamics_case, dynamics_timings
+from m2r_gym.bench.envs import describe_physics, physics_of
+from m2r_gym.bench.timing import LOWER_IS_FASTER, env_steps_per_second, median_record, record, timeit
 from m2r_gym.model import build_model
 
 SIZES = (2, 4, 6, 8, 12, 16)
@@ -27,13 +33,16 @@ def growth_exponent(sizes: list[int], cost: list[float]) -> float:
     return float(np.polyfit(np.log(sizes), np.log(cost), 1)[0])
 
 
-def _env_step_us(n_modules: int, repeats: int, steps: int, base_controller: str | None) -> np.ndarray:
+def _env_step_us(
+    n_modules: int, repeats: int, steps: int, base_controller: str | None
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """Microseconds per Track-v0 env step, per repeat, and what the step simulates (:func:`physics_of`)."""
     import gymnasium as gym
 
     import m2r_gym  # noqa: F401  (registers the environments)
 
     env = gym.make("m2r_gym/Track-v0", n_modules=n_modules, split=None, base_controller=base_controller)
-    return np.array([1e6 / env_steps_per_second(env, steps, seed=r) for r in range(repeats)])
+    return np.array([1e6 / env_steps_per_second(env, steps, seed=r) for r in range(repeats)]), physics_of(env)
 
 
 def _mj_step_us(asm, repeats: int, contact_pairs: bool) -> np.ndarray:
@@ -51,27 +60,41 @@ def bench_scaling(
 
     ant = gym.make("Ant-v5")
     ant_us = np.array([1e6 / env_steps_per_second(ant, env_steps, seed=r) for r in range(max(repeats // 3, 2))])
+    ant_p = physics_of(ant)
+    ant_step = f"Ant-v5 env step ({describe_physics(ant_p)}); {LOWER_IS_FASTER}"
+    ant_sim = f"Ant-v5 wall time per simulated second (env dt {ant_p['env_dt']:g} s); {LOWER_IS_FASTER}"
+    pin_mcg = f"{PIN_MCG}; {LOWER_IS_FASTER}"
     med: dict[int, dict[str, float]] = {}
     records = []
     for n in sizes:
         case = dynamics_case(n, seed=n)
         t = dynamics_timings(case, repeats, inner=100)
-        t["env_residual"] = _env_step_us(n, max(repeats // 3, 2), env_steps, "adaptive")
-        t["env_pure"] = _env_step_us(n, max(repeats // 3, 2), env_steps, None)
+        t["env_residual"], track_p = _env_step_us(n, max(repeats // 3, 2), env_steps, "adaptive")
+        t["env_pure"], _ = _env_step_us(n, max(repeats // 3, 2), env_steps, None)
         t["mj_step_x20"] = 20 * _mj_step_us(case["asm"], repeats, contact_pairs=True)
         t["mj_step_broadphase_x20"] = 20 * _mj_step_us(case["asm"], repeats, contact_pairs=False)
         med[n] = {k: float(np.median(v)) for k, v in t.items()}
         tag = f"({n} modules)"
+        details = {**track_p, **{f"reference_{k}": v for k, v in ant_p.items()}}
+        # the same env-step timings per simulated second: [ms of wall time per simulated s]
+        sim_ms = t["env_residual"] / track_p["env_dt"] / 1e3
+        ant_sim_ms = ant_us / ant_p["env_dt"] / 1e3
         records += [
-            median_record(f"M+C+G, fused terms() {tag}", t["ours_terms"], "us", PIN_MCG, t["pin_mcg"]),
-            median_record(f"inverse dynamics {tag}", t["ours_rnea"], "us", "Pinocchio rnea", t["pin_rnea"]),
-            median_record(f"Track-v0 residual env step {tag}", t["env_residual"], "us", "Ant-v5 env step", ant_us),
-            median_record(f"Track-v0 pure RL env step {tag}", t["env_pure"], "us", "Ant-v5 env step", ant_us),
+            median_record(f"{FUSED} {tag}", t["ours_terms"], "us", pin_mcg, t["pin_mcg"]),
+            median_record(f"{THREE} {tag}", t["ours_mcg"], "us", pin_mcg, t["pin_mcg"]),
+            median_record(
+                f"inverse dynamics {tag}", t["ours_rnea"], "us", f"Pinocchio rnea; {LOWER_IS_FASTER}", t["pin_rnea"]
+            ),
+            median_record(f"Track-v0 residual env step {tag}", t["env_residual"], "us", ant_step, ant_us, details),
+            median_record(
+                f"Track-v0 residual, wall time per simulated second {tag}", sim_ms, "ms", ant_sim, ant_sim_ms, details
+            ),
+            median_record(f"Track-v0 pure RL env step {tag}", t["env_pure"], "us", ant_step, ant_us, details),
             median_record(
                 f"mj_step, contact pair list {tag}",
                 t["mj_step_x20"] / 20,
                 "us",
-                "mj_step, MuJoCo broadphase",
+                f"mj_step, MuJoCo broadphase; {LOWER_IS_FASTER}",
                 t["mj_step_broadphase_x20"] / 20,
             ),
         ]
@@ -80,18 +103,22 @@ def bench_scaling(
         slope = {k: growth_exponent(ns, [med[n][k] for n in ns]) for k in med[ns[0]]}
         span = f"n = {ns[0]}…{ns[-1]}"
         for key, label, ref_key, ref_label in [
-            ("ours_terms", "terms() M+C+G", "pin_mcg", "Pinocchio crba+Coriolis+gravity exponent"),
+            ("ours_terms", "terms() M+C+G", "pin_mcg", f"{PIN_MCG} exponent"),
             ("ours_rnea", "inverse dynamics", "pin_rnea", "Pinocchio rnea exponent"),
             ("env_residual", "Track-v0 residual env step", "mj_step_x20", "20 MuJoCo steps exponent"),
         ]:
             records.append(record(f"growth exponent of {label} ({span})", slope[key], "-", ref_label, slope[ref_key],
                                   0.0))  # fmt: skip
     if plot is not None:
-        plot_scaling(med, float(np.median(ant_us)), Path(plot))
+        plot_scaling(
+            med, float(np.median(ant_us)), Path(plot), ant_label=f"Ant-v5 env step ({describe_physics(ant_p)})"
+        )
     return records
 
 
-def plot_scaling(med: dict[int, dict[str, float]], ant_us: float, path: Path) -> None:
+def plot_scaling(
+    med: dict[int, dict[str, float]], ant_us: float, path: Path, ant_label: str = "Ant-v5 env step"
+) -> None:
     """Two log-log panels: dynamics cost per call, and env-step cost, against the number of modules."""
     import matplotlib
 
@@ -102,8 +129,9 @@ def plot_scaling(med: dict[int, dict[str, float]], ant_us: float, path: Path) ->
     ns = sorted(med)
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
     for key, label, style in [
-        ("ours_terms", "m2r_gym terms(): M+C+G", "o-"),
-        ("pin_mcg", "Pinocchio crba+Coriolis+gravity", "s--"),
+        ("ours_terms", "m2r_gym terms(): M+C+G, 1 call", "o-"),
+        ("ours_mcg", "m2r_gym mass_matrix+coriolis_matrix+gravity, 3 calls", "o:"),
+        ("pin_mcg", "Pinocchio crba+computeCoriolisMatrix+computeGeneralizedGravity, 3 calls", "s--"),
         ("ours_rnea", "m2r_gym inverse_dynamics", "o-"),
         ("pin_rnea", "Pinocchio rnea", "s--"),
         ("mujoco_fwd_fullm", "MuJoCo mj_forward+mj_fullM", "^:"),
@@ -118,9 +146,9 @@ def plot_scaling(med: dict[int, dict[str, float]], ant_us: float, path: Path) ->
         ("mj_step_broadphase_x20", "20 × mj_step (MuJoCo broadphase)", "v:"),
     ]:
         ax2.plot(ns, [med[n][key] for n in ns], style, label=label)
-    ax2.axhline(ant_us, color="gray", ls="-.", label="Ant-v5 env step (5 × mj_step)")
+    ax2.axhline(ant_us, color="gray", ls="-.", label=ant_label)
     ax2.set_ylabel("time per env step [µs]")
-    ax2.set_title("Env step (20 physics steps at 1 kHz)")
+    ax2.set_title("Env step (Track-v0: 20 physics steps of 1 ms)")
     for ax in (ax1, ax2):
         ax.set_xscale("log")
         ax.set_yscale("log")

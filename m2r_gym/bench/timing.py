@@ -29,9 +29,26 @@ def iqr(x: np.ndarray | list[float]) -> float:
     return float(q3 - q1)
 
 
-def record(name: str, value: float, unit: str, reference: str, ref_value: float, spread: float) -> dict[str, Any]:
-    """One benchmark figure: ``name, value, unit, reference, ratio`` (value ÷ reference) and its spread."""
-    return {
+# Every ratio is value ÷ reference; the reference string says which way is better, after "; ".
+LOWER_IS_FASTER = "ratio < 1: ours faster"
+HIGHER_IS_FASTER = "ratio > 1: ours faster"
+
+
+def record(
+    name: str,
+    value: float,
+    unit: str,
+    reference: str,
+    ref_value: float,
+    spread: float,
+    details: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """One benchmark figure: ``name, value, unit, reference, ratio`` (value ÷ reference) and its spread.
+
+    ``details``: optional facts about the work timed (e.g. an env's ``dt`` and physics steps per env step),
+    stored under ``"details"`` for the docs to quote.
+    """
+    out = {
         "name": name,
         "value": float(value),
         "unit": unit,
@@ -40,12 +57,22 @@ def record(name: str, value: float, unit: str, reference: str, ref_value: float,
         "ratio": float(value) / ref_value if ref_value else float("nan"),
         "spread": float(spread),
     }
+    if details:
+        out["details"] = dict(details)
+    return out
 
 
-def median_record(name: str, samples: np.ndarray | list[float], unit: str, reference: str,
-                  ref_samples: np.ndarray | list[float]) -> dict[str, Any]:  # fmt: skip
+def median_record(
+    name: str,
+    samples: np.ndarray | list[float],
+    unit: str,
+    reference: str,
+    ref_samples: np.ndarray | list[float],
+    details: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     """:func:`record` of the medians of ``samples`` and ``ref_samples``, with the IQR of ``samples``."""
-    return record(name, float(np.median(samples)), unit, reference, float(np.median(ref_samples)), iqr(samples))
+    median, ref = float(np.median(samples)), float(np.median(ref_samples))
+    return record(name, median, unit, reference, ref, iqr(samples), details)
 
 
 def compile_ant_ms(repeats: int) -> np.ndarray:

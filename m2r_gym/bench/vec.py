@@ -14,6 +14,8 @@ import numpy as np
 from m2r_gym.bench.envs import ENV_KWARGS
 from m2r_gym.bench.timing import env_steps_per_second, median_record
 
+IN_PROCESS = "one in-process env steps/s; ratio > 1: the vector env faster"
+
 
 def _make_track():
     import gymnasium as gym
@@ -65,9 +67,8 @@ def bench_vec(repeats: int = 3, steps: int = 1000, workers: tuple[int, ...] = (1
             finally:
                 venv.close()
             name = f"Track-v0 residual, {label}, {k} process{'es' if k > 1 else ''}"
-            records.append(median_record(name, rates, "steps/s", "one in-process env steps/s", ref))
-    records.append(median_record("Track-v0 residual, in-process (reference)", ref, "steps/s",
-                                 "one in-process env steps/s", ref))  # fmt: skip
+            records.append(median_record(name, rates, "steps/s", IN_PROCESS, ref))
+    records.append(median_record("Track-v0 residual, in-process (reference)", ref, "steps/s", IN_PROCESS, ref))
     # the per-message cost of the pipe, on an env that costs nothing: what a worker process must amortise
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
@@ -78,6 +79,6 @@ def bench_vec(repeats: int = 3, steps: int = 1000, workers: tuple[int, ...] = (1
         rates = [_vec_steps_per_second(venv, 1, steps, True) for _ in range(repeats)]
     finally:
         venv.close()
-    records.append(median_record("CartPole-v1, SB3 SubprocVecEnv, 1 process", rates, "steps/s",
-                                 "CartPole-v1 in-process steps/s", ref))  # fmt: skip
+    cartpole_ref = "CartPole-v1 in-process steps/s; ratio > 1: the worker process faster"
+    records.append(median_record("CartPole-v1, SB3 SubprocVecEnv, 1 process", rates, "steps/s", cartpole_ref, ref))
     return records

@@ -14,7 +14,8 @@ from m2r_gym import dynamics, envs
 from m2r_gym.assembly import Assembly, AssemblyError, Edge
 from m2r_gym.model import build_mjspec, build_model, export_mjcf, joint_modules
 from m2r_gym.params import ConfigError, ModuleParams, default_params
-from m2r_gym.sampling import count_assemblies, enumerate_assemblies, sample_assembly, split_of
+from m2r_gym.sampling import count_assemblies, enumerate_assemblies, sample_assembly
+from m2r_gym.split import dynamics_signature, split_of
 
 __version__ = "0.1.0"
 
@@ -29,6 +30,7 @@ __all__ = [
     "count_assemblies",
     "default_params",
     "dynamics",
+    "dynamics_signature",
     "enumerate_assemblies",
     "envs",
     "export_mjcf",

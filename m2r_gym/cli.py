@@ -53,9 +53,19 @@ def cmd_export(args: argparse.Namespace) -> None:
 def cmd_enumerate(args: argparse.Namespace) -> None:
     from m2r_gym.sampling import count_assemblies
 
-    print("| modules | distinct assemblies |\n|---:|---:|")
-    for n in range(1, args.max_n + 1):
-        print(f"| {n} | {count_assemblies(n)} |", flush=True)
+    if not args.classes:
+        print("| modules | distinct assemblies |\n|---:|---:|")
+        for n in range(1, args.max_n + 1):
+            print(f"| {n} | {count_assemblies(n)} |", flush=True)
+        return
+    from m2r_gym.split import class_counts
+
+    print("| modules | joints | assemblies | dynamics classes | of them test |\n|---:|---|---:|---:|---:|")
+    for n in range(2, args.max_n + 1):
+        for locked in (False, True):
+            c = class_counts(n, locked_leaf=locked)
+            joints = f"{n - 1} (a leaf locked)" if locked else f"{n}"
+            print(f"| {n} | {joints} | {c['assemblies']} | {c['classes']} | {c['test_classes']} |", flush=True)
 
 
 def cmd_demo(args: argparse.Namespace) -> None:
@@ -185,6 +195,8 @@ def parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("enumerate", help="count the distinct valid assemblies of 1..N modules")
     p.add_argument("--max-n", type=int, default=4, help="largest module count (5 takes about 10 s)")
+    p.add_argument("--classes", action="store_true",
+                   help="also count dynamics classes (same M, G up to joint order and sign) and test-split classes")  # fmt: skip
     p.set_defaults(func=cmd_enumerate)
 
     p = sub.add_parser("demo", help="sample assemblies, build and step their models, save a picture")

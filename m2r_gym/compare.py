@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from m2r_gym.assembly import Assembly
-from m2r_gym.sampling import sample_assembly, split_of
+from m2r_gym.sampling import sample_assembly
+from m2r_gym.split import split_of
 
 AGENTS = Path(__file__).resolve().parent / "agents"
 DEFAULT_AGENTS = {"residual_rl": AGENTS / "track_residual_ppo", "pure_rl": AGENTS / "track_pure_ppo"}

@@ -31,7 +31,8 @@ from m2r_gym.plant import (
     build_plant,
     set_friction,
 )
-from m2r_gym.sampling import sample_assembly, split_of
+from m2r_gym.sampling import sample_assembly
+from m2r_gym.split import split_of
 
 COLUMNS = ("config", "controller", "scenario", "rms_error", "max_error_last2s", "recovery_time", "rms_torque")
 SCENARIOS = {

@@ -163,10 +163,3 @@ def count_assemblies(n: int) -> int:
     """``len(list(enumerate_assemblies(n)))`` without building the assemblies."""
     _n_range(n)
     return sum(1 for _ in _structures(n))
-
-
-def split_of(asm: Assembly, test_fraction: float = 0.2) -> str:
-    """``"train"`` or ``"test"``, decided by the canonical hash so relabelled copies share a split."""
-    if not 0.0 <= test_fraction <= 1.0:
-        raise ValueError(f"test_fraction: expected a value in [0, 1], got {test_fraction}")
-    return "test" if int(asm.canonical_hash(), 16) / 16**16 < test_fraction else "train"

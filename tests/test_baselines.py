@@ -47,7 +47,7 @@ def test_tiny_training_run_saves_a_loadable_agent(agents):
 
 def test_validation_keeps_a_checkpoint_scored_on_train_split_assemblies_only(agents):
     from m2r_gym.compare import Agent, run_episode, split_assemblies
-    from m2r_gym.sampling import split_of
+    from m2r_gym.split import split_of
 
     path = agents["residual_rl"]
     run = json.loads((path / "best" / "run.json").read_text())

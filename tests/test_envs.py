@@ -177,7 +177,7 @@ def test_fixed_assembly_and_split():
     env = TrackEnv(assembly=asm)
     for seed in range(3):
         assert env.reset(seed=seed)[1]["assembly"] == asm.to_json()
-    from m2r_gym.sampling import split_of
+    from m2r_gym.split import split_of
 
     env = TrackEnv(n_modules=(3, 5), split="test")
     assert all(split_of(Assembly.from_json(env.reset(seed=s)[1]["assembly"])) == "test" for s in range(10))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.stats import chisquare
 
-from m2r_gym import Assembly, AssemblyError, count_assemblies, enumerate_assemblies, sample_assembly, split_of
+from m2r_gym import Assembly, AssemblyError, count_assemblies, enumerate_assemblies, sample_assembly
 
 
 def test_way_frequencies_are_uniform():
@@ -75,14 +75,3 @@ def test_enumeration_prunes_lattice_overlaps():
     assert len({a.canonical_hash() for a in listed}) == len(listed)
     sampled = {sample_assembly(np.random.default_rng(s), n_modules=4).canonical_hash() for s in range(300)}
     assert sampled <= {a.canonical_hash() for a in listed}
-
-
-def test_split_by_hash_is_stable_and_relabel_invariant():
-    rng = np.random.default_rng(0)
-    asms = [sample_assembly(rng, n_modules=(3, 6)) for _ in range(400)]
-    splits = [split_of(a) for a in asms]
-    assert 0.1 < splits.count("test") / len(splits) < 0.3
-    for a, s in zip(asms[:50], splits, strict=False):
-        assert split_of(a.relabel(list(rng.permutation(a.n_modules)))) == s
-    with pytest.raises(ValueError, match="test_fraction"):
-        split_of(asms[0], 1.5)

@@ -20,7 +20,8 @@ from m2r_gym.dynamics import GeneratedDynamics, generate
 from m2r_gym.envs.physics import MJ_STEP, run_substeps
 from m2r_gym.params import ModuleParams, default_params
 from m2r_gym.plant import Mismatch, actuator_order, build_plant, set_friction
-from m2r_gym.sampling import sample_assembly, split_of
+from m2r_gym.sampling import sample_assembly
+from m2r_gym.split import split_of
 from m2r_gym.ways import N_WAYS
 
 BASE_CONTROLLERS = (*CONTROLLERS, None)

@@ -196,7 +196,7 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("enumerate", help="count the distinct valid assemblies of 1..N modules")
     p.add_argument("--max-n", type=int, default=4, help="largest module count (5 takes about 10 s)")
     p.add_argument("--classes", action="store_true",
-                   help="also count dynamics classes (same M, G up to joint order and sign) and test-split classes")  # fmt: skip
+                   help="count dynamics classes (same M, G up to joint order and sign), test ones")  # fmt: skip
     p.set_defaults(func=cmd_enumerate)
 
     p = sub.add_parser("demo", help="sample assemblies, build and step their models, save a picture")

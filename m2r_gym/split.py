@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+
 import numpy as np
 
 from m2r_gym.assembly import Assembly

@@ -31,7 +31,8 @@ def signed_permutations(n: int):
 
 
 def mujoco_equivalent(a: dict, b: dict) -> bool:
-    """Whether ``M_b(Tq) = T M_a(q) Tᵀ`` and ``G_b(Tq) = T G_a(q)`` for one signed permutation ``T`` at every probe ``q``."""
+    """Whether ``M_b(Tq) = T M_a(q) Tᵀ`` and ``G_b(Tq) = T G_a(q)`` at every probe ``q``, for one signed
+    permutation ``T``."""
     n = a["model"].nv
     if n != b["model"].nv:
         return False

@@ -165,6 +165,21 @@ def cmd_bench(args: argparse.Namespace) -> None:
         markdown_path=args.markdown, baseline=args.baseline)  # fmt: skip
 
 
+def cmd_docs(args: argparse.Namespace) -> None:
+    from m2r_gym import docsync
+
+    paths = args.paths or None
+    if args.write:
+        changed = docsync.write(paths)
+        print("\n".join(f"wrote {p}" for p in changed) or "generated blocks already up to date")
+    mismatches = docsync.check(paths)
+    for m in mismatches:
+        print(m)
+    if mismatches:
+        raise RuntimeError(f"generated blocks out of date: {len(mismatches)} (run m2r docs --write)")
+    print("generated blocks match their sources (docs/benchmarks.json, ...)")
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="m2r", description="M2rBot modular robot toolkit.")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -267,6 +282,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="scaling: write the cost-vs-modules plot to this PNG")
     p.add_argument("--sizes", nargs="+", type=int, help="scaling: module counts (default 2 4 6 8 12 16)")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("docs", help="check or rewrite the docs' generated blocks (benchmark figures) from the sources")
+    mode = p.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--check", action="store_true", help="list the blocks that differ; exit 2 if any")
+    mode.add_argument("--write", action="store_true", help="re-render every block in place")
+    p.add_argument("paths", nargs="*", help="markdown files (default: README.md, BENCHMARKS.md, docs/*.md)")
+    p.set_defaults(func=cmd_docs)
     return ap
 
 

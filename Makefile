@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-dev
 export MUJOCO_GL ?= egl
 
-.PHONY: compare demo test lint setup bench
+.PHONY: compare demo test lint setup bench bench-docs
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,6 +23,11 @@ compare: $(STAMP)
 bench: $(STAMP)
 	mkdir -p out/bench
 	$(BIN)/m2r bench all --json out/bench/bench.json --markdown out/bench/bench.md --plot out/bench/scaling.png
+
+# the stored run that every benchmark figure in the docs is rendered from (m2r docs --check in the tests)
+bench-docs: $(STAMP)
+	$(BIN)/m2r bench all --json docs/benchmarks.json --plot docs/figures/scaling.png
+	$(BIN)/m2r docs --write
 
 demo: $(STAMP)
 	$(BIN)/m2r demo --out out/demo

@@ -158,6 +158,41 @@ def cmd_compare(args: argparse.Namespace) -> None:
     print(f"wrote {Path(args.out) / 'results.csv'}, rms_error.png and example_trajectory.png")
 
 
+def cmd_tune(args: argparse.Namespace) -> None:
+    import dataclasses
+
+    from m2r_gym.control import CONTROLLERS, controller_config
+    from m2r_gym.tune import score, tune_controllers, with_gains
+
+    if args.evaluate is not None:
+        if args.controller == "all":
+            raise ValueError("--evaluate: name one controller, not 'all'")
+        values = {}
+        for item in args.evaluate:
+            key, sep, text = item.partition("=")
+            try:
+                values[key] = float(text) if sep else None
+            except ValueError:
+                raise ValueError(f"--evaluate: expected NAME=NUMBER, got {item!r}") from None
+            if values[key] is None:
+                raise ValueError(f"--evaluate: expected NAME=NUMBER, got {item!r}")
+        config = with_gains(controller_config(args.gains), args.controller, values)
+        s = score(args.controller, config)
+        gains = dataclasses.asdict(config.gains(args.controller))
+        print(f"{args.controller} {gains}: mean RMS error {s.rms_error:.6f} rad on the tuning set, worst RMS torque "
+              f"rate {s.max_torque_rate:.1f} N·m/s, {s.unstable} unstable episodes")  # fmt: skip
+        return
+    names = CONTROLLERS if args.controller == "all" else (args.controller,)
+    studies = tune_controllers(names, args.out, args.trials, args.seed, args.max_torque_rate)
+    print("\n| controller | trials (feasible) | tuned RMS error [rad] | paper gains | torque rate [N·m/s] |\n"
+          "|---|---:|---:|---:|---:|")  # fmt: skip
+    for name in names:
+        st = studies[name]
+        print(f"| {name} | {st['trials']} ({st['feasible']}) | {st['rms_error']:.6f} | {st['paper_rms_error']:.6f} | "
+              f"{st['torque_rate']:.1f} |")  # fmt: skip
+    print(f"wrote {args.out}")
+
+
 def cmd_bench(args: argparse.Namespace) -> None:
     from m2r_gym.bench import run
 
@@ -264,6 +299,24 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=2024, help="seed of the assemblies and episodes")
     p.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS, help="methods to evaluate")
     p.set_defaults(func=cmd_compare)
+
+    from m2r_gym.control import CONTROLLERS
+    from m2r_gym.control.config import GAIN_SETS
+    from m2r_gym.tune import MAX_TORQUE_RATE, TRIALS
+
+    p = sub.add_parser("tune", help="tune the analytic controllers' gains, the same Optuna budget for each",
+                       description="Tune gains on the protocol's tuning set (train split): objective the mean RMS "
+                       "error, trials that chatter or blow up are infeasible (docs/tuning.md).")  # fmt: skip
+    p.add_argument("controller", choices=(*CONTROLLERS, "all"), help="which controller (all: every one)")
+    p.add_argument("--trials", type=int, default=TRIALS, help="Optuna trials per controller")
+    p.add_argument("--seed", type=int, default=0, help="sampler seed (the same for every controller)")
+    p.add_argument("--max-torque-rate", type=float, default=MAX_TORQUE_RATE,
+                   help="chattering limit: RMS rate of change of the 1 kHz command [N·m/s]")  # fmt: skip
+    p.add_argument("--out", default=str(GAIN_SETS["tuned"]), help="YAML file to write (other controllers kept)")
+    p.add_argument("--evaluate", nargs="+", metavar="NAME=VALUE",
+                   help="score these gains on the tuning set instead of tuning (others from --gains)")  # fmt: skip
+    p.add_argument("--gains", choices=tuple(GAIN_SETS), default="paper", help="gain set that --evaluate starts from")
+    p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("soak", help="long run over random assemblies, actions and reconfigurations; counts failures")
     p.add_argument("--steps", type=int, default=200_000, help="env steps in all")

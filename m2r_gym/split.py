@@ -29,6 +29,7 @@ from m2r_gym.dynamics import generate
 GRID_ANGLE = 0.7  # [rad]: the non-zero entries of the grid points (inside the ±π/2 joint range)
 DECIMALS = 8  # rounding of the features before hashing (SI units: kg·m², N·m)
 TEST_FRACTION = 0.2
+SPLITS = ("train", "test")
 _CACHE: dict[str, str] = {}  # canonical hash → signature (envs draw the same small assemblies again and again)
 _CACHE_SIZE = 1 << 16
 

@@ -7,27 +7,26 @@ dynamics, then ``tau = ctrl(t, q, qd, q_d, qd_d, qdd_d)``, saturated at the moto
 from m2r_gym.control.adaptive import AdaptiveGains, FuzzyRobustAdaptiveController
 from m2r_gym.control.base import Controller
 from m2r_gym.control.classical import ComputedTorqueController, ComputedTorqueGains, PDController, PDGains
-from m2r_gym.control.config import ControllerConfig, controller_config
+from m2r_gym.control.config import GAIN_SETS, ControllerConfig, controller_config
 
 CONTROLLERS = ("adaptive", "adaptive_model_free", "computed_torque", "pd")
 
 
-def make_controller(name: str, config: ControllerConfig | None = None) -> Controller:
-    """A controller by name: ``"adaptive"``, ``"adaptive_model_free"``, ``"computed_torque"`` or ``"pd"``."""
-    cfg = controller_config() if config is None else config
-    if name == "adaptive":
-        return FuzzyRobustAdaptiveController(cfg.adaptive, model_based=True)
-    if name == "adaptive_model_free":
-        return FuzzyRobustAdaptiveController(cfg.adaptive, model_based=False)
-    if name == "computed_torque":
-        return ComputedTorqueController(cfg.computed_torque)
-    if name == "pd":
-        return PDController(cfg.pd)
-    raise ValueError(f"controller: expected one of {CONTROLLERS}, got {name!r}")
+def make_controller(name: str, gains: str | ControllerConfig = "tuned") -> Controller:
+    """A controller by name (``"adaptive"``, ``"adaptive_model_free"``, ``"computed_torque"``, ``"pd"``) with
+    the gain set ``gains``: ``"tuned"`` (``configs/tuned.yaml``), ``"paper"`` or a :class:`ControllerConfig`."""
+    cfg = gains if isinstance(gains, ControllerConfig) else controller_config(gains)
+    if name not in CONTROLLERS:
+        raise ValueError(f"controller: expected one of {CONTROLLERS}, got {name!r}")
+    g = cfg.gains(name)
+    if name in ("adaptive", "adaptive_model_free"):
+        return FuzzyRobustAdaptiveController(g, model_based=name == "adaptive")
+    return ComputedTorqueController(g) if name == "computed_torque" else PDController(g)
 
 
 __all__ = [
     "CONTROLLERS",
+    "GAIN_SETS",
     "AdaptiveGains",
     "ComputedTorqueController",
     "ComputedTorqueGains",

@@ -1,8 +1,14 @@
-"""Controller parameters from ``configs/controller.yaml``: one set for every configuration."""
+"""Controller gains: one parameter set for every configuration, in two versions.
+
+``"paper"`` (``configs/controller.yaml``) holds the hand-picked gains of the paper reproduction;
+``"tuned"`` (``configs/tuned.yaml``, written by ``m2r tune``) holds gains tuned for every controller with
+the same Optuna budget on train-split assemblies (docs/tuning.md). Either way a controller is never
+re-tuned per assembly.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -12,23 +18,45 @@ from m2r_gym.control.adaptive import AdaptiveGains
 from m2r_gym.control.classical import ComputedTorqueGains, PDGains
 from m2r_gym.params import ConfigError
 
-DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "controller.yaml"
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+GAIN_SETS = {"paper": CONFIGS / "controller.yaml", "tuned": CONFIGS / "tuned.yaml"}
+DEFAULT_CONFIG = GAIN_SETS["paper"]
+SECTIONS = {"adaptive": AdaptiveGains, "adaptive_model_free": AdaptiveGains, "computed_torque": ComputedTorqueGains,
+            "pd": PDGains}  # fmt: skip
 
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """The gains of every controller."""
+    """The gains of every controller (``adaptive_model_free`` defaults to ``adaptive``'s), and for a tuned
+    set the summary of its study (``study``: free-form, not read by any controller)."""
 
     adaptive: AdaptiveGains
     computed_torque: ComputedTorqueGains
     pd: PDGains
+    adaptive_model_free: AdaptiveGains | None = None
+    study: dict[str, Any] = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.adaptive_model_free is None:
+            object.__setattr__(self, "adaptive_model_free", self.adaptive)
+
+    def gains(self, controller: str) -> AdaptiveGains | ComputedTorqueGains | PDGains:
+        """The gains of ``controller`` (a name of :data:`m2r_gym.control.CONTROLLERS`)."""
+        if controller not in SECTIONS:
+            raise ValueError(f"controller: expected one of {tuple(SECTIONS)}, got {controller!r}")
+        return getattr(self, controller)
 
     @classmethod
     def from_dict(cls, doc: Any, where: str = "controller") -> ControllerConfig:
         """Strict: missing or unknown keys and wrong types raise :class:`ConfigError` naming the field."""
-        sections = {"adaptive": AdaptiveGains, "computed_torque": ComputedTorqueGains, "pd": PDGains}
-        doc = schema.check_keys({} if doc is None else doc, set(sections), set(), where, ConfigError)
-        return cls(**{k: schema.flat_dataclass(sections[k], v, f"{where}.{k}", ConfigError) for k, v in doc.items()})
+        doc = schema.check_keys({} if doc is None else doc, {"adaptive", "computed_torque", "pd"},
+                                {"adaptive_model_free", "study"}, where, ConfigError)  # fmt: skip
+        study = doc.get("study") or {}
+        if not isinstance(study, dict):
+            raise ConfigError(f"{where}.study: expected a mapping, got {type(study).__name__}")
+        sections = {k: schema.flat_dataclass(SECTIONS[k], v, f"{where}.{k}", ConfigError)
+                    for k, v in doc.items() if k != "study"}  # fmt: skip
+        return cls(**sections, study=study)
 
     @classmethod
     def from_yaml(cls, path: str | Path = DEFAULT_CONFIG) -> ControllerConfig:
@@ -38,6 +66,8 @@ class ControllerConfig:
 
 
 @cache
-def controller_config() -> ControllerConfig:
-    """The shipped ``configs/controller.yaml``."""
-    return ControllerConfig.from_yaml(DEFAULT_CONFIG)
+def controller_config(gains: str = "paper") -> ControllerConfig:
+    """A shipped gain set: ``"paper"`` (``configs/controller.yaml``) or ``"tuned"`` (``configs/tuned.yaml``)."""
+    if gains not in GAIN_SETS:
+        raise ValueError(f"gains: expected one of {tuple(GAIN_SETS)}, got {gains!r}")
+    return ControllerConfig.from_yaml(GAIN_SETS[gains])

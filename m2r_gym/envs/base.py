@@ -15,7 +15,7 @@ from gymnasium import spaces
 from numba import njit
 
 from m2r_gym.assembly import Assembly, AssemblyError, Edge
-from m2r_gym.control import CONTROLLERS, Controller, make_controller
+from m2r_gym.control import CONTROLLERS, GAIN_SETS, Controller, ControllerConfig, make_controller
 from m2r_gym.dynamics import GeneratedDynamics, generate
 from m2r_gym.envs.physics import MJ_STEP, run_substeps
 from m2r_gym.params import ModuleParams, default_params
@@ -77,6 +77,7 @@ class M2rEnv(gym.Env):
         max_dof: int | None = None,
         max_modules: int | None = None,
         base_controller: str | None = "adaptive",
+        controller_gains: str | ControllerConfig = "tuned",
         residual_scale: float | None = None,
         friction_feedforward: bool = False,
         control_hz: int = 50,
@@ -114,6 +115,9 @@ class M2rEnv(gym.Env):
             raise ValueError(f"max_dof: {max_dof} is below the largest sampled DOF ({largest_dof})")
         if base_controller not in BASE_CONTROLLERS:
             raise ValueError(f"base_controller: expected one of {BASE_CONTROLLERS}, got {base_controller!r}")
+        if not isinstance(controller_gains, ControllerConfig) and controller_gains not in GAIN_SETS:
+            raise ValueError(f"controller_gains: expected one of {tuple(GAIN_SETS)} or a ControllerConfig, "
+                             f"got {controller_gains!r}")  # fmt: skip
         if residual_scale is None:
             residual_scale = 0.1 if base_controller else 1.0
         if not 0.0 <= residual_scale <= 1.0:
@@ -166,7 +170,10 @@ class M2rEnv(gym.Env):
         self.observation_space = (
             self._dict_space if obs_mode == "dict" else spaces.Box(-np.inf, np.inf, (flat,), np.float32)
         )
-        self._controller: Controller | None = make_controller(base_controller) if base_controller else None
+        self.controller_gains = controller_gains
+        self._controller: Controller | None = (
+            make_controller(base_controller, controller_gains) if base_controller else None
+        )
         self._renderer = None
         self.asm: Assembly | None = None
 
@@ -280,16 +287,18 @@ class M2rEnv(gym.Env):
         q_d, qd_d, qdd_d = self._references(times)
         ctrl, m, d = self._controller, self.model, self.data
         law = ctrl.kernel_args() if ctrl is not None else _NO_LAW
-        sums = np.zeros(3)  # Σ e², Σ ė², Σ τ² over the substeps
+        sums = np.zeros(4)  # Σ e², Σ ė², Σ τ², Σ Δτ² over the substeps
         tau = ctrl._tau if ctrl is not None else self._tau_base
         unstable = run_substeps(MJ_STEP, m._address, d._address, ctrl is not None, *law, d.qpos, d.qvel, d.qacc,
                                 d.ctrl, d.qfrc_applied, q_d, qd_d, qdd_d, self._disturbance(times), residual,
-                                feedforward, self.tau_max, self.ctrl_of, tau, self._tau_base, sums)  # fmt: skip
+                                feedforward, self.tau_max, self.ctrl_of, tau, self._tau_base, self.steps == 0,
+                                sums)  # fmt: skip
         self.t = float(times[-1] + self.dt_physics)
         self._q_d, self._qd_d = q_d[-1], qd_d[-1]
         n = max(self.n_dof, 1) * self.substeps
         return {"mse_error": sums[0] / n, "mse_velocity_error": sums[1] / n,
-                "mse_torque": sums[2] / n / self.tau_max**2, "unstable": bool(unstable)}  # fmt: skip
+                "mse_torque": sums[2] / n / self.tau_max**2, "mse_torque_step": sums[3] / n,
+                "unstable": bool(unstable)}  # fmt: skip
 
     def _observation(self):
         joints = np.zeros((self.max_dof, JOINT_FEATURES), np.float32)

@@ -50,11 +50,13 @@ def blown_up(qacc: np.ndarray, qvel: np.ndarray) -> bool:
 @njit(cache=True, error_model="numpy")
 def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, ws, theta, scratch,
                  qpos, qvel, qacc, ctrl, qfrc_applied, q_d, qd_d, qdd_d, disturbance, residual, feedforward,
-                 tau_max, ctrl_of, tau, tau_base, sums) -> bool:  # fmt: skip
+                 tau_max, ctrl_of, tau, tau_base, first, sums) -> bool:  # fmt: skip
     """Step the plant ``len(disturbance)`` times; returns whether it blew up (then it stops early).
 
     Per step: ``τ_base = sat(law(q, q̇, reference))``, ``ctrl = sat(τ_base + residual + feedforward·sign(q̇_d))``,
-    the disturbance into ``qfrc_applied``, ``mj_step``. ``sums`` accumulates ``Σ e², Σ ė², Σ τ²``.
+    the disturbance into ``qfrc_applied``, ``mj_step``. ``sums`` accumulates ``Σ e², Σ ė², Σ τ²`` and
+    ``Σ (Δτ)²``, the change of the command from one physics step to the next (from the second step of an
+    episode on: ``first`` marks the episode's first call), for the chattering criterion of ``m2r tune``.
     """
     n = residual.shape[0]
     for i in range(disturbance.shape[0]):
@@ -67,6 +69,9 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
             base = min(max(tau[j], -tau_max), tau_max) if has_law else 0.0
             tau_base[j] = base
             u = min(max(base + residual[j] + feedforward[j] * np.sign(qd_d[i, j]), -tau_max), tau_max)
+            if not (first and i == 0):
+                du = u - ctrl[ctrl_of[j]]
+                sums[3] += du * du
             ctrl[ctrl_of[j]] = u
             e, ed = q_d[i, j] - qpos[j], qd_d[i, j] - qvel[j]
             sums[0] += e * e

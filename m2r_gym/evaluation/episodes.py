@@ -1,0 +1,110 @@
+"""Episodes: one method on one assembly with one seed, on Track-v0, and the metrics of the run.
+
+A method is an analytic controller with a gain set (``"adaptive"`` = tuned gains, ``"adaptive_paper"`` =
+the paper's), or a learned agent (``"residual_rl"`` over the tuned adaptive controller, ``"pure_rl"``).
+Every method of an evaluation sees the same assemblies, references, friction, disturbance, payload and
+mass errors: they depend only on the episode seed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from m2r_gym.assembly import Assembly
+from m2r_gym.control import CONTROLLERS, ControllerConfig
+
+PAPER_SUFFIX = "_paper"
+ANALYTIC = ("pd", "computed_torque", "adaptive_model_free", "adaptive")
+ANALYTIC_PAPER = tuple(m + PAPER_SUFFIX for m in ANALYTIC)
+LEARNED = ("pure_rl", "residual_rl")
+METHODS = (*ANALYTIC, *ANALYTIC_PAPER, *LEARNED)
+
+
+def analytic_controller(method: str) -> tuple[str, str]:
+    """``(controller, gain set)`` of an analytic method: ``"pd"`` → ``("pd", "tuned")``, ``"pd_paper"`` →
+    ``("pd", "paper")``."""
+    name, gains = (method[: -len(PAPER_SUFFIX)], "paper") if method.endswith(PAPER_SUFFIX) else (method, "tuned")
+    if name not in CONTROLLERS:
+        raise ValueError(f"method: expected one of {METHODS}, got {method!r}")
+    return name, gains
+
+
+@dataclass
+class Episode:
+    """One episode's metrics and its error trace."""
+
+    rms_error: float  #: [rad] over the joints and the physics steps
+    max_error: float  #: [rad] largest |q_d − q| at the agent steps
+    rms_torque: float  #: [N·m]
+    rms_torque_rate: float  #: [N·m/s] RMS of (τ_k − τ_{k−1}) / Δt at 1 kHz: the chattering criterion of ``m2r tune``
+    unstable: bool
+    errors: np.ndarray  #: (steps, n_dof): q_d − q at the agent steps
+
+
+def run_episode(
+    asm: Assembly,
+    seed: int,
+    episode_seconds: float,
+    n_modules: tuple[int, int],
+    controller: str | None = "adaptive",
+    gains: str | ControllerConfig = "tuned",
+    agent=None,
+) -> Episode:
+    """One Track-v0 episode on ``asm``: ``controller`` (with ``gains``) as the base, plus ``agent``'s
+    actions if given (an :class:`~m2r_gym.evaluation.agent.Agent`); spaces padded for ``n_modules``."""
+    from m2r_gym.envs import TrackEnv
+
+    hi = n_modules[1]
+    # the agent's action space: its run may have trained with the friction feed-forward half
+    feedforward = agent is not None and bool(agent.run["env_kwargs"].get("friction_feedforward", False))
+    env = TrackEnv(assembly=asm, base_controller=controller, controller_gains=gains, split=None,
+                   episode_seconds=episode_seconds, max_dof=hi - 1, max_modules=hi,
+                   friction_feedforward=feedforward)  # fmt: skip
+    obs, _ = env.reset(seed=seed)
+    if agent is not None:
+        agent.reset()
+    n = env.n_dof
+    zero = np.zeros(env.action_space.shape, np.float32)
+    mse, mse_tau, mse_step, errors, unstable = [], [], [], [], False
+    while True:
+        action = zero if agent is None else agent.predict(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        unstable |= info["unstable"]
+        mse.append(info["mse_error"])
+        mse_tau.append(info["mse_torque"])
+        mse_step.append(info["mse_torque_step"])
+        errors.append(obs["joints"][:n, 4].copy())
+        if terminated or truncated:
+            break
+    err = np.array(errors)
+    rms_torque = float(np.sqrt(np.mean(mse_tau)) * env.tau_max)
+    rate = float(np.sqrt(np.mean(mse_step)) / env.dt_physics)
+    return Episode(float(np.sqrt(np.mean(mse))), float(np.abs(err).max()), rms_torque, rate, bool(unstable), err)
+
+
+def run_method(
+    method: str, assemblies: list[Assembly], seeds: list[list[int]], episode_seconds: float,
+    n_modules: tuple[int, int], agent=None, progress=None,
+) -> list[list[Episode]]:  # fmt: skip
+    """``method`` on every assembly with its seeds (``seeds[a]``): episodes as ``[assembly][episode]``.
+
+    ``agent`` is required for the learned methods; ``progress`` is called after each episode.
+    """
+    if method in LEARNED:
+        if agent is None:
+            raise ValueError(f"method {method!r} needs an agent")
+        controller = "adaptive" if agent.residual else None
+        gains = agent.run["env_kwargs"].get("controller_gains", "tuned")  # the base it trained over
+    else:
+        (controller, gains), agent = analytic_controller(method), None
+    out = []
+    for asm, asm_seeds in zip(assemblies, seeds, strict=True):
+        row = []
+        for seed in asm_seeds:
+            row.append(run_episode(asm, seed, episode_seconds, n_modules, controller, gains, agent))
+            if progress is not None:
+                progress()
+        out.append(row)
+    return out

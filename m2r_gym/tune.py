@@ -1,0 +1,164 @@
+"""``m2r tune``: every analytic controller's gains, tuned with the same budget and procedure (Optuna).
+
+    m2r tune all            # PD, computed torque, adaptive (model-based and model-free) → configs/tuned.yaml
+    m2r tune pd --evaluate kp=270 kd=4.5    # one gain set on the tuning set, no tuning
+
+Each controller gets the same number of trials of Optuna's TPE sampler with the same seed, starting from
+its paper gains (``configs/controller.yaml``) as trial 0. A trial runs the protocol's **tuning set**
+(train-split assemblies, ``configs/protocol.yaml``); the objective is the mean RMS tracking error over its
+episodes. A trial is infeasible when any episode blows up or chatters: the command's RMS rate of change
+at 1 kHz, ``sqrt(mean((Δτ/Δt)²))``, above ``max_torque_rate`` in any episode (docs/tuning.md has the
+measurements behind the 50 N·m/s default). The best feasible trial is the tuned gain set.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from m2r_gym.control import CONTROLLERS, ControllerConfig, controller_config
+from m2r_gym.control.config import GAIN_SETS
+from m2r_gym.evaluation.episodes import run_episode
+from m2r_gym.evaluation.protocol import Protocol, default_protocol
+
+MAX_TORQUE_RATE = 50.0  # [N·m/s]
+TRIALS = 80
+STARTUP_TRIALS = 15  # random trials before TPE models the objective
+# searched gains: name → (low, high, log scale); every other gain keeps its paper value
+_ADAPTIVE = {"lam": (5.0, 300.0, True), "kd": (0.1, 20.0, True), "w": (0.0, 5.0, False), "phi": (0.01, 3.0, True),
+             "gamma": (1.0, 1000.0, True)}  # fmt: skip
+SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
+    "pd": {"kp": (10.0, 3000.0, True), "kd": (0.1, 30.0, True)},
+    "computed_torque": {"kp": (100.0, 1e6, True), "kd": (1.0, 3000.0, True)},
+    "adaptive_model_free": _ADAPTIVE,
+    "adaptive": _ADAPTIVE,
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Score:
+    """A gain set on the tuning set: mean RMS error [rad], worst RMS torque rate [N·m/s], blow-ups."""
+
+    rms_error: float
+    max_torque_rate: float
+    unstable: int
+
+    def feasible(self, max_torque_rate: float = MAX_TORQUE_RATE) -> bool:
+        return self.unstable == 0 and self.max_torque_rate <= max_torque_rate
+
+
+def with_gains(config: ControllerConfig, controller: str, values: dict[str, float]) -> ControllerConfig:
+    """``config`` with ``controller``'s gains replaced by ``values`` (unknown names are a ``ValueError``)."""
+    gains = config.gains(controller)
+    names = {f.name for f in dataclasses.fields(gains)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise ValueError(f"gains: {controller} has no gain {unknown[0]!r} (has {', '.join(sorted(names))})")
+    return dataclasses.replace(config, **{controller: dataclasses.replace(gains, **values)})
+
+
+def score(controller: str, config: ControllerConfig, protocol: Protocol | None = None) -> Score:
+    """Run ``controller`` with ``config``'s gains on every episode of the protocol's tuning set."""
+    p = default_protocol() if protocol is None else protocol
+    errors, rates, unstable = [], [], 0
+    for a, asm in enumerate(p.assemblies("tuning")):
+        for e in range(p.episode_set("tuning").episodes):
+            ep = run_episode(asm, p.episode_seed("tuning", a, e), p.episode_seconds, p.n_modules, controller, config)
+            errors.append(ep.rms_error)
+            rates.append(ep.rms_torque_rate)
+            unstable += ep.unstable
+    return Score(float(np.mean(errors)), float(np.max(rates)), int(unstable))
+
+
+def tune(
+    controller: str,
+    trials: int = TRIALS,
+    seed: int = 0,
+    max_torque_rate: float = MAX_TORQUE_RATE,
+    protocol: Protocol | None = None,
+    progress: bool = True,
+) -> tuple[ControllerConfig, dict[str, Any]]:
+    """Tune ``controller``: the paper config with its best feasible gains, and the study's summary."""
+    try:
+        import optuna
+    except ImportError:
+        raise ValueError("tune: needs optuna: pip install 'm2r_gym[eval]'") from None
+    from tqdm import tqdm
+
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller: expected one of {CONTROLLERS}, got {controller!r}")
+    if trials < 1:
+        raise ValueError(f"trials: expected at least 1, got {trials}")
+    paper = controller_config("paper")
+    space = SPACES[controller]
+    scores: dict[int, Score] = {}
+
+    def objective(trial: optuna.Trial) -> float:
+        values = {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in space.items()}
+        s = score(controller, with_gains(paper, controller, values), protocol)
+        scores[trial.number] = s
+        # Optuna's convention: feasible when every constraint value is ≤ 0
+        trial.set_constraint("torque_rate", s.max_torque_rate - max_torque_rate)
+        trial.set_constraint("unstable", float(s.unstable))
+        return s.rms_error
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=STARTUP_TRIALS)
+    study = optuna.create_study(direction="minimize", sampler=sampler)
+    start_gains = paper.gains(controller)
+    study.enqueue_trial({k: float(np.clip(getattr(start_gains, k), lo, hi)) for k, (lo, hi, _) in space.items()})
+    start = time.time()
+    with tqdm(total=trials, desc=f"tune {controller}", disable=not progress) as bar:
+        study.optimize(objective, n_trials=trials, callbacks=[lambda *_: bar.update()])
+    feasible = [t for t in study.trials if scores[t.number].feasible(max_torque_rate)]
+    if not feasible:
+        raise RuntimeError(f"tune {controller}: no feasible trial in {trials} (all chattered or blew up)")
+    best = min(feasible, key=lambda t: t.value)
+    first = scores[0]
+    summary = {
+        "trials": trials, "feasible": len(feasible), "sampler": "optuna TPESampler", "seed": seed,
+        "startup_trials": STARTUP_TRIALS, "max_torque_rate": max_torque_rate, "best_trial": best.number,
+        "rms_error": scores[best.number].rms_error, "torque_rate": scores[best.number].max_torque_rate,
+        "paper_rms_error": first.rms_error, "paper_torque_rate": first.max_torque_rate,
+        "searched": {k: [lo, hi, "log" if log else "linear"] for k, (lo, hi, log) in space.items()},
+        "wall_time_s": round(time.time() - start, 1),
+    }  # fmt: skip
+    return with_gains(paper, controller, best.params), summary
+
+
+def write_tuned(config: ControllerConfig, studies: dict[str, dict[str, Any]], path: str | Path) -> Path:
+    """Write the tuned gains and each controller's study summary as YAML (``configs/tuned.yaml``'s format)."""
+    doc: dict[str, Any] = {}
+    for name in CONTROLLERS:
+        doc[name] = dataclasses.asdict(config.gains(name))
+    doc["study"] = studies
+    header = ("# Tuned gains of every analytic controller, written by `m2r tune all` (docs/tuning.md).\n"
+              "# The same budget for each: Optuna TPE, the same trials and seed, on the protocol's tuning set.\n")
+    path = Path(path)
+    path.write_text(header + yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
+def tune_controllers(
+    controllers: tuple[str, ...] = CONTROLLERS,
+    out: str | Path = GAIN_SETS["tuned"],
+    trials: int = TRIALS,
+    seed: int = 0,
+    max_torque_rate: float = MAX_TORQUE_RATE,
+    progress: bool = True,
+) -> dict[str, dict[str, Any]]:
+    """Tune ``controllers`` and write them into ``out``; others keep their gains from ``out`` if it exists."""
+    out = Path(out)
+    config = ControllerConfig.from_yaml(out) if out.exists() else controller_config("paper")
+    studies = dict(config.study)
+    for name in controllers:
+        tuned, studies[name] = tune(name, trials, seed, max_torque_rate, progress=progress)
+        config = dataclasses.replace(config, **{name: tuned.gains(name)})
+    studies = {name: studies[name] for name in CONTROLLERS if name in studies}
+    write_tuned(config, studies, out)
+    return studies

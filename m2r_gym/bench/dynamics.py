@@ -23,16 +23,21 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from m2r_gym.bench.timing import LOWER_IS_FASTER, median_record, timeit
+from m2r_gym.bench.timing import (
+    FUSED,
+    LOWER_IS_FASTER,
+    PIN_ALL,
+    PIN_MCG,
+    THREE,
+    median_record,
+    timeit,
+    timeit_interleaved,
+)
 from m2r_gym.dynamics.kernels import rnea_into
 from m2r_gym.model import build_mjspec
 from m2r_gym.sampling import sample_assembly
 
 US = 1e6
-PIN_MCG = "Pinocchio crba+computeCoriolisMatrix+computeGeneralizedGravity (3 calls)"
-PIN_ALL = "Pinocchio computeAllTerms+computeCoriolisMatrix (2 calls)"
-FUSED = "M+C+G, fused terms() (1 call) vs Pinocchio's cheapest (3 calls)"  # figure names; + " (n modules)"
-THREE = "M+C+G, 3 calls vs 3 calls"
 LOOP = 200  # kernel calls per timed call of the compiled loop
 
 
@@ -106,18 +111,19 @@ def dynamics_timings(
         mujoco.mj_forward(model, mjd)
         mujoco.mj_fullM(model, mjd, M)
 
-    kw = {"repeats": repeats, "inner": inner}
-    t = {
-        "pin_mcg": timeit(pin_mcg, **kw),
-        "ours_mcg": timeit(ours_mcg, **kw),
-        "ours_terms": timeit(lambda: dyn.terms(q, qd, data), **kw),
-        "pin_rnea": timeit(lambda: pin.rnea(pm, pd, qp, vp, ap), **kw),
-        "ours_rnea": timeit(lambda: dyn.inverse_dynamics(q, qd, qdd, data), **kw),
-        "mujoco_fwd_fullm": timeit(mujoco_m, **kw),
-        "mujoco_inverse": timeit(lambda: mujoco.mj_inverse(model, mjd), **kw),
+    fns = {
+        "pin_mcg": pin_mcg,
+        "ours_mcg": ours_mcg,
+        "ours_terms": lambda: dyn.terms(q, qd, data),
+        "pin_rnea": lambda: pin.rnea(pm, pd, qp, vp, ap),
+        "ours_rnea": lambda: dyn.inverse_dynamics(q, qd, qdd, data),
+        "mujoco_fwd_fullm": mujoco_m,
+        "mujoco_inverse": lambda: mujoco.mj_inverse(model, mjd),
     }
     if alternatives:
-        t["pin_allterms_coriolis"] = timeit(pin_allterms_coriolis, **kw)
+        fns["pin_allterms_coriolis"] = pin_allterms_coriolis
+    # interleaved batches: a burst of load on the machine hits ours and the references alike
+    t = timeit_interleaved(fns, repeats=repeats, inner=inner)
     return {k: v * US for k, v in t.items()}
 
 

@@ -54,6 +54,6 @@ def bench_memory(count: int = 10, resets: int = 10_000) -> list[dict[str, Any]]:
             0.0,
         ),
         record(
-            f"RSS growth over {resets} Track-v0 resets", grown, "MB", "target 50 MB; ratio < 1: target met", 50.0, 0.0
+            f"RSS growth over {resets} Track-v0 resets", grown, "MB", "the target; ratio < 1: target met", 50.0, 0.0
         ),
     ]

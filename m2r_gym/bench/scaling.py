@@ -20,9 +20,18 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from m2r_gym.bench.dynamics import FUSED, PIN_MCG, THREE, dynamics_case, dynamics_timings
+from m2r_gym.bench.dynamics import dynamics_case, dynamics_timings
 from m2r_gym.bench.envs import describe_physics, physics_of
-from m2r_gym.bench.timing import LOWER_IS_FASTER, env_steps_per_second, median_record, record, timeit
+from m2r_gym.bench.timing import (
+    FUSED,
+    LOWER_IS_FASTER,
+    PIN_MCG,
+    THREE,
+    env_steps_per_second,
+    median_record,
+    record,
+    timeit,
+)
 from m2r_gym.model import build_model
 
 SIZES = (2, 4, 6, 8, 12, 16)
@@ -33,16 +42,23 @@ def growth_exponent(sizes: list[int], cost: list[float]) -> float:
     return float(np.polyfit(np.log(sizes), np.log(cost), 1)[0])
 
 
-def _env_step_us(
-    n_modules: int, repeats: int, steps: int, base_controller: str | None
-) -> tuple[np.ndarray, dict[str, Any]]:
-    """Microseconds per Track-v0 env step, per repeat, and what the step simulates (:func:`physics_of`)."""
+def _env_step_us(ant, n_modules: int, repeats: int, steps: int) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Microseconds per env step, per repeat, of Track-v0 residual and pure RL and of ``ant`` (interleaved, so
+    load on the machine hits all alike), and what a Track-v0 step simulates (:func:`physics_of`)."""
     import gymnasium as gym
 
     import m2r_gym  # noqa: F401  (registers the environments)
 
-    env = gym.make("m2r_gym/Track-v0", n_modules=n_modules, split=None, base_controller=base_controller)
-    return np.array([1e6 / env_steps_per_second(env, steps, seed=r) for r in range(repeats)]), physics_of(env)
+    envs = {
+        "ant": ant,
+        "env_residual": gym.make("m2r_gym/Track-v0", n_modules=n_modules, split=None, base_controller="adaptive"),
+        "env_pure": gym.make("m2r_gym/Track-v0", n_modules=n_modules, split=None, base_controller=None),
+    }
+    us: dict[str, list[float]] = {k: [] for k in envs}
+    for r in range(repeats):
+        for k, env in envs.items():
+            us[k].append(1e6 / env_steps_per_second(env, steps, seed=r))
+    return {k: np.array(v) for k, v in us.items()}, physics_of(envs["env_residual"])
 
 
 def _mj_step_us(asm, repeats: int, contact_pairs: bool) -> np.ndarray:
@@ -58,9 +74,9 @@ def bench_scaling(
     """Per-call dynamics cost (vs Pinocchio) and per-env-step cost (vs Ant-v5) for each size; growth exponents."""
     import gymnasium as gym
 
-    ant = gym.make("Ant-v5")
-    ant_us = np.array([1e6 / env_steps_per_second(ant, env_steps, seed=r) for r in range(max(repeats // 3, 2))])
+    ant = gym.make("Ant-v5")  # timed beside the Track-v0 envs at every size
     ant_p = physics_of(ant)
+    ant_all: list[np.ndarray] = []
     ant_step = f"Ant-v5 env step ({describe_physics(ant_p)}); {LOWER_IS_FASTER}"
     ant_sim = f"Ant-v5 wall time per simulated second (env dt {ant_p['env_dt']:g} s); {LOWER_IS_FASTER}"
     pin_mcg = f"{PIN_MCG}; {LOWER_IS_FASTER}"
@@ -69,8 +85,10 @@ def bench_scaling(
     for n in sizes:
         case = dynamics_case(n, seed=n)
         t = dynamics_timings(case, repeats, inner=100)
-        t["env_residual"], track_p = _env_step_us(n, max(repeats // 3, 2), env_steps, "adaptive")
-        t["env_pure"], _ = _env_step_us(n, max(repeats // 3, 2), env_steps, None)
+        steps_us, track_p = _env_step_us(ant, n, max(repeats // 3, 2), env_steps)
+        ant_us = steps_us.pop("ant")
+        ant_all.append(ant_us)
+        t.update(steps_us)
         t["mj_step_x20"] = 20 * _mj_step_us(case["asm"], repeats, contact_pairs=True)
         t["mj_step_broadphase_x20"] = 20 * _mj_step_us(case["asm"], repeats, contact_pairs=False)
         med[n] = {k: float(np.median(v)) for k, v in t.items()}
@@ -110,9 +128,8 @@ def bench_scaling(
             records.append(record(f"growth exponent of {label} ({span})", slope[key], "-", ref_label, slope[ref_key],
                                   0.0))  # fmt: skip
     if plot is not None:
-        plot_scaling(
-            med, float(np.median(ant_us)), Path(plot), ant_label=f"Ant-v5 env step ({describe_physics(ant_p)})"
-        )
+        ant_label = f"Ant-v5 env step ({describe_physics(ant_p)})"
+        plot_scaling(med, float(np.median(np.concatenate(ant_all))), Path(plot), ant_label=ant_label)
     return records
 
 

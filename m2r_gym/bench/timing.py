@@ -23,6 +23,25 @@ def timeit(fn: Callable[[], Any], repeats: int, warmup: int = 3, inner: int = 1)
     return out
 
 
+def timeit_interleaved(
+    fns: dict[str, Callable[[], Any]], repeats: int, warmup: int = 3, inner: int = 1
+) -> dict[str, np.ndarray]:
+    """:func:`timeit` of several functions, their batches interleaved (batch i of each, then batch i + 1 …),
+    so that a burst of load on a shared machine hits every function alike and their ratios stay fair.
+    """
+    for fn in fns.values():
+        for _ in range(warmup):
+            fn()
+    out = {name: np.empty(repeats) for name in fns}
+    for i in range(repeats):
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            for _ in range(inner):
+                fn()
+            out[name][i] = (time.perf_counter() - t0) / inner
+    return out
+
+
 def iqr(x: np.ndarray | list[float]) -> float:
     """Interquartile range: the spread reported beside every median."""
     q1, q3 = np.percentile(np.asarray(x, float), [25, 75])
@@ -32,6 +51,12 @@ def iqr(x: np.ndarray | list[float]) -> float:
 # Every ratio is value ÷ reference; the reference string says which way is better, after "; ".
 LOWER_IS_FASTER = "ratio < 1: ours faster"
 HIGHER_IS_FASTER = "ratio > 1: ours faster"
+
+# M + C + G figures (dynamics and scaling suites; the docs select them by these names + " (n modules)")
+PIN_MCG = "Pinocchio crba+computeCoriolisMatrix+computeGeneralizedGravity (3 calls)"
+PIN_ALL = "Pinocchio computeAllTerms+computeCoriolisMatrix (2 calls)"
+FUSED = "M+C+G, fused terms() (1 call) vs Pinocchio's cheapest (3 calls)"
+THREE = "M+C+G, 3 calls vs 3 calls"
 
 
 def record(

@@ -11,7 +11,8 @@ not written by hand::
 
 An opening marker that ends its line opens a *block* (the rendered text sits between blank lines, so
 tables and lists stay valid markdown); one followed by more text on its line is *inline*, for a number
-inside a sentence: ``… is <!-- generated: bench ratio dynamics: NAME -->0.72<!-- end generated -->× …``.
+inside a sentence: ``… is <!-- generated: bench ratio dynamics: NAME -->0.72<!-- end generated -->× …``
+(not at the start of a line: CommonMark reads a line that starts with ``<!--`` as raw HTML).
 Markers inside fenced code blocks, or right after a backtick, are ignored, so the docs can show them.
 
 ``check(paths)`` lists the blocks whose text differs from what their source renders now (the test suite
@@ -143,6 +144,11 @@ def find_blocks(text: str, path: str | Path = "<text>") -> list[Block]:
             if opened is None:
                 raise ValueError(f"{path}:{line(pos)}: '<!-- end generated -->' without an opening marker")
             inline = not text.startswith("\n", opened.end())
+            if inline and text[text.rfind("\n", 0, opened.start()) + 1 : opened.start()].strip() == "":
+                raise ValueError(
+                    f"{path}:{line(opened.start())}: an inline generated block must not start its line "
+                    "(markdown would read the whole line as raw HTML): put a word before it"
+                )
             blocks.append(
                 Block(
                     Path(path),
@@ -447,13 +453,14 @@ def _bench_scaling_table(argument: str, recs: Records) -> str:
             r = recs.get("scaling", name.format(n=n))
             cells.append(fmt_ratio(r["ratio"]) if field == "ratio" else fmt_value(r["value"], r["unit"]))
         out.append(f"| {n} | " + " | ".join(cells) + " |")
-    ant = recs.get("scaling", f"Track-v0 residual env step ({sizes[0]} modules)")
-    d = ant["details"]
+    steps = [recs.get("scaling", f"Track-v0 residual env step ({n} modules)") for n in sizes]
+    ant = [r["reference_value"] for r in steps]
+    d = steps[0]["details"]
     out += [
         "",
-        f"All ratios: ours ÷ the reference, ratio < 1: ours faster. Ant-v5 env step in this suite: "
-        f"{fmt_value(ant['reference_value'], 'us')} ({_steps(d, 'reference_')}); a Track-v0 step simulates "
-        f"{_steps(d)}.",
+        f"All ratios: ours ÷ the reference, ratio < 1: ours faster. Ant-v5's env step, timed beside each "
+        f"size: {fmt_number(min(ant))}–{fmt_value(max(ant), 'us')} ({_steps(d, 'reference_')}); a Track-v0 step "
+        f"simulates {_steps(d)}.",
     ]
     return "\n".join(out) + "\n"
 

@@ -344,8 +344,9 @@ def _bench_headline(argument: str, recs: Records) -> str:
         f"faster). Pinocchio has no single call that returns C; its fused `computeAllTerms` (M, nonlinear "
         f"effects, g, plus Jacobians and centroidal terms) + `computeCoriolisMatrix` takes {_x(alt)} its 3 calls.",
         f"- **M + C + G, 3 calls vs 3 calls** (6 modules): our `mass_matrix` + `coriolis_matrix` + `gravity` vs "
-        f"the same 3 Pinocchio calls: {_x(three)} the time ({fmt_value(three['value'], 'us')}; ratio < 1: ours "
-        f"faster). Each of our three calls repeats the forward pass that `terms()` does once.",
+        f"the same 3 Pinocchio calls: {_x(three)} the time ({fmt_value(three['value'], 'us')} vs "
+        f"{fmt_value(three['reference_value'], 'us')}; ratio < 1: ours faster). Each of our three calls repeats "
+        "the forward pass that `terms()` does once.",
         f"- **Inverse dynamics** (6 modules): `inverse_dynamics` vs `pin.rnea`, 1 call each: {_x(rnea)} the time.",
         f"- **Track-v0 vs Ant-v5** (residual mode, adaptive base, 6 modules): env steps/s {_x(rate)} Ant-v5's, "
         f"{but} simulated seconds per wall-clock second {_x(sim)} (ratio > 1: ours faster): a Track-v0 step "

@@ -2,12 +2,14 @@
 
 ``m2r bench SUITE [--quick] [--json FILE]`` runs one suite (or ``all``); each figure is a record
 ``name, value, unit, reference, ratio`` (plus ``reference_value``, ``spread`` = IQR of the repeats, and
-``suite``). The suites, one module each:
+``suite``; ``details`` where a figure needs them). Every ratio is value ÷ reference; the reference string
+says which side of 1 is better (``"…; ratio < 1: ours faster"``). ``docs/benchmarks.json`` is the stored
+run that every figure in the docs is rendered from (:mod:`m2r_gym.docsync`). The suites, one module each:
 
 ========== ==========================================================================================
 build      sample + build + compile an assembly's MuJoCo model vs compiling Ant-v5 (:mod:`.build`)
-dynamics   M + C + G and inverse dynamics vs Pinocchio and MuJoCo, 6 modules (:mod:`.dynamics`)
-envs       Track-v0 / Reach-v0 steps/s vs Ant-v5, residual and pure RL; reset time (:mod:`.envs`)
+dynamics   M + C + G (fused; 3 calls vs 3) and inverse dynamics vs Pinocchio and MuJoCo (:mod:`.dynamics`)
+envs       Track-v0 / Reach-v0 vs Ant-v5: steps/s, simulated s/s, per physics step; reset (:mod:`.envs`)
 scaling    cost per dynamics call and per env step for n = 2 … 16 modules, growth order (:mod:`.scaling`)
 vec        1 and 2 worker processes (SubprocVecEnv, AsyncVectorEnv) vs one in-process env (:mod:`.vec`)
 memory     RSS per env vs Ant-v5, RSS growth over 10 000 resets (:mod:`.memory`)

@@ -2,7 +2,8 @@
 
     python baselines/error_budget.py --out out/error_budget.md
 
-On the episodes of ``m2r compare`` (test split, same seeds), the adaptive controller alone is run with
+On the protocol's validation set (train split: a development tool never runs the test split), the tuned
+adaptive controller alone is run with
 each randomised effect switched off in turn (Coulomb and viscous friction, disturbance, payload, mass
 errors), and with an *oracle* residual that knows the episode's hidden joint friction and feeds it
 forward at the agents' 50 Hz, ``τ_res = c·sign(q̇_d) + b·q̇_d`` held over each agent step. The oracle is
@@ -17,8 +18,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from m2r_gym.compare import split_assemblies
 from m2r_gym.envs import TrackEnv
+from m2r_gym.evaluation.protocol import Protocol, default_protocol
 
 OFF = (0.0, 0.0)
 SETTINGS = {
@@ -56,13 +57,14 @@ def zero(env: TrackEnv, obs: dict) -> np.ndarray:
     return np.zeros(env.action_space.shape, np.float32)
 
 
-def mean_rms(policy, env_kwargs: dict, assemblies, episodes: int, seed: int, bar) -> float:
-    """Mean over episodes of the RMS tracking error, on ``m2r compare``'s episodes."""
+def mean_rms(policy, env_kwargs: dict, protocol: Protocol, bar) -> float:
+    """Mean over the validation set's episodes of the RMS tracking error."""
     rms = []
-    for a, asm in enumerate(assemblies):
-        for e in range(episodes):
-            env = TrackEnv(assembly=asm, split=None, max_dof=5, max_modules=6, **env_kwargs)
-            obs, _ = env.reset(seed=seed + 1000 * a + e)
+    hi = protocol.n_modules[1]
+    for a, asm in enumerate(protocol.assemblies("validation")):
+        for e in range(protocol.episode_set("validation").episodes):
+            env = TrackEnv(assembly=asm, split=None, max_dof=hi - 1, max_modules=hi, **env_kwargs)
+            obs, _ = env.reset(seed=protocol.episode_seed("validation", a, e))
             mse, done = [], False
             while not done:
                 obs, _, terminated, truncated, info = env.step(policy(env, obs))
@@ -75,17 +77,15 @@ def mean_rms(policy, env_kwargs: dict, assemblies, episodes: int, seed: int, bar
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--assemblies", type=int, default=10)
-    ap.add_argument("--episodes", type=int, default=2)
-    ap.add_argument("--seed", type=int, default=2024, help="m2r compare's protocol seed")
     ap.add_argument("--out", type=Path, help="also write the table here (markdown)")
     args = ap.parse_args(argv)
 
-    assemblies = split_assemblies(args.assemblies, args.seed)
+    p = default_protocol()
     runs = [(name, zero, kw) for name, kw in SETTINGS.items()]
     runs += [(f"oracle friction feed-forward × {s:g} (50 Hz)", oracle_friction(s), {}) for s in (0.5, 1.0)]
-    bar = tqdm(total=len(runs) * len(assemblies) * args.episodes, desc="error budget")
-    results = {name: mean_rms(policy, kw, assemblies, args.episodes, args.seed, bar) for name, policy, kw in runs}
+    n = len(p.assemblies("validation")) * p.episode_set("validation").episodes
+    bar = tqdm(total=len(runs) * n, desc="error budget (validation set)")
+    results = {name: mean_rms(policy, kw, p, bar) for name, policy, kw in runs}
     bar.close()
     base = results["adaptive (all effects)"]
     lines = ["| setting | mean RMS error [rad] | vs adaptive with all effects |", "|---|---:|---:|"]

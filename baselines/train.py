@@ -4,10 +4,10 @@
 
 Hyperparameters come from ``configs/<algo>.yml`` (RL Baselines3 Zoo format, keyed by env id), so
 ``rl_zoo3 train --algo ppo --gym-packages m2r_gym --env m2r_gym/Track-v0 --conf-file configs/ppo.yml``
-trains the same agent. Training uses the train split of assemblies; the EvalCallback reports on the
-test split (monitoring only, nothing is selected on it). For Track-v0 a validation set of train-split
-assemblies (fixed seeds, never the test split) scores the deterministic policy every ``--val-freq``
-steps and the best checkpoint is kept in ``best/`` (with its own ``run.json``). Residual agents start
+trains the same agent. Training uses the train split of assemblies and never touches the test split.
+For Track-v0 the protocol's validation set (``configs/protocol.yaml``: train-split assemblies of every
+module count, fixed seeds) scores the deterministic policy every ``--val-freq`` steps and the best
+checkpoint is kept in ``best/`` (with its own ``run.json``). Residual agents start
 from a zero residual (the actor's last layer is zeroed), so step 0 is exactly the analytic baseline.
 Each run writes ``model.zip``, ``vecnormalize.pkl``, ``run.json`` (config, seed, steps, wall time, git
 commit, package versions) and CSV + TensorBoard logs in ``logs/``.
@@ -32,7 +32,7 @@ import torch
 import yaml
 from sb3_contrib import RecurrentPPO
 from stable_baselines3 import PPO, SAC, TD3
-from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.noise import NormalActionNoise
@@ -42,7 +42,6 @@ import m2r_gym
 
 ALGOS = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3}
 ROOT = Path(__file__).resolve().parents[1]
-VALIDATION_SEED = 7  # train-split validation episodes; m2r compare's test protocol uses seed 2024 on the test split
 
 
 def literal(text: str) -> Any:
@@ -127,34 +126,37 @@ class TrackingLogger(BaseCallback):
 
 
 class Validation(BaseCallback):
-    """Mean RMS tracking error of the deterministic policy on fixed train-split episodes; keeps the best checkpoint.
+    """Mean RMS tracking error of the deterministic policy on the protocol's validation set; keeps the best
+    checkpoint.
 
-    The episodes are the evaluation protocol of ``m2r compare`` (same env settings, one episode per
-    assembly), drawn from the train split with their own seed, so selecting on them never looks at the
-    test split. Step 0 (the zero residual, i.e. the analytic controller alone) is scored too.
+    The validation set (``configs/protocol.yaml``) has train-split assemblies of every module count with
+    their own seeds and the settings of ``m2r compare``, so selecting on it never looks at the test split.
+    Step 0 (the zero residual, i.e. the analytic controller alone) is scored too.
     """
 
-    def __init__(self, out: Path, run: dict, freq: int, n_assemblies: int, seed: int, normalizer) -> None:
+    def __init__(self, out: Path, run: dict, freq: int, normalizer) -> None:
         super().__init__()
-        from m2r_gym.compare import split_assemblies
+        from m2r_gym.evaluation.protocol import default_protocol
 
-        self.out, self.run, self.freq, self.seed, self.normalizer = out, run, freq, seed, normalizer
-        self.n_modules = tuple(run["env_kwargs"]["n_modules"])
-        self.assemblies = split_assemblies(n_assemblies, seed, self.n_modules, split="train")
+        self.out, self.run, self.freq, self.normalizer = out, run, freq, normalizer
+        self.protocol = p = default_protocol()
+        self.assemblies = p.assemblies("validation")
+        n_eps = p.episode_set("validation").episodes
+        self.seeds = [[p.episode_seed("validation", a, e) for e in range(n_eps)] for a in range(len(self.assemblies))]
         self.best, self.best_step, self.history, self._next = np.inf, -1, [], 0
 
     def _on_training_start(self) -> None:
-        from m2r_gym.compare import Agent
+        from m2r_gym.evaluation.agent import Agent
 
         self.agent = Agent(self.model, self.run, self.normalizer)  # the live model and normalisation
 
     def score(self) -> float:
-        from m2r_gym.compare import run_episode
+        from m2r_gym.evaluation.episodes import run_method
 
         method = "residual_rl" if self.run["mode"] == "residual" else "pure_rl"
-        errors = [run_episode(method, asm, self.seed + 1000 * a, self.agent, 10.0, self.n_modules).rms_error
-                  for a, asm in enumerate(self.assemblies)]  # fmt: skip
-        return float(np.mean(errors))
+        p = self.protocol
+        episodes = run_method(method, self.assemblies, self.seeds, p.episode_seconds, p.n_modules, self.agent)
+        return float(np.mean([ep.rms_error for row in episodes for ep in row]))
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
@@ -172,8 +174,10 @@ class Validation(BaseCallback):
         return True
 
     def summary(self) -> dict:
-        return {"assemblies": len(self.assemblies), "split": "train", "seed": self.seed, "best_step": self.best_step,
-                "best_rms_error": self.best, "history": self.history}  # fmt: skip
+        s = self.protocol.episode_set("validation")
+        return {"protocol": self.protocol.version, "set": "validation", "assemblies": len(self.assemblies),
+                "split": s.split, "seed": s.seed, "best_step": self.best_step, "best_rms_error": self.best,
+                "history": self.history}  # fmt: skip
 
 
 def git_commit() -> str:
@@ -197,10 +201,8 @@ def main(argv: list[str] | None = None) -> Path:
                     help="override config entries, as in rl_zoo3 (e.g. frame_stack:4 learning_rate:1e-4)")  # fmt: skip
     ap.add_argument("--env-kwargs", nargs="+", default=[], metavar="KEY:VALUE",
                     help="environment options, as in rl_zoo3 (e.g. friction_feedforward:True)")  # fmt: skip
-    ap.add_argument("--eval-freq", type=int, default=20_000, help="env steps between evaluations on the test split")
-    ap.add_argument("--eval-episodes", type=int, default=4)
-    ap.add_argument("--val-freq", type=int, default=20_000, help="env steps between validation scores (Track-v0)")
-    ap.add_argument("--val-assemblies", type=int, default=8, help="train-split validation assemblies (0: none)")
+    ap.add_argument("--val-freq", type=int, default=20_000,
+                    help="env steps between validation scores (Track-v0; 0: no validation)")  # fmt: skip
     ap.add_argument("--n-modules", nargs=2, type=int, default=(2, 6), metavar=("LO", "HI"))
     ap.add_argument("--out", type=Path, help="run folder (default runs/<algo>_<mode>_<seed>)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -230,15 +232,14 @@ def main(argv: list[str] | None = None) -> Path:
     env_kwargs = {"n_modules": tuple(args.n_modules), "split": "train"} | key_values(args.env_kwargs, "--env-kwargs")
     if args.mode == "pure":
         env_kwargs["base_controller"] = None
+    else:  # the base controller's gains, recorded so that evaluation runs the agent over the same ones
+        env_kwargs.setdefault("controller_gains", "tuned")
     env = make_vec_env(args.env, n_envs=n_envs, seed=args.seed, env_kwargs=env_kwargs, wrapper_class=wrapper)
-    eval_env = make_vec_env(args.env, n_envs=1, seed=args.seed + 10_000, env_kwargs={**env_kwargs, "split": "test"},
-                            wrapper_class=wrapper)  # fmt: skip
     normalizer = None
     if norm_kwargs is not None:
         env = normalizer = VecNormalize(env, gamma=hp.get("gamma", 0.99), **norm_kwargs)
-        eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
     if frame_stack:  # after normalisation, as in rl_zoo3: vecnormalize.pkl holds single-frame statistics
-        env, eval_env = VecFrameStack(env, int(frame_stack)), VecFrameStack(eval_env, int(frame_stack))
+        env = VecFrameStack(env, int(frame_stack))
     if noise_type == "normal":
         hp["action_noise"] = NormalActionNoise(
             np.zeros(env.action_space.shape), noise_std * np.ones(env.action_space.shape)
@@ -253,11 +254,9 @@ def main(argv: list[str] | None = None) -> Path:
     run = {"algo": args.algo, "env": args.env, "mode": args.mode, "env_kwargs": env_kwargs, "seed": args.seed,
            "steps": steps, "config": config}  # fmt: skip
     validation = None
-    if args.val_assemblies > 0 and args.env == "m2r_gym/Track-v0":
-        validation = Validation(out, run, args.val_freq, args.val_assemblies, VALIDATION_SEED, normalizer)
-    evaluation = EvalCallback(eval_env, eval_freq=max(args.eval_freq // n_envs, 1), n_eval_episodes=args.eval_episodes,
-                              log_path=str(out / "eval"), deterministic=True, verbose=0)  # fmt: skip
-    callbacks = [c for c in (TrackingLogger(), validation, evaluation) if c is not None]
+    if args.val_freq > 0 and args.env == "m2r_gym/Track-v0":
+        validation = Validation(out, run, args.val_freq, normalizer)
+    callbacks = [c for c in (TrackingLogger(), validation) if c is not None]
     start = time.time()
     model.learn(total_timesteps=steps, callback=callbacks, progress_bar=not args.no_progress)
     wall = time.time() - start

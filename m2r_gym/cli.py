@@ -101,8 +101,8 @@ def cmd_dynamics(args: argparse.Namespace) -> None:
 def cmd_paper(args: argparse.Namespace) -> None:
     from m2r_gym.paper import run_paper
 
-    rows = run_paper(args.out, n_random=args.n_random, seed=args.seed, duration=args.duration,
-                     configs=tuple(args.configs))  # fmt: skip
+    rows = run_paper(args.out, per_count=args.per_count, seed=args.seed, duration=args.duration,
+                     configs=tuple(args.configs), gains=args.gains)  # fmt: skip
     print((Path(args.out) / "results.md").read_text())
     print(f"wrote {len(rows)} rows to {Path(args.out) / 'results.csv'} with figures")
 
@@ -148,14 +148,16 @@ def cmd_soak(args: argparse.Namespace) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
-    from m2r_gym.compare import DEFAULT_AGENTS, compare
+    from m2r_gym.compare import OUTPUTS, compare
+    from m2r_gym.evaluation.agent import DEFAULT_AGENTS
+    from m2r_gym.evaluation.protocol import Protocol, default_protocol
 
     agents = {"residual_rl": args.agent or DEFAULT_AGENTS["residual_rl"],
               "pure_rl": args.pure_agent or DEFAULT_AGENTS["pure_rl"]}  # fmt: skip
-    compare(args.out, agents, n_assemblies=args.assemblies, episodes=args.episodes, seed=args.seed,
-            episode_seconds=args.seconds, methods=tuple(args.methods))  # fmt: skip
+    protocol = default_protocol() if args.protocol is None else Protocol.from_yaml(args.protocol)
+    compare(args.out, agents, methods=tuple(args.methods), protocol=protocol)
     print((Path(args.out) / "results.md").read_text())
-    print(f"wrote {Path(args.out) / 'results.csv'}, rms_error.png and example_trajectory.png")
+    print(f"wrote {', '.join(str(Path(args.out) / name) for name in OUTPUTS)}")
 
 
 def cmd_tune(args: argparse.Namespace) -> None:
@@ -263,7 +265,9 @@ def parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("paper", help="run the paper's tracking experiments for every controller")
     p.add_argument("--out", default="out/paper", help="output folder (results.csv, results.md, figures)")
-    p.add_argument("--n-random", type=int, default=20, help="random held-out assemblies (2-6 modules)")
+    p.add_argument("--per-count", type=int, default=4,
+                   help="random held-out assemblies per module count 2-6 (distinct dynamics classes)")  # fmt: skip
+    p.add_argument("--gains", choices=("tuned", "paper"), default="tuned", help="gain set of every controller")
     p.add_argument("--seed", type=int, default=0, help="random seed (assemblies, mass errors)")
     p.add_argument("--duration", type=float, default=10.0, help="seconds per run")
     p.add_argument("--configs", nargs="*", default=["a", "b", "c", "double_branch"],
@@ -283,21 +287,19 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "compare",
         help="the main job: analytic controllers and RL agents on the same held-out assemblies",
-        description="Evaluate PD, computed torque, the adaptive controller (model-free and model-based), pure RL and "
-        "residual RL on the same held-out Track-v0 episodes. WARNING: loading an agent unpickles code from its "
-        "files; pass only --agent/--pure-agent folders you trust. Without them, only the agents shipped in "
-        "m2r_gym/agents/ are loaded.",
+        description="Evaluate PD, computed torque, the adaptive controller (model-free and model-based; tuned gains, "
+        "and the paper's as *_paper), pure RL and residual RL on protocol v2's test set (configs/protocol.yaml). "
+        "WARNING: loading an agent unpickles code from its files; pass only --agent/--pure-agent folders you trust. "
+        "Without them, only the agents shipped in m2r_gym/agents/ are loaded.",
     )
-    from m2r_gym.compare import METHODS
+    from m2r_gym.compare import DEFAULT_METHODS
+    from m2r_gym.evaluation.episodes import METHODS
 
     p.add_argument("--out", default="out/compare", help="output folder")
     p.add_argument("--agent", help="residual agent folder (model.zip, vecnormalize.pkl, run.json); runs pickled code")
     p.add_argument("--pure-agent", help="pure-RL agent folder; runs pickled code")
-    p.add_argument("--assemblies", type=int, default=10, help="held-out assemblies")
-    p.add_argument("--episodes", type=int, default=2, help="episodes (seeds) per assembly")
-    p.add_argument("--seconds", type=float, default=10.0, help="episode length")
-    p.add_argument("--seed", type=int, default=2024, help="seed of the assemblies and episodes")
-    p.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS, help="methods to evaluate")
+    p.add_argument("--protocol", help="protocol YAML (default: configs/protocol.yaml)")
+    p.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS), choices=METHODS, help="methods to evaluate")
     p.set_defaults(func=cmd_compare)
 
     from m2r_gym.control import CONTROLLERS

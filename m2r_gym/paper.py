@@ -3,7 +3,8 @@
     m2r paper --out out/paper          # or: from m2r_gym.paper import run_paper
 
 runs configurations (a), (b), (c) and the double branch with and without friction/disturbance, plus
-random held-out assemblies, for every controller with one parameter set; writes ``results.csv``,
+random held-out assemblies (test split, dynamically distinct), for every controller with one parameter set
+(tuned by default, or the paper's); writes ``results.csv``,
 ``results.md`` and one figure per configuration in the style of the paper's Figures 7–10.
 """
 
@@ -19,6 +20,8 @@ import numpy as np
 from m2r_gym.assembly import Assembly
 from m2r_gym.control import CONTROLLERS, Controller, make_controller
 from m2r_gym.dynamics import generate
+from m2r_gym.evaluation.protocol import held_out_assemblies
+from m2r_gym.evaluation.report import markdown_table
 from m2r_gym.model import build_mjspec
 from m2r_gym.params import ModuleParams, default_params
 from m2r_gym.plant import (
@@ -31,8 +34,6 @@ from m2r_gym.plant import (
     build_plant,
     set_friction,
 )
-from m2r_gym.sampling import sample_assembly
-from m2r_gym.split import split_of
 
 COLUMNS = ("config", "controller", "scenario", "rms_error", "max_error_last2s", "recovery_time", "rms_torque")
 SCENARIOS = {
@@ -41,6 +42,7 @@ SCENARIOS = {
     "disturbed": (Disturbances(), Mismatch(payload=0.1, mass_spread=0.1)),
 }
 TARGETS = {"max_error_last2s": 0.005, "rms_vs_pd": 3.0, "rms_vs_ct": 2.0, "recovery_time": 0.5, "random": 0.02}
+MIN_DURATION = 7.0  # [s]: the recovery metric needs the pulse (6–6.5 s) and some time after it
 
 
 def reference(t: float, n: int, amplitude: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -106,8 +108,9 @@ def simulate(
 def metrics(traj: Trajectory, disturbances: Disturbances = PAPER_DISTURBANCES) -> dict[str, float]:
     """RMS error over [1, T] s, max |e| over the last 2 s, recovery time after the pulse, RMS torque (rad, s, N·m).
 
-    Recovery time: from the end of the pulse until the error stays within the band it had in the second
-    before the pulse (at least 0.005 rad); 0 when the pulse never pushes it out of that band.
+    Recovery time: from the end of the pulse until the error stays within the band it had in the 2 s
+    before the pulse (one period of ``|q_d|``, after the friction and disturbance set in); 0 when the pulse
+    never pushes it out of that band.
     """
     if traj.unstable or traj.q.shape[1] == 0:
         nan = float("nan")
@@ -122,7 +125,7 @@ def metrics(traj: Trajectory, disturbances: Disturbances = PAPER_DISTURBANCES) -
     }
     p0, p1 = disturbances.pulse_start, disturbances.pulse_end
     if disturbances.pulse and p1 < T:
-        band = max(0.005, float(err[(t >= p0 - 1.0) & (t < p0)].max(initial=0.0)))
+        band = float(err[(t >= p0 - 2.0) & (t < p0)].max(initial=0.0))
         outside = t[(t >= p0) & (err > band)]
         out["recovery_time"] = float(max(0.0, outside.max() - p1)) if outside.size else 0.0
     else:
@@ -142,41 +145,46 @@ def reference_is_collision_free(asm: Assembly, samples: int = 41) -> bool:
     return True
 
 
-def random_test_assemblies(count: int, seed: int) -> tuple[list[Assembly], int]:
-    """``count`` distinct held-out (test split) assemblies of 2–6 modules with a locked terminal module.
+def random_test_assemblies(per_count: int, seed: int) -> tuple[list[Assembly], int]:
+    """Up to ``per_count`` held-out (test split) assemblies of each of 2–6 modules with a locked terminal
+    module, each a different dynamics class (the 2-module test split has one).
 
     Assemblies whose reference motion folds them into themselves are skipped (and counted): no controller
     can track a trajectory that passes through the robot's own body.
     """
-    rng = np.random.default_rng(seed)
-    out: dict[str, Assembly] = {}
-    skipped = 0
-    while len(out) < count:
-        asm = sample_assembly(rng, n_modules=(2, 6), locked_terminal=True)
-        if asm.actuated and split_of(asm) == "test" and asm.canonical_hash() not in out:
-            if reference_is_collision_free(asm):
-                out[asm.canonical_hash()] = asm
-            else:
-                skipped += 1
-    return list(out.values()), skipped
+    rejected: set[str] = set()
+
+    def accept(asm: Assembly) -> bool:
+        ok = reference_is_collision_free(asm)
+        if not ok:
+            rejected.add(asm.canonical_hash())
+        return ok
+
+    asms = held_out_assemblies("test", seed, (2, 3, 4, 5, 6), per_count, repeat=False, accept=accept)
+    return asms, len(rejected)
 
 
 def run_paper(
     out: str | Path,
-    n_random: int = 20,
+    per_count: int = 4,
     seed: int = 0,
     duration: float = 10.0,
     controllers: tuple[str, ...] = CONTROLLERS,
     configs: tuple[str, ...] = ("a", "b", "c", "double_branch"),
+    gains: str = "tuned",
     progress: bool = True,
 ) -> list[dict]:
-    """Run every experiment; write ``results.csv``, ``results.md`` and figures into ``out``; return the rows."""
+    """Run every experiment with the gain set ``gains``; write ``results.csv``, ``results.md`` and figures
+    into ``out``; return the rows."""
     from tqdm import tqdm
 
+    if duration < MIN_DURATION:
+        raise ValueError(f"duration: the metrics need at least {MIN_DURATION} s (the pulse ends at 6.5 s), "
+                         f"got {duration}")  # fmt: skip
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(name, Assembly.paper_config(name), scen) for name in configs for scen in SCENARIOS]
-    randoms, skipped = random_test_assemblies(n_random, seed)
+    randoms, skipped = random_test_assemblies(per_count, seed) if per_count > 0 else ([], 0)
     for i, asm in enumerate(randoms):
         jobs.append((f"random_{i:02d}_{asm.canonical_hash()[:6]}", asm, "disturbed"))
     rows, trajs = [], {}
@@ -184,7 +192,7 @@ def run_paper(
     for j, (name, asm, scen) in enumerate(jobs):
         dist, mismatch = SCENARIOS[scen]
         for ctrl_name in controllers:
-            traj = simulate(asm, make_controller(ctrl_name), dist, mismatch, duration, seed=seed + j)
+            traj = simulate(asm, make_controller(ctrl_name, gains), dist, mismatch, duration, seed=seed + j)
             rows.append({"config": name, "controller": ctrl_name, "scenario": scen, **metrics(traj, dist)})
             if not name.startswith("random"):
                 trajs[(name, scen, ctrl_name)] = traj
@@ -194,8 +202,10 @@ def run_paper(
         writer = csv.DictWriter(f, fieldnames=COLUMNS)
         writer.writeheader()
         writer.writerows(rows)
-    note = f"\n{skipped} sampled test-split assemblies were skipped: their reference motion self-collides.\n"
-    (out / "results.md").write_text(markdown_report(rows) + (note if randoms else ""))
+    note = (f"\n{len(randoms)} random test-split assemblies, one per dynamics class; {skipped} sampled ones were "
+            "skipped: their reference motion self-collides.\n")  # fmt: skip
+    header = f"Gain set: {gains} (configs/{'tuned' if gains == 'tuned' else 'controller'}.yaml).\n\n"
+    (out / "results.md").write_text(header + markdown_report(rows) + (note if randoms else ""))
     for (name, scen, ctrl_name), traj in trajs.items():
         if ctrl_name == "adaptive":
             plot_tracking(traj, trajs.get((name, scen, "pd")), f"config {name}, {scen}", out / f"{name}_{scen}.png")
@@ -204,15 +214,12 @@ def run_paper(
 
 def markdown_report(rows: list[dict]) -> str:
     """The results table and the targets of the paper issue, met or not."""
-    lines = [
-        "| config | scenario | controller | RMS error [rad] | max error last 2 s [rad] "
-        "| recovery [s] | RMS torque [N·m] |",
-        "|---|---|---|---:|---:|---:|---:|",
-    ]
-    for r in rows:
-        lines.append(f"| {r['config']} | {r['scenario']} | {r['controller']} | {r['rms_error']:.5f} | "
-                     f"{r['max_error_last2s']:.5f} | {r['recovery_time']:.3f} | {r['rms_torque']:.3f} |")  # fmt: skip
-    lines += ["", "## Targets (disturbed scenario, model-based adaptive controller)", ""]
+    header = ["config", "scenario", "controller", "RMS error [rad]", "max error last 2 s [rad]", "recovery [s]",
+              "RMS torque [N·m]"]  # fmt: skip
+    table = [[r["config"], r["scenario"], r["controller"], f"{r['rms_error']:.5f}", f"{r['max_error_last2s']:.5f}",
+              f"{r['recovery_time']:.3f}", f"{r['rms_torque']:.3f}"] for r in rows]  # fmt: skip
+    lines = [markdown_table(header, table, "lllrrrr"), "## Targets (disturbed scenario, model-based adaptive "
+             "controller)", ""]  # fmt: skip
     by = {(r["config"], r["controller"], r["scenario"]): r for r in rows}
     for cfg in ("a", "b", "c"):
         ad, pd, ct = (by.get((cfg, c, "disturbed")) for c in ("adaptive", "pd", "computed_torque"))

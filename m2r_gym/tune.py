@@ -30,11 +30,13 @@ MAX_TORQUE_RATE = 50.0  # [N·m/s]
 TRIALS = 80
 STARTUP_TRIALS = 15  # random trials before TPE models the objective
 # searched gains: name → (low, high, log scale); every other gain keeps its paper value
-_ADAPTIVE = {"lam": (5.0, 300.0, True), "kd": (0.1, 20.0, True), "w": (0.0, 5.0, False), "phi": (0.01, 3.0, True),
-             "gamma": (1.0, 1000.0, True)}  # fmt: skip
+# (wide enough that the chattering constraint, not the box, bounds the gains: a first run with boxes 10× narrower
+# ended on the upper bound of PD's kp and the adaptive Λ; docs/tuning.md)
+_ADAPTIVE = {"lam": (5.0, 3000.0, True), "kd": (0.01, 20.0, True), "w": (0.0, 5.0, False), "phi": (0.01, 3.0, True),
+             "gamma": (1.0, 1e4, True)}  # fmt: skip
 SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
-    "pd": {"kp": (10.0, 3000.0, True), "kd": (0.1, 30.0, True)},
-    "computed_torque": {"kp": (100.0, 1e6, True), "kd": (1.0, 3000.0, True)},
+    "pd": {"kp": (10.0, 1e5, True), "kd": (0.1, 100.0, True)},
+    "computed_torque": {"kp": (100.0, 1e7, True), "kd": (1.0, 1e4, True)},
     "adaptive_model_free": _ADAPTIVE,
     "adaptive": _ADAPTIVE,
 }
@@ -137,8 +139,10 @@ def write_tuned(config: ControllerConfig, studies: dict[str, dict[str, Any]], pa
     for name in CONTROLLERS:
         doc[name] = dataclasses.asdict(config.gains(name))
     doc["study"] = studies
-    header = ("# Tuned gains of every analytic controller, written by `m2r tune all` (docs/tuning.md).\n"
-              "# The same budget for each: Optuna TPE, the same trials and seed, on the protocol's tuning set.\n")
+    header = (
+        "# Tuned gains of every analytic controller, written by `m2r tune all` (docs/tuning.md).\n"
+        "# The same budget for each: Optuna TPE, the same trials and seed, on the protocol's tuning set.\n"
+    )
     path = Path(path)
     path.write_text(header + yaml.safe_dump(doc, sort_keys=False))
     return path
@@ -150,6 +154,7 @@ def tune_controllers(
     trials: int = TRIALS,
     seed: int = 0,
     max_torque_rate: float = MAX_TORQUE_RATE,
+    protocol: Protocol | None = None,
     progress: bool = True,
 ) -> dict[str, dict[str, Any]]:
     """Tune ``controllers`` and write them into ``out``; others keep their gains from ``out`` if it exists."""
@@ -157,7 +162,7 @@ def tune_controllers(
     config = ControllerConfig.from_yaml(out) if out.exists() else controller_config("paper")
     studies = dict(config.study)
     for name in controllers:
-        tuned, studies[name] = tune(name, trials, seed, max_torque_rate, progress=progress)
+        tuned, studies[name] = tune(name, trials, seed, max_torque_rate, protocol, progress)
         config = dataclasses.replace(config, **{name: tuned.gains(name)})
     studies = {name: studies[name] for name in CONTROLLERS if name in studies}
     write_tuned(config, studies, out)

@@ -13,9 +13,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _train(out: Path, mode: str, *extra: str) -> Path:
-    cmd = [sys.executable, str(ROOT / "baselines" / "train.py"), "--steps", "256", "--eval-freq", "10000",
-           "--eval-episodes", "1", "--val-freq", "10000", "--val-assemblies", "1", "--mode", mode, "--no-progress",
-           "--out", str(out), *extra]  # fmt: skip
+    cmd = [sys.executable, str(ROOT / "baselines" / "train.py"), "--steps", "256", "--val-freq", "10000",
+           "--mode", mode, "--no-progress", "--out", str(out), *extra]  # fmt: skip
     subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600)
     return out
 
@@ -26,8 +25,20 @@ def agents(tmp_path_factory):
     return {"residual_rl": _train(root / "residual", "residual"), "pure_rl": _train(root / "pure", "pure")}
 
 
+def small_protocol(**changes):
+    """Protocol v2's settings on a tiny test set (1 assembly of 2 and of 6 modules, 1 s episodes)."""
+    import dataclasses
+
+    from m2r_gym.evaluation.protocol import EpisodeSet, default_protocol
+
+    p = default_protocol()
+    sets = {**p.sets, "test": EpisodeSet("test", "test", 5099, 1, 1)}
+    kw = {"module_counts": (2, 6), "episode_seconds": 1.0, "sets": sets, "bootstrap": {**p.bootstrap, "reps": 200}}
+    return dataclasses.replace(p, **{**kw, **changes})
+
+
 def test_tiny_training_run_saves_a_loadable_agent(agents):
-    from m2r_gym.compare import Agent
+    from m2r_gym.evaluation.agent import Agent
 
     for method, path in agents.items():
         for name in ("model.zip", "vecnormalize.pkl", "run.json"):
@@ -46,19 +57,26 @@ def test_tiny_training_run_saves_a_loadable_agent(agents):
 
 
 def test_validation_keeps_a_checkpoint_scored_on_train_split_assemblies_only(agents):
-    from m2r_gym.compare import Agent, run_episode, split_assemblies
+    from m2r_gym.evaluation.agent import Agent
+    from m2r_gym.evaluation.episodes import run_episode
+    from m2r_gym.evaluation.protocol import default_protocol
     from m2r_gym.split import split_of
 
     path = agents["residual_rl"]
     run = json.loads((path / "best" / "run.json").read_text())
     best = run["validation"]
-    # scored from the first step (the zero residual) on
-    assert best["split"] == "train" and best["assemblies"] == 1 and best["history"][0][0] == run["config"]["n_envs"]
-    (asm,) = split_assemblies(1, best["seed"], split="train")
-    assert split_of(asm) == "train"
-    # the stored score is what m2r compare's episode runner gives the saved checkpoint on that episode
-    episode = run_episode("residual_rl", asm, best["seed"], Agent.load(path / "best"), 10.0, (2, 6))
-    assert episode.rms_error == pytest.approx(best["best_rms_error"], rel=1e-12)
+    # scored from the first step (the zero residual) on, on the protocol's validation set
+    assert best["split"] == "train" and best["set"] == "validation" and best["assemblies"] == 20
+    assert best["history"][0][0] == run["config"]["n_envs"]
+    p = default_protocol()
+    assert all(split_of(a) == "train" for a in p.assemblies("validation"))
+    assert not {a.canonical_hash() for a in p.assemblies("validation")} & {a.canonical_hash() for a in
+                                                                            p.assemblies("test")}  # fmt: skip
+    # the stored score is what m2r compare's episode runner gives the saved checkpoint on those episodes
+    agent = Agent.load(path / "best")
+    errors = [run_episode(a, p.episode_seed("validation", i, 0), p.episode_seconds, p.n_modules, "adaptive",
+                          "tuned", agent).rms_error for i, a in enumerate(p.assemblies("validation"))]  # fmt: skip
+    assert np.mean(errors) == pytest.approx(best["best_rms_error"], rel=1e-12)
 
 
 def test_residual_agents_start_from_a_zero_residual():
@@ -77,27 +95,45 @@ def test_residual_agents_start_from_a_zero_residual():
         assert np.all(model.predict(obs, deterministic=True)[0] == 0)
 
 
-def test_compare_writes_a_well_formed_csv_and_is_deterministic(agents, tmp_path):
-    from m2r_gym.compare import COLUMNS, METHODS, compare
+def test_compare_writes_well_formed_results_and_gains_and_is_deterministic(agents, tmp_path):
+    from m2r_gym.compare import DEFAULT_METHODS, OUTPUTS, compare
+    from m2r_gym.evaluation.report import COLUMNS, GAIN_COLUMNS
 
-    kw = {"agents": agents, "n_assemblies": 2, "episodes": 1, "episode_seconds": 1.0, "progress": False}
+    kw = {"agents": agents, "protocol": small_protocol(), "progress": False}
     compare(tmp_path / "a", **kw)
     compare(tmp_path / "b", **kw)
-    text = (tmp_path / "a" / "results.csv").read_text()
-    assert text == (tmp_path / "b" / "results.csv").read_text()
-    rows = list(csv.DictReader(text.splitlines()))
-    assert tuple(rows[0]) == COLUMNS and [r["method"] for r in rows] == list(METHODS)
+    for name in ("results.csv", "gains.csv", "results.md"):
+        assert (tmp_path / "a" / name).read_text() == (tmp_path / "b" / name).read_text()
+    rows = list(csv.DictReader((tmp_path / "a" / "results.csv").read_text().splitlines()))
+    assert tuple(rows[0]) == COLUMNS and [r["method"] for r in rows] == list(DEFAULT_METHODS)
     for r in rows:
         assert int(r["n_episodes"]) == 2 and 0 <= float(r["success_rate"]) <= 1 and float(r["rms_error_mean"]) > 0
-    assert (tmp_path / "a" / "rms_error.png").exists() and (tmp_path / "a" / "example_trajectory.png").exists()
+        assert float(r["ci_low"]) <= float(r["rms_error_mean"]) <= float(r["ci_high"])
+    gains = list(csv.DictReader((tmp_path / "a" / "gains.csv").read_text().splitlines()))
+    assert tuple(gains[0]) == GAIN_COLUMNS
+    assert {("residual_rl", "adaptive"), ("pure_rl", "adaptive"), ("adaptive", "pd")} <= {
+        (g["method"], g["reference"]) for g in gains}  # fmt: skip
+    # the gain is 1 − err/err_ref of the means in results.csv
+    mean = {r["method"]: float(r["rms_error_mean"]) for r in rows}
+    g = next(g for g in gains if (g["method"], g["reference"]) == ("residual_rl", "adaptive"))
+    assert float(g["gain_mean"]) == pytest.approx(1 - mean["residual_rl"] / mean["adaptive"], rel=1e-9)
+    assert all((tmp_path / "a" / name).exists() for name in OUTPUTS)
 
 
 def test_compare_cli_loads_only_what_it_is_told(agents, tmp_path, capsys):
+    import yaml
+
     from m2r_gym.cli import main
 
     out = tmp_path / "cli"
-    args = ["compare", "--out", str(out), "--assemblies", "1", "--episodes", "1", "--seconds", "0.5",
-            "--agent", str(agents["residual_rl"]), "--pure-agent", str(agents["pure_rl"])]  # fmt: skip
+    p = small_protocol()
+    doc = yaml.safe_load((ROOT / "configs" / "protocol.yaml").read_text())
+    doc.update(module_counts=list(p.module_counts), episode_seconds=0.5)
+    doc["sets"]["test"]["assemblies_per_count"] = doc["sets"]["test"]["episodes"] = 1
+    (tmp_path / "protocol.yaml").write_text(yaml.safe_dump(doc))
+    args = ["compare", "--out", str(out), "--protocol", str(tmp_path / "protocol.yaml"), "--methods", "pd",
+            "residual_rl", "pure_rl", "--agent", str(agents["residual_rl"]),
+            "--pure-agent", str(agents["pure_rl"])]  # fmt: skip
     assert main(args) == 0
     meta = json.loads((out / "episodes.json").read_text())
     assert meta["agents"] == {"pure_rl": str(agents["pure_rl"]), "residual_rl": str(agents["residual_rl"])}
@@ -109,12 +145,12 @@ def test_frame_stacked_agent_sees_what_vec_frame_stack_gave_it_in_training(tmp_p
     """``--hyperparams frame_stack:2`` trains on VecFrameStack'ed observations; ``Agent`` stacks them the same way."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack, VecNormalize
 
-    from m2r_gym.compare import Agent
     from m2r_gym.envs import TrackEnv
+    from m2r_gym.evaluation.agent import Agent
 
     path = tmp_path / "stacked"
-    cmd = [sys.executable, str(ROOT / "baselines" / "train.py"), "--steps", "256", "--eval-freq", "10000",
-           "--eval-episodes", "1", "--hyperparams", "frame_stack:2", "learning_rate:lin_1e-3",
+    cmd = [sys.executable, str(ROOT / "baselines" / "train.py"), "--steps", "256", "--val-freq", "0",
+           "--hyperparams", "frame_stack:2", "learning_rate:lin_1e-3",
            "policy_kwargs:dict(net_arch=[32, 32])", "--no-progress", "--out", str(path)]  # fmt: skip
     subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600)
     run = json.loads((path / "run.json").read_text())
@@ -139,8 +175,8 @@ def test_frame_stacked_agent_sees_what_vec_frame_stack_gave_it_in_training(tmp_p
 
 
 def test_recurrent_agent_carries_its_lstm_state_and_resets_it_per_episode(tmp_path):
-    from m2r_gym.compare import Agent
     from m2r_gym.envs import TrackEnv
+    from m2r_gym.evaluation.agent import Agent
 
     # pure mode: its actions are not zeroed at the start, so they depend on the LSTM state
     path = _train(tmp_path / "lstm", "pure", "--algo", "recurrentppo", "--hyperparams",
@@ -171,16 +207,19 @@ def test_recurrent_agent_carries_its_lstm_state_and_resets_it_per_episode(tmp_pa
 def test_error_budget_oracle_friction_feed_forward_lowers_the_error():
     """A residual that knows the hidden friction must beat the adaptive controller alone (the budget's premise)."""
     sys.path.insert(0, str(ROOT / "baselines"))
+    import dataclasses
+
     import error_budget
 
-    from m2r_gym.compare import split_assemblies
+    from m2r_gym.evaluation.protocol import EpisodeSet
 
     class Bar:
         def update(self):
             pass
 
-    asms = split_assemblies(1, 2024)
-    kw = {"assemblies": asms, "episodes": 1, "seed": 2024, "bar": Bar()}
+    p = small_protocol(episode_seconds=10.0)
+    p = dataclasses.replace(p, sets={**p.sets, "validation": EpisodeSet("validation", "train", 7, 1, 1)})
+    kw = {"protocol": p, "bar": Bar()}
     alone = error_budget.mean_rms(error_budget.zero, {}, **kw)
     oracle = error_budget.mean_rms(error_budget.oracle_friction(1.0), {}, **kw)
     clean = error_budget.mean_rms(error_budget.zero, error_budget.SETTINGS["without any of them"], **kw)

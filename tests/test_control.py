@@ -126,23 +126,33 @@ def test_lyapunov_function_decreases_model_based_on_an_exact_model():
     assert np.diff(V).max() < 1e-5 * V[0]
 
 
-def test_model_based_beats_the_baselines_on_config_a():
+@pytest.mark.parametrize("gains", ["paper", "tuned"])
+def test_adaptive_controller_meets_the_papers_error_target_on_config_a(gains):
+    """The paper's absolute target (max error ≤ 5 mrad over the last 2 s, disturbed); margins over the
+    baselines are reported by ``m2r paper`` / ``m2r compare``, whatever they are, not asserted."""
     from m2r_gym.paper import SCENARIOS
 
     dist, mismatch = SCENARIOS["disturbed"]
-    rms = {}
-    for name in CONTROLLERS:
-        rms[name] = metrics(simulate(Assembly.paper_config("a"), make_controller(name), dist, mismatch), dist)
-    assert rms["adaptive"]["max_error_last2s"] < 0.005
-    assert rms["pd"]["rms_error"] > 3 * rms["adaptive"]["rms_error"]
-    assert rms["computed_torque"]["rms_error"] > 2 * rms["adaptive"]["rms_error"]
+    traj = simulate(Assembly.paper_config("a"), make_controller("adaptive", gains), dist, mismatch)
+    assert metrics(traj, dist)["max_error_last2s"] < 0.005
 
 
-def test_experiment_runner_is_reproducible(tmp_path):
-    kw = {"n_random": 1, "seed": 3, "duration": 2.0, "controllers": ("adaptive", "pd"), "configs": ("b",)}
+def test_gain_sets_differ_and_make_controller_uses_the_named_one():
+    paper, tuned = controller_config("paper"), controller_config("tuned")
+    assert make_controller("pd", "paper").gains == paper.pd and make_controller("pd").gains == tuned.pd
+    assert make_controller("adaptive_model_free", tuned).gains == tuned.adaptive_model_free
+    assert tuned.pd != paper.pd
+    with pytest.raises(ValueError, match="gains"):
+        controller_config("best")
+
+
+def test_experiment_runner_is_reproducible_and_refuses_too_short_runs(tmp_path):
+    kw = {"per_count": 0, "seed": 3, "duration": 7.0, "controllers": ("adaptive", "pd"), "configs": ("b",)}
     rows1 = run_paper(tmp_path / "one", progress=False, **kw)
     rows2 = run_paper(tmp_path / "two", progress=False, **kw)
-    assert str(rows1) == str(rows2) and len(rows1) == 6  # str: NaN == NaN
+    assert str(rows1) == str(rows2) and len(rows1) == 4  # str: NaN == NaN
+    with pytest.raises(ValueError, match="duration"):
+        run_paper(tmp_path / "short", progress=False, **{**kw, "duration": 2.0})
     assert (tmp_path / "one" / "results.csv").read_text() == (tmp_path / "two" / "results.csv").read_text()
     header = (tmp_path / "one" / "results.csv").read_text().splitlines()[0]
     assert header == "config,controller,scenario,rms_error,max_error_last2s,recovery_time,rms_torque"
@@ -205,3 +215,25 @@ def test_controller_config_errors(section, change, pattern):
 def test_controller_config_rejects_unknown_sections():
     with pytest.raises(ConfigError, match="missing required key|unknown key 'mpc'"):
         ControllerConfig.from_dict({"mpc": {}})
+
+
+def test_random_paper_assemblies_are_test_split_and_dynamically_distinct():
+    from m2r_gym.paper import random_test_assemblies
+    from m2r_gym.split import dynamics_signature, split_of
+
+    asms, _ = random_test_assemblies(2, seed=0)
+    assert all(split_of(a) == "test" for a in asms)
+    assert len({dynamics_signature(a) for a in asms}) == len(asms)
+    assert {a.n_modules for a in asms} == {2, 3, 4, 5, 6}
+
+
+def test_recovery_is_measured_against_the_episodes_own_error_band():
+    """No floor: an error band of 1 mrad before the pulse, 3 mrad until 0.2 s after it → recovery 0.2 s."""
+    from m2r_gym.paper import Trajectory
+
+    d = Disturbances()
+    t = np.arange(0, 10, 0.001)
+    e = np.where(t < d.pulse_start, 0.001, np.where(t < d.pulse_end + 0.2, 0.003, 0.0005))
+    z = np.zeros((t.size, 1))
+    traj = Trajectory(t, -e[:, None], z, z, z, z)
+    assert metrics(traj, d)["recovery_time"] == pytest.approx(0.2, abs=2e-3)

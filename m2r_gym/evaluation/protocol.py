@@ -8,6 +8,7 @@ strata of the bootstrap (:mod:`m2r_gym.evaluation.statistics`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -26,7 +27,13 @@ PATIENCE = 300  # draws without a new dynamics class before a stratum reuses the
 
 
 def held_out_assemblies(
-    split: str, seed: int, module_counts: tuple[int, ...], per_count: int, locked_terminal: bool = True
+    split: str,
+    seed: int,
+    module_counts: tuple[int, ...],
+    per_count: int,
+    locked_terminal: bool = True,
+    repeat: bool = True,
+    accept: Callable[[Assembly], bool] | None = None,
 ) -> list[Assembly]:
     """``per_count`` assemblies of ``split`` for each module count, stratum by stratum, fixed by ``seed``.
 
@@ -34,6 +41,8 @@ def held_out_assemblies(
     dynamically identical assemblies are drawn once. A stratum whose split has fewer classes than
     ``per_count`` (2 modules with a locked leaf have 5 classes, 1 of them test) cycles through the classes it
     found, taking another assembly of the class where there is one; each draw still gets its own episodes.
+    With ``repeat=False`` such a stratum has only its distinct classes. ``accept`` can reject draws (the
+    paper's experiments reject assemblies that their reference drives into themselves).
     """
     if split not in SPLITS:
         raise ValueError(f"split: expected one of {SPLITS}, got {split!r}")
@@ -46,7 +55,7 @@ def held_out_assemblies(
         stale = 0
         while len(classes) < per_count and stale < PATIENCE:
             asm = sample_assembly(rng, n_modules=(n, n), locked_terminal=locked_terminal)
-            if not asm.actuated or split_of(asm) != split:
+            if not asm.actuated or split_of(asm) != split or (accept is not None and not accept(asm)):
                 continue
             members = classes.setdefault(dynamics_signature(asm), {})
             stale = 0 if not members else stale + 1
@@ -54,7 +63,8 @@ def held_out_assemblies(
         if not classes:
             raise ValueError(f"no {split}-split assembly of {n} modules found")
         pools = [list(members.values()) for members in classes.values()]
-        out += [pools[k % len(pools)][(k // len(pools)) % len(pools[k % len(pools)])] for k in range(per_count)]
+        count = per_count if repeat else len(pools)
+        out += [pools[k % len(pools)][(k // len(pools)) % len(pools[k % len(pools)])] for k in range(count)]
     return out
 
 

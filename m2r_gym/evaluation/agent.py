@@ -1,0 +1,89 @@
+"""Learned agents as evaluation methods: an SB3 model with its observation normalisation and frame stack.
+
+Loading an agent unpickles code: only load agent files you trust. ``m2r compare`` loads the agents shipped
+in ``m2r_gym/agents/`` unless told otherwise.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+AGENTS = Path(__file__).resolve().parents[1] / "agents"
+DEFAULT_AGENTS = {"residual_rl": AGENTS / "track_residual_ppo", "pure_rl": AGENTS / "track_pure_ppo"}
+
+
+class Agent:
+    """A trained SB3 agent with its observation normalisation and frame stack, acting on single observations.
+
+    ``Agent.load(path)`` reads a run saved by ``baselines/train.py``; the constructor wraps a model in
+    memory (``baselines/train.py`` validates its checkpoints this way, with the live normalisation).
+    """
+
+    def __init__(self, model, run: dict, norm=None) -> None:
+        self.model, self.run, self.norm = model, run, norm
+        self.stack = None
+        n_stack = run["config"].get("frame_stack")
+        if n_stack:  # the model saw the last n_stack (normalised) observations, as VecFrameStack gave them
+            from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
+
+            space = norm.observation_space if norm is not None else _spaces_env(run).observation_space
+            self.stack = StackedObservations(1, int(n_stack), space)
+        self.reset()
+
+    @classmethod
+    def load(cls, path: str | Path) -> Agent:
+        """The agent saved in run folder ``path`` (``model.zip``, ``run.json``, ``vecnormalize.pkl``)."""
+        try:
+            from sb3_contrib import RecurrentPPO
+            from stable_baselines3 import PPO, SAC, TD3
+            from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+        except ImportError:
+            raise ValueError(
+                "agent: loading agents needs stable-baselines3 and sb3-contrib: pip install 'm2r_gym[train]'"
+            ) from None
+
+        path = Path(path)
+        if not (path / "model.zip").exists() or not (path / "run.json").exists():
+            raise ValueError(f"agent: {path} has no model.zip and run.json (train one with baselines/train.py)")
+        run = json.loads((path / "run.json").read_text())
+        algos = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3}
+        model = algos[run["algo"]].load(path / "model.zip", device="cpu")
+        norm = None
+        if (path / "vecnormalize.pkl").exists():
+            env = _spaces_env(run)
+            norm = VecNormalize.load(str(path / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+            norm.training = False
+        return cls(model, run, norm)
+
+    def reset(self) -> None:
+        """Call at the start of every episode (clears the frame stack and a recurrent policy's state)."""
+        self._first, self._state = True, None
+
+    @property
+    def residual(self) -> bool:
+        return self.run["mode"] == "residual"
+
+    def predict(self, obs):
+        if self.norm is not None:
+            obs = self.norm.normalize_obs(obs)
+        if self.stack is not None:
+            batch = {k: v[None] for k, v in obs.items()}
+            if self._first:
+                obs = self.stack.reset(batch)
+            else:
+                obs, _ = self.stack.update(batch, np.zeros(1, bool), [{}])
+            obs = {k: v[0] for k, v in obs.items()}
+        action, self._state = self.model.predict(obs, state=self._state, episode_start=np.array([self._first]),
+                                                 deterministic=True)  # fmt: skip
+        self._first = False
+        return action
+
+
+def _spaces_env(run: dict):
+    """A Track-v0 env with the observation space of the agent of ``run`` (single frame)."""
+    from m2r_gym.envs import TrackEnv
+
+    return TrackEnv(n_modules=tuple(run["env_kwargs"].get("n_modules", (2, 6))), split=None)

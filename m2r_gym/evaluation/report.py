@@ -1,0 +1,158 @@
+"""Reporting: the tables (CSV, markdown) and figures of an evaluation, from its episodes and statistics."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from m2r_gym.evaluation.episodes import Episode
+from m2r_gym.evaluation.statistics import Estimate
+
+COLUMNS = ("method", "env", "n_episodes", "rms_error_mean", "rms_error_ci95", "max_error_mean", "rms_torque_mean",
+           "success_rate", "iqm", "ci_low", "ci_high")  # fmt: skip
+GAIN_COLUMNS = ("method", "reference", "gain_mean", "ci_low", "ci_high")
+ANALYTIC_COLOR, LEARNED_COLORS = "#999999", {"pure_rl": "#d62728", "residual_rl": "#2ca02c"}
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]], align: str | None = None) -> str:
+    """A markdown table; ``align`` has one letter per column (``l`` or ``r``; default: first left, rest right)."""
+    align = align or "l" + "r" * (len(header) - 1)
+    rule = ["---" if a == "l" else "---:" for a in align]
+    lines = ["| " + " | ".join(map(str, r)) + " |" for r in (header, rule, *rows)]
+    return "\n".join(lines) + "\n"
+
+
+def write_csv(path: Path, rows: list[dict], columns: Sequence[str]) -> None:
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(columns))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def result_rows(
+    episodes: dict[str, list[list[Episode]]], summary: dict[str, dict[str, Estimate]], env: str, success_rms: float
+) -> list[dict]:
+    """One ``results.csv`` row per method: bootstrap mean (and its CI's half width), IQM, max error, torque."""
+    rows = []
+    for method, per_assembly in episodes.items():
+        eps = [ep for row in per_assembly for ep in row]
+        mean, iqm = summary[method]["mean"], summary[method]["iqm"]
+        rows.append({"method": method, "env": env, "n_episodes": len(eps), "rms_error_mean": mean.value,
+                     "rms_error_ci95": (mean.ci_high - mean.ci_low) / 2,
+                     "max_error_mean": float(np.mean([ep.max_error for ep in eps])),
+                     "rms_torque_mean": float(np.mean([ep.rms_torque for ep in eps])),
+                     "success_rate": float(np.mean([not ep.unstable and ep.rms_error < success_rms for ep in eps])),
+                     "iqm": iqm.value, "ci_low": mean.ci_low, "ci_high": mean.ci_high})  # fmt: skip
+    return rows
+
+
+def _gain_sentence(g: dict) -> str:
+    lower = g["ci_high"] < 0 or g["ci_low"] > 0
+    better = "lower" if g["gain_mean"] >= 0 else "higher"
+    verdict = "" if lower else " (the CI includes 0: no difference shown)"
+    return (f"{g['method']} vs {g['reference']}: {100 * abs(g['gain_mean']):.1f} % {better} mean RMS error "
+            f"(95 % CI of the gain {100 * g['ci_low']:+.1f} … {100 * g['ci_high']:+.1f} %){verdict}")  # fmt: skip
+
+
+def results_markdown(
+    rows: list[dict],
+    gain_rows: list[dict],
+    strata: dict[str, dict[int, Estimate]],
+    n_assemblies: int,
+    episodes: int,
+    success_rms: float,
+    best_analytic: str,
+) -> str:
+    """``results.md``: methods with bootstrap CIs, the gains with theirs, and the table by module count."""
+    header = ["method", "episodes", "RMS error [rad], mean (95 % CI)", "IQM", "max error [rad]", "RMS torque [N·m]",
+              "success"]  # fmt: skip
+    table = [[r["method"], r["n_episodes"], f"{r['rms_error_mean']:.5f} ({r['ci_low']:.5f} … {r['ci_high']:.5f})",
+              f"{r['iqm']:.5f}", f"{r['max_error_mean']:.4f}", f"{r['rms_torque_mean']:.3f}",
+              f"{r['success_rate']:.2f}"] for r in rows]  # fmt: skip
+    out = [markdown_table(header, table), "",
+           f"{n_assemblies} held-out assemblies × {episodes} episodes; CIs: stratified bootstrap over assemblies "
+           f"(strata: module counts; episodes averaged per assembly first). Success: stable, RMS error below "
+           f"{success_rms * 1000:g} mrad. Best tuned analytic controller (chosen on the tuning set): {best_analytic}.",
+           ""]  # fmt: skip
+    if gain_rows:
+        out += ["Gain = 1 − error / error of the reference (paired bootstrap over the same assemblies):", ""]
+        out += [f"- {_gain_sentence(g)}" for g in gain_rows]
+        out.append("")
+    counts = sorted(next(iter(strata.values())))
+    header = ["method", *[f"{n} modules" for n in counts]]
+    table = [[m, *[f"{per[n].value:.5f} ({per[n].ci_low:.5f} … {per[n].ci_high:.5f})" for n in counts]]
+             for m, per in strata.items()]  # fmt: skip
+    out += ["Mean RMS error [rad] by module count (95 % CI):", "", markdown_table(header, table)]
+    return "\n".join(out)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _color(method: str) -> str:
+    return LEARNED_COLORS.get(method, ANALYTIC_COLOR)
+
+
+def plot_bars(rows: list[dict], path: Path, title: str) -> None:
+    """Mean RMS error per method with its bootstrap CI (log scale)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    names = [r["method"] for r in rows]
+    means = np.array([r["rms_error_mean"] for r in rows])
+    err = np.array([[m - r["ci_low"] for m, r in zip(means, rows, strict=True)],
+                    [r["ci_high"] - m for m, r in zip(means, rows, strict=True)]])  # fmt: skip
+    ax.bar(names, means, yerr=err, capsize=4, color=[_color(n) for n in names])
+    ax.set_yscale("log")
+    ax.set_ylabel("RMS tracking error [rad]")
+    ax.set_title(title)
+    ax.tick_params(axis="x", rotation=30)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_profiles(profiles: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]], taus: np.ndarray, path: Path) -> None:
+    """Performance profiles: the fraction of assemblies whose mean RMS error is at most τ, with CIs."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for k, (method, (frac, lo, hi)) in enumerate(profiles.items()):
+        style = "-" if method in LEARNED_COLORS else ("--" if method.endswith("_paper") else ":")
+        color = LEARNED_COLORS.get(method, f"C{k % 10}")
+        ax.plot(taus, frac, style, color=color, label=method)
+        ax.fill_between(taus, lo, hi, color=color, alpha=0.15)
+    ax.set_xscale("log")
+    ax.set_xlabel("τ: RMS tracking error [rad]")
+    ax.set_ylabel("fraction of assemblies with error ≤ τ")
+    ax.set_title("Performance profiles, held-out assemblies (95 % CIs)")
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_example(episodes: dict[str, list[list[Episode]]], dt: float, path: Path, methods: Sequence[str]) -> None:
+    """The first held-out episode's largest joint error over time, for ``methods``."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for method, style in zip(methods, ("-", "--", ":", "-."), strict=False):
+        if method in episodes:
+            err = episodes[method][0][0].errors
+            ax.plot(np.arange(len(err)) * dt, np.abs(err).max(axis=1), style, label=method)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("max joint error [rad]")
+    ax.set_yscale("log")
+    ax.set_title("First held-out episode")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

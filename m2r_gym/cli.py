@@ -163,8 +163,8 @@ def cmd_compare(args: argparse.Namespace) -> None:
 def cmd_tune(args: argparse.Namespace) -> None:
     import dataclasses
 
-    from m2r_gym.control import CONTROLLERS, controller_config
-    from m2r_gym.tune import score, tune_controllers, with_gains
+    from m2r_gym.control import CONTROLLERS, ControllerConfig, controller_config
+    from m2r_gym.tune import score, tune_controllers, tuning_table, with_gains
 
     if args.evaluate is not None:
         if args.controller == "all":
@@ -181,17 +181,12 @@ def cmd_tune(args: argparse.Namespace) -> None:
         config = with_gains(controller_config(args.gains), args.controller, values)
         s = score(args.controller, config)
         gains = dataclasses.asdict(config.gains(args.controller))
-        print(f"{args.controller} {gains}: mean RMS error {s.rms_error:.6f} rad on the tuning set, worst RMS torque "
+        print(f"- {args.controller} {gains}: mean RMS error {s.rms_error:.6f} rad on the tuning set, worst RMS torque "
               f"rate {s.max_torque_rate:.1f} N·m/s, {s.unstable} unstable episodes")  # fmt: skip
         return
     names = CONTROLLERS if args.controller == "all" else (args.controller,)
-    studies = tune_controllers(names, args.out, args.trials, args.seed, args.max_torque_rate)
-    print("\n| controller | trials (feasible) | tuned RMS error [rad] | paper gains | torque rate [N·m/s] |\n"
-          "|---|---:|---:|---:|---:|")  # fmt: skip
-    for name in names:
-        st = studies[name]
-        print(f"| {name} | {st['trials']} ({st['feasible']}) | {st['rms_error']:.6f} | {st['paper_rms_error']:.6f} | "
-              f"{st['torque_rate']:.1f} |")  # fmt: skip
+    tune_controllers(names, args.out, args.trials, args.seed, args.max_torque_rate)
+    print("\n" + tuning_table(ControllerConfig.from_yaml(args.out)))
     print(f"wrote {args.out}")
 
 

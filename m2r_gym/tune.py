@@ -25,6 +25,7 @@ from m2r_gym.control import CONTROLLERS, ControllerConfig, controller_config
 from m2r_gym.control.config import GAIN_SETS
 from m2r_gym.evaluation.episodes import run_episode
 from m2r_gym.evaluation.protocol import Protocol, default_protocol
+from m2r_gym.evaluation.report import markdown_table
 
 MAX_TORQUE_RATE = 50.0  # [N·m/s]
 TRIALS = 80
@@ -167,3 +168,19 @@ def tune_controllers(
     studies = {name: studies[name] for name in CONTROLLERS if name in studies}
     write_tuned(config, studies, out)
     return studies
+
+
+def tuning_table(config: ControllerConfig) -> str:
+    """The studies of a tuned gain set as a markdown table: budget, feasible trials, tuning-set error and
+    torque rate of the tuned and of the paper gains, and the tuned gains."""
+    header = ["controller", "trials (feasible)", "RMS error, tuned [rad]", "RMS error, paper gains [rad]",
+              "torque rate, tuned [N·m/s]", "tuned gains"]  # fmt: skip
+    rows = []
+    for name in CONTROLLERS:
+        st = config.study.get(name)
+        if st is None:
+            continue
+        gains = ", ".join(f"{k} {getattr(config.gains(name), k):.4g}" for k in st["searched"])
+        rows.append([name, f"{st['trials']} ({st['feasible']})", f"{st['rms_error']:.3g}",
+                     f"{st['paper_rms_error']:.3g}", f"{st['torque_rate']:.1f}", gains])  # fmt: skip
+    return markdown_table(header, rows, "lrrrrl")

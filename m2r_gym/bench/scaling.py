@@ -30,7 +30,7 @@ from m2r_gym.bench.timing import (
     env_steps_per_second,
     median_record,
     record,
-    timeit,
+    timeit_interleaved,
 )
 from m2r_gym.model import build_model
 
@@ -61,11 +61,15 @@ def _env_step_us(ant, n_modules: int, repeats: int, steps: int) -> tuple[dict[st
     return {k: np.array(v) for k, v in us.items()}, physics_of(envs["env_residual"])
 
 
-def _mj_step_us(asm, repeats: int, contact_pairs: bool) -> np.ndarray:
-    """One MuJoCo step of the assembly's model from rest, with the contact pair list or MuJoCo's broadphase."""
-    model = build_model(asm, contact_pairs=contact_pairs)
-    data = mujoco.MjData(model)
-    return timeit(lambda: mujoco.mj_step(model, data), repeats=repeats, inner=200) * 1e6
+def _mj_step_us(asm, repeats: int) -> dict[str, np.ndarray]:
+    """One MuJoCo step of the assembly's model from rest, with the contact pair list (``"pairs"``) and with
+    MuJoCo's broadphase (``"broadphase"``), interleaved."""
+    fns = {}
+    for key, contact_pairs in (("pairs", True), ("broadphase", False)):
+        model = build_model(asm, contact_pairs=contact_pairs)
+        data = mujoco.MjData(model)
+        fns[key] = lambda model=model, data=data: mujoco.mj_step(model, data)
+    return {k: v * 1e6 for k, v in timeit_interleaved(fns, repeats=repeats, inner=200).items()}
 
 
 def bench_scaling(
@@ -89,8 +93,8 @@ def bench_scaling(
         ant_us = steps_us.pop("ant")
         ant_all.append(ant_us)
         t.update(steps_us)
-        t["mj_step_x20"] = 20 * _mj_step_us(case["asm"], repeats, contact_pairs=True)
-        t["mj_step_broadphase_x20"] = 20 * _mj_step_us(case["asm"], repeats, contact_pairs=False)
+        mj = _mj_step_us(case["asm"], repeats)
+        t["mj_step_x20"], t["mj_step_broadphase_x20"] = 20 * mj["pairs"], 20 * mj["broadphase"]
         med[n] = {k: float(np.median(v)) for k, v in t.items()}
         tag = f"({n} modules)"
         details = {**track_p, **{f"reference_{k}": v for k, v in ant_p.items()}}

@@ -19,8 +19,9 @@ Markers inside fenced code blocks, or right after a backtick, are ignored, so th
 runs it over README.md, BENCHMARKS.md and docs/*.md); ``write(paths)`` re-renders them in place. From
 the command line: ``m2r docs --check`` / ``m2r docs --write``.
 
-Sources are a registry, :data:`SOURCES`: kind → ``function(argument, root) -> str``; :func:`render`
-dispatches on it, so a new kind is one function and one dict entry. The kinds:
+Sources are a registry, :data:`SOURCES`: kind → ``function(argument, root) -> str`` (or its
+``"module:function"`` path, imported when first used); :func:`render` dispatches on it, so a new kind is
+one function and one dict entry. The kinds:
 
 ``bench ARGUMENT``
     from the stored run ``docs/benchmarks.json`` (``m2r bench all --json docs/benchmarks.json``); the
@@ -41,6 +42,7 @@ from __future__ import annotations
 
 import difflib
 import fnmatch
+import importlib
 import json
 import re
 from collections.abc import Callable, Iterable
@@ -202,14 +204,17 @@ def check(paths: Iterable[str | Path] | None = None, root: str | Path = ROOT) ->
 
 
 def write(paths: Iterable[str | Path] | None = None, root: str | Path = ROOT) -> list[Path]:
-    """Re-render every generated block of ``paths`` in place; returns the files that changed."""
+    """Re-render every generated block of ``paths`` in place; returns the files that changed.
+
+    Every block is rendered before any file is written: a block that cannot be rendered leaves all files as
+    they were.
+    """
     root = Path(root)
-    changed = []
-    for p in default_paths(root) if paths is None else paths:
-        text, new, _ = _sync(Path(p), root)
-        if new != text:
-            Path(p).write_text(new)
-            changed.append(Path(p))
+    synced = [(Path(p), *_sync(Path(p), root)[:2]) for p in (default_paths(root) if paths is None else paths)]
+    changed = [p for p, text, new in synced if new != text]
+    for p, _, new in synced:
+        if p in changed:
+            p.write_text(new)
     return changed
 
 
@@ -217,10 +222,18 @@ def write(paths: Iterable[str | Path] | None = None, root: str | Path = ROOT) ->
 
 
 def render(source: str, argument: str, root: str | Path = ROOT) -> str:
-    """The text of a generated block: ``SOURCES[source](argument, root)``."""
+    """The text of a generated block: ``SOURCES[source](argument, root)``.
+
+    An entry of :data:`SOURCES` is a function or the ``"module:function"`` path of one, imported on first
+    use (so a source kind that needs heavy imports costs nothing to the others).
+    """
     if source not in SOURCES:
         raise ValueError(f"unknown source kind {source!r}: expected one of {sorted(SOURCES)}")
-    return SOURCES[source](argument.strip(), Path(root))
+    fn = SOURCES[source]
+    if isinstance(fn, str):
+        module, _, name = fn.partition(":")
+        fn = SOURCES[source] = getattr(importlib.import_module(module), name)
+    return fn(argument.strip(), Path(root))
 
 
 def render_file(argument: str, root: Path) -> str:
@@ -539,8 +552,8 @@ def render_bench(argument: str, root: Path) -> str:
         raise ValueError(f"bench {fmt}: a record lacks {exc}; rerun m2r bench all --json {BENCH_JSON}") from None
 
 
-# source kind → renderer(argument, root) -> text; add a kind with one entry
-SOURCES: dict[str, Callable[[str, Path], str]] = {
+# source kind → renderer(argument, root) -> text, or "module:function" of one; add a kind with one entry
+SOURCES: dict[str, Callable[[str, Path], str] | str] = {
     "bench": render_bench,
     "file": render_file,
 }

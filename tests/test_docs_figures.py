@@ -108,6 +108,17 @@ def test_bad_blocks_give_clear_errors(repo):
 def test_new_source_kinds_plug_in(repo, monkeypatch):
     monkeypatch.setitem(docsync.SOURCES, "upper", lambda argument, root: argument.upper())
     assert docsync.render("upper", "abc", repo) == "ABC"
+    monkeypatch.setitem(docsync.SOURCES, "lazy", "m2r_gym.docsync:render_file")  # imported on first use
+    assert docsync.render("lazy", "docs/results.md", repo).startswith("| a | b |")
+
+
+def test_write_renders_everything_before_writing(repo):
+    good, bad = repo / "good.md", repo / "bad.md"
+    good.write_text("<!-- generated: file docs/results.md -->\n<!-- end generated -->\n")
+    bad.write_text("<!-- generated: nosuchkind -->\n<!-- end generated -->\n")
+    with pytest.raises(ValueError, match="unknown source kind"):
+        docsync.write([good, bad], repo)
+    assert "| a | b |" not in good.read_text()  # untouched
 
 
 def test_docs_command_checks_and_writes(tmp_path, capsys):

@@ -36,6 +36,8 @@ one function and one dict entry. The kinds:
       growth exponents, and a straight line (fixed + per-module cost) through it.
 ``file PATH``
     the text of a file (relative to the repository root), verbatim.
+``tuned table``
+    the tuning studies of ``configs/tuned.yaml`` (:func:`m2r_gym.tune.tuning_table`).
 """
 
 from __future__ import annotations
@@ -556,4 +558,5 @@ def render_bench(argument: str, root: Path) -> str:
 SOURCES: dict[str, Callable[[str, Path], str] | str] = {
     "bench": render_bench,
     "file": render_file,
+    "tuned": "m2r_gym.tune:render_tuned",
 }

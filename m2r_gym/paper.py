@@ -205,7 +205,9 @@ def run_paper(
     note = (f"\n{len(randoms)} random test-split assemblies, one per dynamics class; {skipped} sampled ones were "
             "skipped: their reference motion self-collides.\n")  # fmt: skip
     header = f"Gain set: {gains} (configs/{'tuned' if gains == 'tuned' else 'controller'}.yaml).\n\n"
-    (out / "results.md").write_text(header + markdown_report(rows) + (note if randoms else ""))
+    targets = "## Targets (disturbed scenario, model-based adaptive controller)\n\n" + targets_report(rows)
+    (out / "results.md").write_text(header + markdown_report(rows) + "\n" + targets + (note if randoms else ""))
+    (out / "targets.md").write_text(header + targets_report(rows) + (note if randoms else ""))
     for (name, scen, ctrl_name), traj in trajs.items():
         if ctrl_name == "adaptive":
             plot_tracking(traj, trajs.get((name, scen, "pd")), f"config {name}, {scen}", out / f"{name}_{scen}.png")
@@ -213,13 +215,18 @@ def run_paper(
 
 
 def markdown_report(rows: list[dict]) -> str:
-    """The results table and the targets of the paper issue, met or not."""
+    """The results table: every configuration, scenario and controller."""
     header = ["config", "scenario", "controller", "RMS error [rad]", "max error last 2 s [rad]", "recovery [s]",
               "RMS torque [N·m]"]  # fmt: skip
     table = [[r["config"], r["scenario"], r["controller"], f"{r['rms_error']:.5f}", f"{r['max_error_last2s']:.5f}",
               f"{r['recovery_time']:.3f}", f"{r['rms_torque']:.3f}"] for r in rows]  # fmt: skip
-    lines = [markdown_table(header, table, "lllrrrr"), "## Targets (disturbed scenario, model-based adaptive "
-             "controller)", ""]  # fmt: skip
+    return markdown_table(header, table, "lllrrrr")
+
+
+def targets_report(rows: list[dict]) -> str:
+    """The paper's targets (disturbed scenario, model-based adaptive controller), met or not, and the mean
+    RMS error of each controller over the random held-out assemblies."""
+    lines = []
     by = {(r["config"], r["controller"], r["scenario"]): r for r in rows}
     for cfg in ("a", "b", "c"):
         ad, pd, ct = (by.get((cfg, c, "disturbed")) for c in ("adaptive", "pd", "computed_torque"))
@@ -232,11 +239,15 @@ def markdown_report(rows: list[dict]) -> str:
         if ct:
             checks.append(f"RMS CT/adaptive {ct['rms_error'] / ad['rms_error']:.1f}× (target ≥ {TARGETS['rms_vs_ct']})")
         lines.append(f"- config ({cfg}): " + "; ".join(checks))
-    rand = [r for r in rows if r["config"].startswith("random") and r["controller"] == "adaptive"]
-    if rand:
-        ok = sum(r["max_error_last2s"] <= TARGETS["random"] for r in rand)
-        lines.append(f"- random held-out assemblies: {ok}/{len(rand)} keep max error last 2 s ≤ {TARGETS['random']} rad"
-                     " (target: at least 90 %)")  # fmt: skip
+    rand = [r for r in rows if r["config"].startswith("random")]
+    adaptive = [r for r in rand if r["controller"] == "adaptive"]
+    if adaptive:
+        ok = sum(r["max_error_last2s"] <= TARGETS["random"] for r in adaptive)
+        lines.append(f"- random held-out assemblies: {ok}/{len(adaptive)} keep max error last 2 s ≤ "
+                     f"{TARGETS['random']} rad (target: at least 90 %)")  # fmt: skip
+        means = {c: np.mean([r["rms_error"] for r in rand if r["controller"] == c]) for c in dict.fromkeys(
+            r["controller"] for r in rand)}  # fmt: skip
+        lines.append("- mean RMS error over them: " + ", ".join(f"{c} {v:.2e} rad" for c, v in means.items()))
     return "\n".join(lines) + "\n"
 
 

@@ -184,3 +184,10 @@ def tuning_table(config: ControllerConfig) -> str:
         rows.append([name, f"{st['trials']} ({st['feasible']})", f"{st['rms_error']:.3g}",
                      f"{st['paper_rms_error']:.3g}", f"{st['torque_rate']:.1f}", gains])  # fmt: skip
     return markdown_table(header, rows, "lrrrrl")
+
+
+def render_tuned(argument: str, root: Path) -> str:
+    """``m2r docs`` source ``tuned table``: :func:`tuning_table` of ``root / configs/tuned.yaml``."""
+    if argument != "table":
+        raise ValueError(f"tuned: expected the argument 'table', got {argument!r}")
+    return tuning_table(ControllerConfig.from_yaml(root / "configs" / "tuned.yaml"))

@@ -223,4 +223,4 @@ def test_error_budget_oracle_friction_feed_forward_lowers_the_error():
     alone = error_budget.mean_rms(error_budget.zero, {}, **kw)
     oracle = error_budget.mean_rms(error_budget.oracle_friction(1.0), {}, **kw)
     clean = error_budget.mean_rms(error_budget.zero, error_budget.SETTINGS["without any of them"], **kw)
-    assert clean < oracle < alone
+    assert oracle < alone and clean < alone

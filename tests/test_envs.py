@@ -139,6 +139,7 @@ def test_bad_actions_raise(action, pattern):
         ({"render_mode": "human"}, "render_mode"),
         ({"assembly": "a.json"}, "assembly"),
         ({"tracking_weight": -1.0}, "tracking_weight"),
+        ({"controller_gains": "best"}, "controller_gains"),
     ],
 )
 def test_inconsistent_kwargs_name_the_argument(kwargs, name):
@@ -170,6 +171,40 @@ def test_track_reward_terms_and_analytic_baseline_quality():
         errs.append(info["rms_error"])
         assert r == pytest.approx(info["reward_tracking"] + info["reward_velocity"] + info["reward_torque"])
     assert np.sqrt(np.mean(np.square(errs))) < 0.01  # the adaptive base controller tracks to a few mrad
+
+
+def test_controller_gains_choose_the_base_controllers_gain_set():
+    from m2r_gym.control import controller_config
+
+    tuned, paper = TrackEnv(n_modules=3), TrackEnv(n_modules=3, controller_gains="paper")
+    custom = TrackEnv(n_modules=3, controller_gains=controller_config("paper"))
+    assert tuned.controller.gains == controller_config("tuned").adaptive
+    assert paper.controller.gains == custom.controller.gains == controller_config("paper").adaptive
+    traces = []
+    for env in (tuned, paper, custom):
+        env.reset(seed=4)
+        traces.append([env.step(np.zeros(env.action_space.shape))[4]["mse_error"] for _ in range(20)])
+    assert traces[1] == traces[2] and traces[0] != traces[1]
+
+
+def test_torque_step_statistic_is_the_change_of_the_motor_command():
+    """At control_hz=1000 each env step is one physics step: ``mse_torque_step`` must equal the mean squared
+    change of ``data.ctrl`` seen from outside (the first step of the episode has none)."""
+    env = TrackEnv(n_modules=4, control_hz=1000)
+    env.reset(seed=2)
+    m, d = env.unwrapped.model, env.unwrapped.data
+    previous, stats = None, []
+    for _ in range(60):
+        info = env.step(np.zeros(env.action_space.shape))[4]
+        ctrl = d.ctrl.copy()
+        if previous is not None:
+            stats.append((info["mse_torque_step"], np.mean((ctrl - previous) ** 2)))
+        else:
+            assert info["mse_torque_step"] == 0.0
+        previous = ctrl
+    got, want = np.array(stats).T
+    np.testing.assert_allclose(got, want * m.nu / env.unwrapped.n_dof, rtol=1e-10, atol=1e-18)
+    assert want.max() > 0
 
 
 def test_fixed_assembly_and_split():

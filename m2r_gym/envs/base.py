@@ -177,6 +177,11 @@ class M2rEnv(gym.Env):
         self._renderer = None
         self.asm: Assembly | None = None
 
+    @property
+    def controller(self) -> Controller | None:
+        """The base controller (``None`` in pure-RL mode)."""
+        return self._controller
+
     # ------------------------------------------------------------------ assemblies and models
     def _draw_assembly(self) -> Assembly:
         if self.fixed_assembly is not None:

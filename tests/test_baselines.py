@@ -224,3 +224,25 @@ def test_error_budget_oracle_friction_feed_forward_lowers_the_error():
     oracle = error_budget.mean_rms(error_budget.oracle_friction(1.0), {}, **kw)
     clean = error_budget.mean_rms(error_budget.zero, error_budget.SETTINGS["without any of them"], **kw)
     assert oracle < alone and clean < alone
+
+
+def test_an_agent_is_evaluated_in_the_action_space_it_trained_with():
+    """``--env-kwargs residual_scale:0.01`` changes what an action means: evaluation must use it too."""
+    from m2r_gym.evaluation.episodes import action_kwargs, run_episode
+    from m2r_gym.evaluation.protocol import default_protocol
+
+    class Ones:  # a stand-in agent: always the largest residual
+        def __init__(self, env_kwargs):
+            self.run, self.residual = {"env_kwargs": env_kwargs}, True
+
+        def reset(self):
+            pass
+
+        def predict(self, obs):
+            return np.ones(5, np.float32)
+
+    asm = default_protocol().assemblies("validation")[-1]
+    small, large = Ones({"residual_scale": 0.001}), Ones({})
+    assert action_kwargs(small) == {"residual_scale": 0.001} and action_kwargs(large) == action_kwargs(None) == {}
+    errors = [run_episode(asm, 0, 1.0, (2, 6), "adaptive", "tuned", agent).rms_error for agent in (small, large)]
+    assert errors[0] < errors[1] / 2  # a 0.01 N·m push moves the joints less than a 1 N·m one

@@ -31,6 +31,17 @@ def analytic_controller(method: str) -> tuple[str, str]:
     return name, gains
 
 
+ACTION_KWARGS = ("residual_scale", "friction_feedforward")  # env options that define what an action means
+
+
+def action_kwargs(agent) -> dict:
+    """The env options an agent's actions were trained with (its run's ``env_kwargs``), for evaluating it
+    in the same action space; ``{}`` without an agent."""
+    if agent is None:
+        return {}
+    return {k: agent.run["env_kwargs"][k] for k in ACTION_KWARGS if k in agent.run["env_kwargs"]}
+
+
 @dataclass
 class Episode:
     """One episode's metrics and its error trace."""
@@ -57,11 +68,9 @@ def run_episode(
     from m2r_gym.envs import TrackEnv
 
     hi = n_modules[1]
-    # the agent's action space: its run may have trained with the friction feed-forward half
-    feedforward = agent is not None and bool(agent.run["env_kwargs"].get("friction_feedforward", False))
     env = TrackEnv(assembly=asm, base_controller=controller, controller_gains=gains, split=None,
                    episode_seconds=episode_seconds, max_dof=hi - 1, max_modules=hi,
-                   friction_feedforward=feedforward)  # fmt: skip
+                   **action_kwargs(agent))  # fmt: skip
     obs, _ = env.reset(seed=seed)
     if agent is not None:
         agent.reset()

@@ -257,6 +257,7 @@ def main(argv: list[str] | None = None) -> Path:
     if args.val_freq > 0 and args.env == "m2r_gym/Track-v0":
         validation = Validation(out, run, args.val_freq, normalizer)
     callbacks = [c for c in (TrackingLogger(), validation) if c is not None]
+    commit = git_commit()  # before training: the checkout may move while a long run trains
     start = time.time()
     model.learn(total_timesteps=steps, callback=callbacks, progress_bar=not args.no_progress)
     wall = time.time() - start
@@ -265,7 +266,7 @@ def main(argv: list[str] | None = None) -> Path:
     if normalizer is not None:
         normalizer.save(str(out / "vecnormalize.pkl"))
     run.update({
-        "wall_time_s": round(wall, 1), "git_commit": git_commit(),
+        "wall_time_s": round(wall, 1), "git_commit": commit,
         "versions": {"m2r_gym": m2r_gym.__version__, "stable_baselines3": sb3.__version__, "torch": torch.__version__,
                      "numpy": np.__version__, "python": platform.python_version()},
         "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),

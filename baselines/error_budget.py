@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> None:
     bar.close()
     base = results["adaptive (all effects)"]
     lines = ["| setting | mean RMS error [rad] | vs adaptive with all effects |", "|---|---:|---:|"]
-    lines += [f"| {name} | {v:.6f} | {100 * (1 - v / base):+.1f} % |" for name, v in results.items()]
+    lines += [f"| {name} | {v:.3g} | {100 * (1 - v / base):+.1f} % |" for name, v in results.items()]
     table = "\n".join(lines) + "\n"
     print(table)
     if args.out:

@@ -1,0 +1,66 @@
+"""Tables of many trained agents for docs/results.md: every seed, never only the best.
+
+    python baselines/agent_tables.py validation runs/residual_s0 runs/residual_s1 ...  # from each run.json
+    python baselines/agent_tables.py test out/seed_residual_s0 out/seed_residual_s1 ...  # from m2r compare outputs
+
+``validation``: each run's validation history (the protocol's validation set, train split): the score of
+step 0 (for a residual agent: the base controller alone), the best score and its step, and the gain of
+the selected checkpoint over step 0. ``test``: each ``m2r compare`` output folder's gains (``gains.csv``,
+paired bootstrap CIs over the test assemblies) for the agent it evaluated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+from m2r_gym.evaluation.report import markdown_table
+
+
+def validation_table(runs: list[Path]) -> str:
+    rows = []
+    for run in runs:
+        r = json.loads((run / "run.json").read_text())
+        v = r["validation"]
+        start = v["history"][0][1]
+        scale = str(r["env_kwargs"].get("residual_scale", "0.1 (default)"))
+        rows.append([run.name, r["mode"], r["seed"], r["steps"], scale,
+                     f"{start:.3g}", f"{v['best_rms_error']:.3g}", v["best_step"],
+                     f"{100 * (1 - v['best_rms_error'] / start):+.1f} %"])  # fmt: skip
+    header = ["run", "mode", "seed", "steps", "residual_scale", "step 0 [rad]", "best [rad]", "best step",
+              "gain over step 0"]  # fmt: skip
+    return markdown_table(header, rows, "llrrlrrrr")
+
+
+def test_table(outs: list[Path]) -> str:
+    rows = []
+    for out in outs:
+        meta = json.loads((out / "episodes.json").read_text())
+        agents = meta["agents"]
+        with open(out / "gains.csv") as f:
+            for g in csv.DictReader(f):
+                if g["method"] in agents:
+                    run = json.loads((Path(agents[g["method"]]) / "run.json").read_text())
+                    rows.append([out.name, g["method"], run["seed"], run["steps"], g["reference"],
+                                 f"{100 * float(g['gain_mean']):+.1f} %",
+                                 f"{100 * float(g['ci_low']):+.1f} … {100 * float(g['ci_high']):+.1f} %"])  # fmt: skip
+    header = ["evaluation", "method", "seed", "checkpoint step", "reference", "gain", "95 % CI"]
+    return markdown_table(header, rows, "llrrlrr")
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("kind", choices=("validation", "test"))
+    ap.add_argument("folders", nargs="+", type=Path, help="run folders (validation) or m2r compare outputs (test)")
+    ap.add_argument("--out", type=Path, help="also write the table to this markdown file")
+    args = ap.parse_args(argv)
+    table = (validation_table if args.kind == "validation" else test_table)(args.folders)
+    print(table)
+    if args.out:
+        args.out.write_text(table)
+
+
+if __name__ == "__main__":
+    main()

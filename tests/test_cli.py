@@ -98,6 +98,9 @@ def test_console_script_help():
         ["demo"],
         ["dynamics"],
         ["paper"],
+        ["tune"],
+        ["compare"],
+        ["docs"],
         ["video"],
         ["bench"],
     ):
@@ -150,11 +153,30 @@ def test_bench_scaling_smoke_on_one_small_case(tmp_path, capsys):
 
 def test_paper_writes_csv_table_and_figures(tmp_path, capsys):
     out = tmp_path / "paper"
-    assert main(["paper", "--out", str(out), "--configs", "c", "--n-random", "1", "--duration", "1.5"]) == 0
+    assert main(["paper", "--out", str(out), "--configs", "c", "--per-count", "0", "--duration", "7",
+                 "--gains", "paper"]) == 0  # fmt: skip
     lines = (out / "results.csv").read_text().splitlines()
     assert lines[0] == "config,controller,scenario,rms_error,max_error_last2s,recovery_time,rms_torque"
-    assert len(lines) == 1 + 2 * 4 + 4
+    assert len(lines) == 1 + 2 * 4
     assert (out / "c_disturbed.png").exists() and "## Targets" in (out / "results.md").read_text()
+    assert "Gain set: paper" in (out / "targets.md").read_text()
+    assert main(["paper", "--out", str(out), "--duration", "1.5"]) == 2
+    assert "duration" in capsys.readouterr().err
+
+
+def test_tune_evaluate_scores_given_gains_and_refuses_bad_ones(capsys):
+    assert main(["tune", "pd", "--evaluate", "kp=270", "kd=4.5"]) == 0
+    out = capsys.readouterr().out
+    assert "'kp': 270.0" in out and "mean RMS error" in out
+    assert main(["tune", "pd", "--evaluate", "kq=1"]) == 2
+    assert main(["tune", "pd", "--evaluate", "kp"]) == 2
+    assert main(["tune", "all", "--evaluate", "kp=1"]) == 2
+
+
+def test_enumerate_counts_dynamics_classes(capsys):
+    assert main(["enumerate", "--max-n", "2", "--classes"]) == 0
+    rows = [r.split("|") for r in capsys.readouterr().out.splitlines() if r.startswith("| 2 ")]
+    assert [int(r[3]) for r in rows] == [24, 24] and all(0 < int(r[5]) <= int(r[4]) < 24 for r in rows)
 
 
 def test_video_records_an_episode(tmp_path, capsys):

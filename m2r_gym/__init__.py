@@ -1,6 +1,6 @@
 """m2r_gym: learning and control on the M2rBot modular reconfigurable robot, over MuJoCo.
 
-The public API (SPEC §8)::
+The public API (README.md)::
 
     from m2r_gym import Assembly, AssemblyError, ModuleParams, sample_assembly, build_mjspec
 """

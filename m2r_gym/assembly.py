@@ -1,4 +1,4 @@
-"""Assemblies of M2rBot modules: a tree of dyads, its spatial connection matrix and traversals (SPEC §3)."""
+"""Assemblies of M2rBot modules: a tree of dyads, its spatial connection matrix and traversals (docs/assemblies.md)."""
 
 from __future__ import annotations
 
@@ -45,7 +45,7 @@ class Assembly:
     """An immutable, validated tree of modules with a base and optional locked (rigid) joints.
 
     ``edges`` are ``(i, j, way)`` triples: ``C1`` of ``i`` mates face ``C_k`` of ``j`` at port ``p``,
-    ``way = 4·(k-2) + p``. Every rule of SPEC §3 is checked at construction and raises
+    ``way = 4·(k-2) + p``. Every rule of docs/assemblies.md is checked at construction and raises
     :class:`AssemblyError` naming the modules and the rule.
     """
 
@@ -77,7 +77,7 @@ class Assembly:
         self._parent, self._children = self._build_tree()
         self._validate_lattice()
 
-    # ------------------------------------------------------------------ validity (SPEC §3)
+    # ------------------------------------------------------------------ validity (docs/assemblies.md)
     def _validate_indices(self) -> None:
         n = self.n_modules
         if not 0 <= self.base < n:
@@ -218,7 +218,7 @@ class Assembly:
 
     # ------------------------------------------------------------------ SCM and kinematics
     def scm(self, q: Sequence[float] | None = None) -> np.ndarray:
-        """Spatial connection matrix, shape ``(n+1, n+1)`` (SPEC §3).
+        """Spatial connection matrix, shape ``(n+1, n+1)`` (docs/assemblies.md).
 
         ``S[i, j] = k`` when C1 of ``i`` mates ``C_k`` of ``j``; ``S[i, n]`` is that connection's port;
         ``S[n, j] = q_j``; ``S[n, n]`` is the base index.
@@ -342,7 +342,7 @@ class Assembly:
         )
 
     def to_json(self, indent: int | None = None) -> str:
-        """JSON text (SPEC §3); with ``indent``, one key per line and each edge on one line."""
+        """JSON text (docs/assemblies.md); with ``indent``, one key per line and each edge on one line."""
         if indent is None:
             return json.dumps(self.to_dict())
         pad = " " * indent
@@ -375,7 +375,7 @@ class Assembly:
     # ------------------------------------------------------------------ the paper's assemblies
     @classmethod
     def paper_config(cls, name: str) -> Assembly:
-        """The paper's configurations (SPEC §6): ``"a"``, ``"b"``, ``"c"`` and ``"double_branch"``."""
+        """The paper's configurations (docs/paper.md): ``"a"``, ``"b"``, ``"c"`` and ``"double_branch"``."""
         if name not in PAPER_CONFIGS:
             raise ValueError(f"name: expected one of {sorted(PAPER_CONFIGS)}, got {name!r}")
         return cls(**PAPER_CONFIGS[name])

@@ -1,4 +1,4 @@
-"""The block tree of an assembly: ``2n`` rigid U-blocks joined by joints and mates (SPEC §4).
+"""The block tree of an assembly: ``2n`` rigid U-blocks joined by joints and mates (docs/assemblies.md).
 
 Both the MuJoCo model and the generated equations of motion are built from this one tree, so they
 cannot disagree on structure: block ``Ua_base`` is the root (welded to the world or carrying the free

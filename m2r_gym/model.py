@@ -1,4 +1,4 @@
-"""MuJoCo models of assemblies, built programmatically with ``mujoco.MjSpec`` (SPEC §4).
+"""MuJoCo models of assemblies, built programmatically with ``mujoco.MjSpec`` (docs/assemblies.md).
 
 Names: bodies ``m{i}_a`` / ``m{i}_b``, joints ``m{i}_joint``, motors ``m{i}_motor``, connector sites
 ``m{i}_c{k}``; the floating base's free joint is ``root``. Joint order in ``qpos`` is MuJoCo's own

@@ -42,7 +42,7 @@ class BlockParams:
 
 @dataclass(frozen=True)
 class ModuleParams:
-    """Geometry, inertia and actuation of the M2rBot unit module (SPEC §1).
+    """Geometry, inertia and actuation of the M2rBot unit module (docs/assemblies.md).
 
     ``d`` is the distance from the shaft centre to each connector face, so modules sit on a cubic
     lattice of spacing ``2d``. ``collision_half`` is the half-size of the collision cube, a little

@@ -21,7 +21,7 @@ from m2r_gym.params import ModuleParams, default_params
 
 @dataclass(frozen=True)
 class Disturbances:
-    """Friction and external torques switched on during a run (SPEC §6 defaults)."""
+    """Friction and external torques switched on during a run (the paper's defaults, docs/paper.md)."""
 
     start: float = 3.0  #: friction and the sinusoidal disturbance act from this time [s]
     coulomb: float = 0.3  #: Coulomb friction ``c·sign(q̇)`` [N·m]

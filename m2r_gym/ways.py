@@ -1,4 +1,4 @@
-"""The unit module's connectors and the 12 connection ways (DMSPT, SPEC §2).
+"""The unit module's connectors and the 12 connection ways (DMSPT, docs/assemblies.md).
 
 A connection mates the active ``C1`` of module ``i`` with passive face ``C_k`` (``k ∈ {2, 3, 4}``) of
 module ``j`` at port ``p ∈ {0..3}``; ``way = 4·(k-2) + p``. The double-module space pose

@@ -18,9 +18,9 @@ def se3(w, v=(0.0, 0.0, 0.0)) -> np.ndarray:
     return m
 
 
-# SPEC §1–2 tables, restated for the reference implementation.
-SPEC_NORMAL = {2: (0, 1, 0), 3: (-1, 0, 0), 4: (0, -1, 0)}
-SPEC_PHI = {2: np.pi / 2, 3: 0.0, 4: -np.pi / 2}
+# The module's tables (docs/assemblies.md), restated for the reference implementation.
+REF_NORMAL = {2: (0, 1, 0), 3: (-1, 0, 0), 4: (0, -1, 0)}
+REF_PHI = {2: np.pi / 2, 3: 0.0, 4: -np.pi / 2}
 
 
 def ref_dmspt(way: int, q: float, d: float) -> np.ndarray:
@@ -29,7 +29,7 @@ def ref_dmspt(way: int, q: float, d: float) -> np.ndarray:
     tx = np.eye(4)
     tx[0, 3] = 2 * d
     return (
-        expm(se3((0, 1, 0)) * q) @ tx @ expm(se3((0, 0, 1)) * SPEC_PHI[k]) @ expm(se3(SPEC_NORMAL[k]) * p * np.pi / 2)
+        expm(se3((0, 1, 0)) * q) @ tx @ expm(se3((0, 0, 1)) * REF_PHI[k]) @ expm(se3(REF_NORMAL[k]) * p * np.pi / 2)
     )
 
 

@@ -56,7 +56,7 @@ def test_assembly_error_is_value_error():
 
 
 def test_scm_of_config_c():
-    """SPEC §3 entries written out by hand for config (c): 0→1 C3 p0, 1→2 C4 p2, 2→3 C2 p1."""
+    """docs/assemblies.md entries written out by hand for config (c): 0→1 C3 p0, 1→2 C4 p2, 2→3 C2 p1."""
     asm = Assembly.paper_config("c")
     q = np.array([0.1, -0.2, 0.3, 0.4])
     S = asm.scm(q)

@@ -1,4 +1,4 @@
-"""MuJoCo models built with MjSpec, checked against the SPEC §2 transforms and §4 conventions."""
+"""MuJoCo models built with MjSpec, checked against the transforms of docs/assemblies.md and conventions."""
 
 import mujoco
 import numpy as np
@@ -23,7 +23,7 @@ def _pose_check(asm, model, data, q_module):
 
 
 def test_body_frames_equal_composed_dmspt(assemblies):
-    """≥ 200 random assemblies, random q: MuJoCo's xpos/xmat equal the SPEC §2 products (1e-12)."""
+    """≥ 200 random assemblies, random q: MuJoCo's xpos/xmat equal products of docs/assemblies.md (1e-12)."""
     rng = np.random.default_rng(7)
     for asm in assemblies:
         model = build_model(asm)
@@ -97,7 +97,7 @@ def test_reversed_joint_keeps_the_meaning_of_q():
 
 
 def test_connector_sites_meet_their_mates():
-    """Mated connectors coincide in space for any q: C1 of i sits on C_k of j (SPEC §2)."""
+    """Mated connectors coincide in space for any q: C1 of i sits on C_k of j (docs/assemblies.md)."""
     rng = np.random.default_rng(3)
     for asm in random_assemblies(30, seed=11):
         model = build_model(asm)

@@ -1,8 +1,8 @@
-"""The 12 connection ways against the geometry SPEC §1–2 asks for."""
+"""The 12 connection ways against the geometry of docs/assemblies.md."""
 
 import numpy as np
 import pytest
-from conftest import SPEC_NORMAL, ref_dmspt
+from conftest import REF_NORMAL, ref_dmspt
 
 from m2r_gym import ways
 
@@ -17,10 +17,10 @@ def test_dmspt_matches_matrix_exponential(way):
 
 @pytest.mark.parametrize("way", range(12))
 def test_mated_faces_are_flush_with_opposite_normals(way):
-    """``T_ij(0)`` puts face C_k of ``j`` on ``i``'s C1, normals opposite (SPEC §2)."""
+    """``T_ij(0)`` puts face C_k of ``j`` on ``i``'s C1, normals opposite (docs/assemblies.md)."""
     k, _ = ways.decode(way)
     T = ways.dmspt(way, 0.0, D)
-    n_k = np.array(SPEC_NORMAL[k], float)
+    n_k = np.array(REF_NORMAL[k], float)
     face_centre_in_i = T[:3, :3] @ (D * n_k) + T[:3, 3]
     np.testing.assert_allclose(face_centre_in_i, [D, 0, 0], atol=1e-15)
     np.testing.assert_allclose(T[:3, :3] @ n_k, [-1, 0, 0], atol=1e-15)

@@ -1,5 +1,6 @@
-# One parameter set for every configuration (SPEC §6): the controllers are never re-tuned per assembly.
-# Units: rad, s, N·m. Diagonal gains are the same on every joint. Every key is required.
+# The paper's gain set ("paper"; docs/paper.md): one parameter set for every configuration, never re-tuned per
+# assembly. The tuned set is configs/tuned.yaml (m2r tune, docs/tuning.md). Units: rad, s, N·m. Diagonal gains
+# are the same on every joint. Every key is required; adaptive_model_free (optional) defaults to adaptive's gains.
 #
 # The velocity gain K_D + W/ϕ stays below M_min/dt ≈ 5 N·m·s/rad (the lightest joint drives one Ub block
 # plus the armature, M ≈ 0.005 kg·m²; dt = 1 ms): above it the discrete loop chatters.

@@ -1,4 +1,4 @@
-# Physical parameters of the M2rBot unit module (SPEC §1). SI units, radians.
+# Physical parameters of the M2rBot unit module (docs/assemblies.md). SI units, radians.
 # Every key is optional (the defaults are these values); unknown keys are errors.
 d: 0.05                 # shaft centre to connector face [m]; lattice spacing is 2d
 ua:                     # outer block: carries passive connectors C2, C3, C4

@@ -1,4 +1,4 @@
-"""The paper's fuzzy robust adaptive controller (SPEC §6).
+"""The paper's fuzzy robust adaptive controller (docs/paper.md).
 
     e = q_d − q,   s = ė + Λ e,   q̇_r = q̇_d + Λ e,   q̈_r = q̈_d + Λ ė
     τ = M0 q̈_r + C0 q̇_r + G0 + f̂(x | θ) + K_D s + W tanh(s / ϕ)

@@ -1,4 +1,4 @@
-"""Automatically generated equations of motion ``M(q) q̈ + C(q, q̇) q̇ + G(q) = τ`` (SPEC §5).
+"""Automatically generated equations of motion ``M(q) q̈ + C(q, q̇) q̇ + G(q) = τ`` (docs/dynamics.md).
 
 dyn = m2r_gym.dynamics.generate(asm)          # once per assembly (about a millisecond)
 M, C, G = dyn.terms(q, qd)                    # compiled kernels, microseconds per call

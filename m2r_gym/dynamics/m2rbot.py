@@ -1,4 +1,4 @@
-"""The M2rBot front end: an assembly's blocks merged into link assemblies, as a rigid-body tree (SPEC §4–5).
+"""The M2rBot front end: an assembly's blocks merged into link assemblies, as a rigid-body tree (docs/assemblies.md).
 
 Mate edges and locked joints merge blocks into one rigid link assembly; each actuated joint starts a
 child link whose frame is the block it reaches (``Ub_i`` from ``Ua_i`` with screw ``+S``, or ``Ua_i``

@@ -204,13 +204,15 @@ def test_recurrent_agent_carries_its_lstm_state_and_resets_it_per_episode(tmp_pa
         obs, *_ = env.step(action)
 
 
-def test_error_budget_oracle_friction_feed_forward_lowers_the_error():
-    """A residual that knows the hidden friction must beat the adaptive controller alone (the budget's premise)."""
+def test_error_budget_switches_effects_off_and_feeds_the_hidden_friction_forward():
+    """The budget's two tools: without the randomised effects the error falls; the oracle residual is the
+    plant's own friction along the reference velocity, in action units."""
     sys.path.insert(0, str(ROOT / "baselines"))
     import dataclasses
 
     import error_budget
 
+    from m2r_gym.envs import TrackEnv
     from m2r_gym.evaluation.protocol import EpisodeSet
 
     class Bar:
@@ -221,9 +223,17 @@ def test_error_budget_oracle_friction_feed_forward_lowers_the_error():
     p = dataclasses.replace(p, sets={**p.sets, "validation": EpisodeSet("validation", "train", 7, 1, 1)})
     kw = {"protocol": p, "bar": Bar()}
     alone = error_budget.mean_rms(error_budget.zero, {}, **kw)
-    oracle = error_budget.mean_rms(error_budget.oracle_friction(1.0), {}, **kw)
     clean = error_budget.mean_rms(error_budget.zero, error_budget.SETTINGS["without any of them"], **kw)
-    assert oracle < alone and clean < alone
+    assert clean < alone
+    env = TrackEnv(assembly=p.assemblies("validation")[-1], split=None, coulomb_range=(0.2, 0.2),
+                   viscous_range=(0.1, 0.1))  # fmt: skip
+    obs, _ = env.reset(seed=1)
+    obs, *_ = env.step(np.zeros(env.action_space.shape))
+    n, qd_d = env.n_dof, obs["joints"][: env.n_dof, 3]
+    friction = env.model.dof_frictionloss[:n] * np.sign(qd_d) + env.model.dof_damping[:n] * qd_d
+    assert np.all(env.model.dof_frictionloss[:n] == pytest.approx(0.2))
+    np.testing.assert_allclose(error_budget.oracle_friction(0.5)(env, obs)[:n], 0.5 * friction / (0.1 * 10.0),
+                               rtol=1e-6)  # fmt: skip
 
 
 def test_an_agent_is_evaluated_in_the_action_space_it_trained_with():

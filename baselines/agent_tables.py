@@ -25,13 +25,14 @@ def validation_table(runs: list[Path]) -> str:
         r = json.loads((run / "run.json").read_text())
         v = r["validation"]
         start = v["history"][0][1]
-        scale = str(r["env_kwargs"].get("residual_scale", "0.1 (default)"))
-        rows.append([run.name, r["mode"], r["seed"], r["steps"], scale,
-                     f"{start:.3g}", f"{v['best_rms_error']:.3g}", v["best_step"],
+        default = "0.1 (default)" if r["mode"] == "residual" else "1 (default)"
+        scale = str(r["env_kwargs"].get("residual_scale", default))
+        rows.append([run.name, r["mode"], r["seed"], r["steps"], scale, f"{start:.3g}", f"{v['history'][-1][1]:.3g}",
+                     f"{v['best_rms_error']:.3g}", v["best_step"],
                      f"{100 * (1 - v['best_rms_error'] / start):+.1f} %"])  # fmt: skip
-    header = ["run", "mode", "seed", "steps", "residual_scale", "step 0 [rad]", "best [rad]", "best step",
-              "gain over step 0"]  # fmt: skip
-    return markdown_table(header, rows, "llrrlrrrr")
+    header = ["run", "mode", "seed", "steps", "residual_scale", "step 0 [rad]", "final [rad]", "best [rad]",
+              "best step", "gain over step 0"]  # fmt: skip
+    return markdown_table(header, rows, "llrrlrrrrr")
 
 
 def test_table(outs: list[Path]) -> str:

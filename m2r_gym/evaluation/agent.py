@@ -35,7 +35,10 @@ class Agent:
 
     @classmethod
     def load(cls, path: str | Path) -> Agent:
-        """The agent saved in run folder ``path`` (``model.zip``, ``run.json``, ``vecnormalize.pkl``)."""
+        """The agent saved in run folder ``path`` (``model.zip``, ``run.json``, ``vecnormalize.pkl``).
+
+        Sets torch to one intra-op thread for the process (the fastest for these small policies).
+        """
         try:
             from sb3_contrib import RecurrentPPO
             from stable_baselines3 import PPO, SAC, TD3
@@ -49,6 +52,11 @@ class Agent:
         if not (path / "model.zip").exists() or not (path / "run.json").exists():
             raise ValueError(f"agent: {path} has no model.zip and run.json (train one with baselines/train.py)")
         run = json.loads((path / "run.json").read_text())
+        import torch
+
+        # small networks, one observation at a time: intra-op threads only add synchronisation (31 ms instead of
+        # 0.4 ms a step on this 2-core machine under load); train.py does the same
+        torch.set_num_threads(1)
         algos = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3}
         model = algos[run["algo"]].load(path / "model.zip", device="cpu")
         norm = None

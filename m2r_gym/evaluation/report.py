@@ -50,11 +50,21 @@ def result_rows(
 
 
 def _gain_sentence(g: dict) -> str:
-    lower = g["ci_high"] < 0 or g["ci_low"] > 0
+    """One line per gain: "X % lower/higher" — or, past doubling, "N× the reference's error"."""
+    shown = g["ci_high"] < 0 or g["ci_low"] > 0
+    verdict = "" if shown else " (the CI includes 0: no difference shown)"
+    head = f"{g['method']} vs {g['reference']}: "
+    if g["gain_mean"] <= -1:  # the error ratio reads better than a gain of −3 000 000 %
+        return (head + f"{1 - g['gain_mean']:.3g}× the mean RMS error (95 % CI {1 - g['ci_high']:.3g}× … "
+                f"{1 - g['ci_low']:.3g}×)")  # fmt: skip
     better = "lower" if g["gain_mean"] >= 0 else "higher"
-    verdict = "" if lower else " (the CI includes 0: no difference shown)"
-    return (f"{g['method']} vs {g['reference']}: {100 * abs(g['gain_mean']):.1f} % {better} mean RMS error "
-            f"(95 % CI of the gain {100 * g['ci_low']:+.1f} … {100 * g['ci_high']:+.1f} %){verdict}")  # fmt: skip
+    return (head + f"{100 * abs(g['gain_mean']):.1f} % {better} mean RMS error (95 % CI of the gain "
+            f"{100 * g['ci_low']:+.1f} … {100 * g['ci_high']:+.1f} %){verdict}")  # fmt: skip
+
+
+def _err(x: float) -> str:
+    """An RMS error [rad] with 3 significant digits: errors span micro- to deci-radians."""
+    return f"{x:.3g}"
 
 
 def results_markdown(
@@ -69,9 +79,9 @@ def results_markdown(
     """``results.md``: methods with bootstrap CIs, the gains with theirs, and the table by module count."""
     header = ["method", "episodes", "RMS error [rad], mean (95 % CI)", "IQM", "max error [rad]", "RMS torque [N·m]",
               "success"]  # fmt: skip
-    table = [[r["method"], r["n_episodes"], f"{r['rms_error_mean']:.5f} ({r['ci_low']:.5f} … {r['ci_high']:.5f})",
-              f"{r['iqm']:.5f}", f"{r['max_error_mean']:.4f}", f"{r['rms_torque_mean']:.3f}",
-              f"{r['success_rate']:.2f}"] for r in rows]  # fmt: skip
+    table = [[r["method"], r["n_episodes"], f"{_err(r['rms_error_mean'])} ({_err(r['ci_low'])} … {_err(r['ci_high'])})",
+              _err(r["iqm"]), _err(r["max_error_mean"]), f"{r['rms_torque_mean']:.3f}", f"{r['success_rate']:.2f}"]
+             for r in rows]  # fmt: skip
     out = [markdown_table(header, table), "",
            f"{n_assemblies} held-out assemblies × {episodes} episodes; CIs: stratified bootstrap over assemblies "
            f"(strata: module counts; episodes averaged per assembly first). Success: stable, RMS error below "
@@ -83,7 +93,7 @@ def results_markdown(
         out.append("")
     counts = sorted(next(iter(strata.values())))
     header = ["method", *[f"{n} modules" for n in counts]]
-    table = [[m, *[f"{per[n].value:.5f} ({per[n].ci_low:.5f} … {per[n].ci_high:.5f})" for n in counts]]
+    table = [[m, *[f"{_err(per[n].value)} ({_err(per[n].ci_low)} … {_err(per[n].ci_high)})" for n in counts]]
              for m, per in strata.items()]  # fmt: skip
     out += ["Mean RMS error [rad] by module count (95 % CI):", "", markdown_table(header, table)]
     return "\n".join(out)

@@ -113,7 +113,7 @@ def compare(
             "rms_error": {m: e.tolist() for m, e in errors.items()}}  # fmt: skip
     (out / "episodes.json").write_text(json.dumps(meta, indent=1))
     plot_bars(rows, out / "rms_error.png", f"Track-v0, protocol v{p.version} test set (mean, 95 % bootstrap CI)")
-    taus = np.geomspace(max(min(e.min() for e in errors.values()) * 0.8, 1e-5), 1.0, 200)
+    taus = np.geomspace(max(min(e.min() for e in errors.values()) * 0.8, 1e-8), 1.0, 200)
     plot_profiles(statistics.performance_profiles(errors, strata, taus, **boot), taus, out / "performance_profile.png")
     dt = 1.0 / 50  # the agents' step: Track-v0 at control_hz = 50
     plot_example(results, dt, out / "example_trajectory.png", ("adaptive", "residual_rl", "pd", "adaptive_paper"))

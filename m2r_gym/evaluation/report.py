@@ -14,7 +14,8 @@ from m2r_gym.evaluation.statistics import Estimate
 COLUMNS = ("method", "env", "n_episodes", "rms_error_mean", "rms_error_ci95", "max_error_mean", "rms_torque_mean",
            "success_rate", "iqm", "ci_low", "ci_high")  # fmt: skip
 GAIN_COLUMNS = ("method", "reference", "gain_mean", "ci_low", "ci_high")
-ANALYTIC_COLOR, LEARNED_COLORS = "#999999", {"pure_rl": "#d62728", "residual_rl": "#2ca02c"}
+ANALYTIC_COLOR, LEARNED_COLORS = "#999999", {"pure_rl": "#000000", "residual_rl": "#2ca02c"}
+PROFILE_COLORS = {"pd": "C0", "computed_torque": "C1", "adaptive_model_free": "C4", "adaptive": "C3"}
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]], align: str | None = None) -> str:
@@ -134,11 +135,13 @@ def plot_profiles(profiles: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
     """Performance profiles: the fraction of assemblies whose mean RMS error is at most τ, with CIs."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4))
-    for k, (method, (frac, lo, hi)) in enumerate(profiles.items()):
+    for method, (frac, lo, hi) in profiles.items():
+        base = method.removesuffix("_paper")
         style = "-" if method in LEARNED_COLORS else ("--" if method.endswith("_paper") else ":")
-        color = LEARNED_COLORS.get(method, f"C{k % 10}")
-        ax.plot(taus, frac, style, color=color, label=method)
-        ax.fill_between(taus, lo, hi, color=color, alpha=0.15)
+        color = LEARNED_COLORS.get(method) or PROFILE_COLORS.get(base, "C7")
+        wide = {"lw": 3.5, "alpha": 0.6, "zorder": 1} if method in LEARNED_COLORS else {"lw": 1.5, "zorder": 2}
+        ax.plot(taus, frac, style, color=color, label=method, **wide)  # learned methods wide, underneath
+        ax.fill_between(taus, lo, hi, color=color, alpha=0.12)
     ax.set_xscale("log")
     ax.set_xlabel("τ: RMS tracking error [rad]")
     ax.set_ylabel("fraction of assemblies with error ≤ τ")

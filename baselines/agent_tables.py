@@ -16,7 +16,7 @@ import csv
 import json
 from pathlib import Path
 
-from m2r_gym.evaluation.report import markdown_table
+from m2r_gym.evaluation.report import gain_text, markdown_table
 
 
 def validation_table(runs: list[Path]) -> str:
@@ -40,15 +40,20 @@ def test_table(outs: list[Path]) -> str:
     for out in outs:
         meta = json.loads((out / "episodes.json").read_text())
         agents = meta["agents"]
+        with open(out / "results.csv") as f:
+            errors = {r["method"]: r for r in csv.DictReader(f)}
         with open(out / "gains.csv") as f:
             for g in csv.DictReader(f):
                 if g["method"] in agents:
                     run = json.loads((Path(agents[g["method"]]) / "run.json").read_text())
-                    rows.append([out.name, g["method"], run["seed"], run["steps"], g["reference"],
-                                 f"{100 * float(g['gain_mean']):+.1f} %",
-                                 f"{100 * float(g['ci_low']):+.1f} … {100 * float(g['ci_high']):+.1f} %"])  # fmt: skip
-    header = ["evaluation", "method", "seed", "checkpoint step", "reference", "gain", "95 % CI"]
-    return markdown_table(header, rows, "llrrlrr")
+                    gain, ci = gain_text(float(g["gain_mean"]), float(g["ci_low"]), float(g["ci_high"]))
+                    r = errors[g["method"]]
+                    rows.append([out.name, g["method"], run["seed"], run["steps"],
+                                 f"{float(r['rms_error_mean']):.3g} ({float(r['ci_low']):.3g} … "
+                                 f"{float(r['ci_high']):.3g})", g["reference"], gain, ci])  # fmt: skip
+    header = ["evaluation", "method", "seed", "checkpoint step", "mean RMS error [rad] (95 % CI)", "reference",
+              "gain", "95 % CI of the gain"]  # fmt: skip
+    return markdown_table(header, rows, "llrrrlrr")
 
 
 def main(argv: list[str] | None = None) -> None:

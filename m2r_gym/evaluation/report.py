@@ -50,17 +50,20 @@ def result_rows(
     return rows
 
 
+def gain_text(gain: float, ci_low: float, ci_high: float) -> tuple[str, str]:
+    """A gain and its CI as text: ``"+12.3 %"``, or past doubling the error ratio (``"3.7e+04× the error"``,
+    which reads better than a gain of −3 670 000 %)."""
+    if gain <= -1:
+        return f"{1 - gain:.3g}× the error", f"{1 - ci_high:.3g}× … {1 - ci_low:.3g}×"
+    return f"{100 * gain:+.1f} %", f"{100 * ci_low:+.1f} … {100 * ci_high:+.1f} %"
+
+
 def _gain_sentence(g: dict) -> str:
-    """One line per gain: "X % lower/higher" — or, past doubling, "N× the reference's error"."""
+    """One line per gain, with its CI and whether the CI excludes 0."""
+    gain, ci = gain_text(g["gain_mean"], g["ci_low"], g["ci_high"])
     shown = g["ci_high"] < 0 or g["ci_low"] > 0
     verdict = "" if shown else " (the CI includes 0: no difference shown)"
-    head = f"{g['method']} vs {g['reference']}: "
-    if g["gain_mean"] <= -1:  # the error ratio reads better than a gain of −3 000 000 %
-        return (head + f"{1 - g['gain_mean']:.3g}× the mean RMS error (95 % CI {1 - g['ci_high']:.3g}× … "
-                f"{1 - g['ci_low']:.3g}×)")  # fmt: skip
-    better = "lower" if g["gain_mean"] >= 0 else "higher"
-    return (head + f"{100 * abs(g['gain_mean']):.1f} % {better} mean RMS error (95 % CI of the gain "
-            f"{100 * g['ci_low']:+.1f} … {100 * g['ci_high']:+.1f} %){verdict}")  # fmt: skip
+    return f"{g['method']} vs {g['reference']}: gain {gain} (95 % CI {ci}){verdict}"
 
 
 def _err(x: float) -> str:
@@ -89,7 +92,8 @@ def results_markdown(
            f"{success_rms * 1000:g} mrad. Best tuned analytic controller (chosen on the tuning set): {best_analytic}.",
            ""]  # fmt: skip
     if gain_rows:
-        out += ["Gain = 1 − error / error of the reference (paired bootstrap over the same assemblies):", ""]
+        out += ["Gain = 1 − mean RMS error / the reference's (> 0: lower error than the reference; paired bootstrap "
+                "over the same assemblies):", ""]
         out += [f"- {_gain_sentence(g)}" for g in gain_rows]
         out.append("")
     counts = sorted(next(iter(strata.values())))

@@ -1,4 +1,4 @@
-"""The paper's experiments (SPEC §6): tracking ``q_d = 0.5 sin(πt/2)`` with friction, disturbance and a pulse.
+"""The paper's experiments (docs/paper.md): tracking ``q_d = 0.5 sin(πt/2)`` with friction, disturbance and a pulse.
 
     m2r paper --out out/paper          # or: from m2r_gym.paper import run_paper
 
@@ -232,7 +232,7 @@ def targets_report(rows: list[dict]) -> str:
         ad, pd, ct = (by.get((cfg, c, "disturbed")) for c in ("adaptive", "pd", "computed_torque"))
         if ad is None:
             continue
-        checks = [f"max error last 2 s {ad['max_error_last2s']:.4f} rad (target ≤ {TARGETS['max_error_last2s']})",
+        checks = [f"max error last 2 s {ad['max_error_last2s']:.2e} rad (target ≤ {TARGETS['max_error_last2s']})",
                   f"recovery {ad['recovery_time']:.3f} s (target < {TARGETS['recovery_time']})"]  # fmt: skip
         if pd:
             checks.append(f"RMS PD/adaptive {pd['rms_error'] / ad['rms_error']:.1f}× (target ≥ {TARGETS['rms_vs_pd']})")

@@ -94,7 +94,7 @@ def test_lyapunov_function_decreases_model_free_without_boundary_layer():
 
     Regulation of one joint in zero gravity with no damping makes the unknown function exactly
     ``f = −M Λ q̇``, so ``θ*`` (its least-squares fuzzy approximation) and the approximation error ``ε`` are
-    known, and ``W ≥ max |ε|`` gives ``V̇ ≤ −K_D s²`` (SPEC §6).
+    known, and ``W ≥ max |ε|`` gives ``V̇ ≤ −K_D s²`` (docs/paper.md).
     """
     asm = Assembly(2, [(0, 1, 4)], locked=[1])
     params = ModuleParams(damping=0.0)

@@ -63,7 +63,8 @@ def _gain_sentence(g: dict) -> str:
     gain, ci = gain_text(g["gain_mean"], g["ci_low"], g["ci_high"])
     shown = g["ci_high"] < 0 or g["ci_low"] > 0
     verdict = "" if shown else " (the CI includes 0: no difference shown)"
-    return f"{g['method']} vs {g['reference']}: gain {gain} (95 % CI {ci}){verdict}"
+    label = "" if g["gain_mean"] <= -1 else "gain "  # an error ratio speaks for itself
+    return f"{g['method']} vs {g['reference']}: {label}{gain} (95 % CI {ci}){verdict}"
 
 
 def _err(x: float) -> str:

@@ -46,20 +46,24 @@ def invariant_grid(n: int, a: float = GRID_ANGLE) -> np.ndarray:
                 q = np.zeros(n)
                 q[list(idx)] = signs
                 points.append(q)
-    return np.array(points).reshape(-1, n)
+    return np.array(points, dtype=float).reshape(len(points), n)
 
 
 def _signature(asm: Assembly) -> str:
     dyn = generate(asm)
     data = dyn.create_data()
-    rows = []
-    for q in invariant_grid(dyn.nv):
-        M = dyn.mass_matrix(q, data).copy()
-        G = dyn.gravity(q, data).copy()
-        feats = np.concatenate([np.linalg.eigvalsh(M), np.sort(np.diag(M)), np.sort(np.abs(G)), np.sort(q * G),
-                                [q @ M @ q, G @ np.linalg.solve(M, G)]])  # fmt: skip
-        rows.append(tuple(np.round(feats, DECIMALS) + 0.0))  # + 0.0: no negative zeros
-    rows.sort()
+    grid = invariant_grid(dyn.nv)
+    k, n = grid.shape
+    M, G = np.empty((k, n, n)), np.empty((k, n))
+    for i, q in enumerate(grid):
+        M[i], G[i] = dyn.mass_matrix(q, data), dyn.gravity(q, data)
+    eig = np.linalg.eigvalsh(M) if n else np.zeros((k, 0))
+    m_inv_g = np.linalg.solve(M, G[..., None])[..., 0] if n else np.zeros((k, 0))
+    qMq = [q @ Mq @ q for q, Mq in zip(grid, M, strict=True)]
+    gMg = [g @ x for g, x in zip(G, m_inv_g, strict=True)]
+    feats = np.concatenate([eig, np.sort(np.diagonal(M, axis1=1, axis2=2), axis=1), np.sort(np.abs(G), axis=1),
+                            np.sort(grid * G, axis=1), np.c_[qMq, gMg]], axis=1)  # fmt: skip
+    rows = sorted(tuple(r) for r in np.round(feats, DECIMALS) + 0.0)  # + 0.0: no negative zeros
     return hashlib.sha256(repr((dyn.nv, rows)).encode()).hexdigest()[:16]
 
 

@@ -134,4 +134,12 @@ def bench_envs(repeats: int = 15, steps: int = 400) -> list[dict[str, Any]]:
         t_reset = timeit(lambda env=env: env.reset(), repeats=n) * 1e3
         label = f"{name.split()[0]} reset (6 modules: sample, build, compile, generate)"
         records.append(median_record(label, t_reset, "ms", "compile Ant-v5 XML; ratio < 1: ours faster", t_compile))
+    # the training envs draw from the train split: each new assembly's dynamics signature is computed once
+    import gymnasium as gym
+
+    env = gym.make("m2r_gym/Track-v0", **{**ENV_KWARGS, "split": "train"}).unwrapped
+    env.reset(seed=0)
+    t_reset = timeit(env.reset, repeats=n) * 1e3
+    records.append(median_record("Track-v0 reset, split='train' (+ the dynamics signature of each draw)", t_reset,
+                                 "ms", "compile Ant-v5 XML; ratio < 1: ours faster", t_compile))  # fmt: skip
     return records

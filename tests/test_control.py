@@ -197,6 +197,9 @@ def test_interface_errors():
         ("pd", {"gravity_compensation": 1}, r"pd\.gravity_compensation: expected true or false"),
         ("adaptive", {"gamma": -1.0}, r"adaptive\.gamma: must be positive"),
         ("adaptive", {"lam": None}, r"adaptive: missing required key 'lam'"),
+        ("pd", {"kp": -5.0}, r"kp: must be a finite non-negative gain"),
+        ("computed_torque", {"kd": float("nan")}, r"computed_torque\.kd: expected a finite number"),
+        ("computed_torque", {"kp": -1.0}, r"computed_torque\.kp: must be a finite non-negative gain"),
     ],
 )
 def test_controller_config_errors(section, change, pattern):

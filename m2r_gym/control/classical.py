@@ -10,6 +10,13 @@ from m2r_gym.control.base import Controller
 from m2r_gym.control.laws import COMPUTED_TORQUE, PD
 
 
+def _check_gains(gains: object, names: tuple[str, ...]) -> None:
+    for name in names:
+        value = getattr(gains, name)
+        if not (np.isfinite(value) and value >= 0):
+            raise ValueError(f"{name}: must be a finite non-negative gain, got {value}")
+
+
 @dataclass(frozen=True)
 class PDGains:
     """``τ = K_p e + K_d ė (+ G0(q))``."""
@@ -18,6 +25,9 @@ class PDGains:
     kd: float
     gravity_compensation: bool
 
+    def __post_init__(self) -> None:
+        _check_gains(self, ("kp", "kd"))
+
 
 @dataclass(frozen=True)
 class ComputedTorqueGains:
@@ -25,6 +35,9 @@ class ComputedTorqueGains:
 
     kp: float
     kd: float
+
+    def __post_init__(self) -> None:
+        _check_gains(self, ("kp", "kd"))
 
 
 class PDController(Controller):

@@ -28,6 +28,9 @@ _COLLISION_RGBA = (0.9, 0.1, 0.1, 0.3)
 _VISUAL_GROUP, _COLLISION_GROUP, _SITE_GROUP = 2, 3, 4
 
 
+TIMESTEP = 0.001  # [s]: the physics step of every model (1 kHz, the rate of the control laws)
+
+
 def build_mjspec(
     asm: Assembly,
     params: ModuleParams | None = None,
@@ -68,7 +71,7 @@ def build_mjspec(
     spec.compiler.degree = False
     spec.compiler.autolimits = True
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
-    spec.option.timestep = 0.001
+    spec.option.timestep = TIMESTEP
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
     spec.worldbody.add_light(name="sun", pos=[0, 0, 3], dir=[0, 0, -1], diffuse=[0.6, 0.6, 0.6])

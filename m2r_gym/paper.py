@@ -34,6 +34,7 @@ from m2r_gym.plant import (
     build_plant,
     set_friction,
 )
+from m2r_gym.stability import blown_up
 
 COLUMNS = ("config", "controller", "scenario", "rms_error", "max_error_last2s", "recovery_time", "rms_torque")
 SCENARIOS = {
@@ -98,7 +99,7 @@ def simulate(
         data.qfrc_applied[:] = disturbances.torque(t)
         rec["q"][k], rec["qd"][k], rec["q_d"][k], rec["qd_d"][k], rec["tau"][k] = data.qpos, data.qvel, q_d, qd_d, tau
         mujoco.mj_step(model, data)
-        if not (np.isfinite(data.qpos).all() and np.abs(data.qvel).max(initial=0.0) < 1e3):
+        if blown_up(data.qacc, data.qvel) or not np.isfinite(data.qpos).all():
             unstable = True
             t_rec, rec = t_rec[: k + 1], {key: v[: k + 1] for key, v in rec.items()}
             break

@@ -277,6 +277,32 @@ def test_unstable_physics_ends_the_episode_and_reset_recovers():
     assert np.all(np.isfinite(obs["joints"]))
 
 
+def test_one_blow_up_criterion_for_the_envs_and_the_paper(monkeypatch):
+    """Both stop where ``m2r_gym.stability.blown_up`` says so: a joint above ``MAX_SPEED`` or NaN accelerations."""
+    import m2r_gym.paper as paper
+    from m2r_gym.control import make_controller
+    from m2r_gym.stability import MAX_SPEED, blown_up
+
+    assert not blown_up(np.zeros(3), np.full(3, MAX_SPEED))
+    assert blown_up(np.zeros(3), np.array([0.0, -1.01 * MAX_SPEED, 0.0]))
+    assert blown_up(np.array([0.0, np.nan]), np.zeros(2)) and blown_up(np.zeros(2), np.array([np.nan, 0.0]))
+    calls = []
+    monkeypatch.setattr(paper, "blown_up", lambda qacc, qvel: calls.append(1) or len(calls) == 3)
+    traj = paper.simulate(Assembly.paper_config("c"), make_controller("pd"), duration=1.0)
+    assert traj.unstable and len(traj.t) == 3  # the experiments stop at the shared criterion's first "yes"
+
+
+def test_env_timing_comes_from_the_model_and_the_controller_buffer_is_public():
+    from m2r_gym.model import TIMESTEP
+
+    env = TrackEnv(n_modules=3, control_hz=50)
+    env.reset(seed=0)
+    assert env.unwrapped.model.opt.timestep == env.unwrapped.dt_physics == TIMESTEP
+    assert env.unwrapped.dt == pytest.approx(20 * TIMESTEP)
+    env.step(np.zeros(env.action_space.shape))
+    assert env.controller.tau is env.controller.tau and np.abs(env.controller.tau).max() > 0
+
+
 def test_render_returns_an_image_of_the_requested_size():
     env = TrackEnv(**SMALL, render_mode="rgb_array", width=96, height=64)
     env.reset(seed=0)

@@ -137,7 +137,7 @@ def bench_dynamics(n_modules: int = 6, repeats: int = 30, seed: int = 6) -> list
     ms = 1e3
     t_gen = timeit(lambda: generate(c["asm"]), repeats=repeats, inner=5) * ms
     t_build = timeit(lambda: build_mjspec(c["asm"]).compile(), repeats=repeats, inner=5) * ms
-    args = (c["dyn"]._model, c["q"], c["qd"], c["qdd"], c["data"].buffer)
+    args = (c["dyn"].model_buffer, c["q"], c["qd"], c["qdd"], c["data"].buffer)
     _rnea_loop(*args)
     t_kernel = timeit(lambda: _rnea_loop(*args), repeats=repeats, inner=20) * US / LOOP
     t_call = timeit(lambda: _empty(*args), repeats=repeats, inner=200) * US

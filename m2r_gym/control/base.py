@@ -54,8 +54,13 @@ class Controller(ABC):
 
     def kernel_args(self) -> tuple:
         """``(kind, gains, topo, links, out, ws, theta, scratch)``: the law's arguments before the state."""
-        return (self.kind, self.gains_vector, *self.dyn._kernel_model, self.data.out, self.data.ws, self.theta,
+        return (self.kind, self.gains_vector, *self.dyn.kernel_model, self.data.out, self.data.ws, self.theta,
                 self.scratch)  # fmt: skip
+
+    @property
+    def tau(self) -> np.ndarray:
+        """The buffer the law writes its unsaturated torque into (the compiled physics loop writes it too)."""
+        return self._tau
 
     def law(
         self, t: float, q: np.ndarray, qd: np.ndarray, q_d: np.ndarray, qd_d: np.ndarray, qdd_d: np.ndarray

@@ -203,6 +203,16 @@ class RigidBodyTree:
         """Number of position coordinates (``7 + n_joints`` for a floating root: position and quaternion)."""
         return self.nv + (1 if self.floating else 0)
 
+    @property
+    def kernel_model(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(topo, links)``: the tree as the compiled kernels read it (``m2r_gym.dynamics.kernels``)."""
+        return self._kernel_model
+
+    @property
+    def model_buffer(self) -> np.ndarray:
+        """The one flat array that ``topo`` and ``links`` are views of (the ``*_into`` entry points take it)."""
+        return self._model
+
     def create_data(self) -> DynamicsData:
         """A new workspace for this tree."""
         return DynamicsData(self.n_links, self.nv)

@@ -18,6 +18,7 @@ from m2r_gym.assembly import Assembly, AssemblyError, Edge
 from m2r_gym.control import CONTROLLERS, GAIN_SETS, Controller, ControllerConfig, make_controller
 from m2r_gym.dynamics import GeneratedDynamics, generate
 from m2r_gym.envs.physics import MJ_STEP, run_substeps
+from m2r_gym.model import TIMESTEP
 from m2r_gym.params import ModuleParams, default_params
 from m2r_gym.plant import Mismatch, actuator_order, build_plant, set_friction
 from m2r_gym.sampling import sample_assembly
@@ -152,7 +153,7 @@ class M2rEnv(gym.Env):
         if self.max_modules < needed:
             raise ValueError(f"max_modules: {max_modules} is below the largest assembly ({needed} modules)")
         self.render_mode, self.width, self.height = render_mode, int(width), int(height)
-        self.dt_physics = 0.001
+        self.dt_physics = TIMESTEP  # the models' timestep (m2r_gym.model), checked at every load
         self.substeps = 1000 // self.control_hz
         self.dt = self.substeps * self.dt_physics
         self.tau_max = self.params.torque_limit
@@ -199,6 +200,8 @@ class M2rEnv(gym.Env):
         self.dyn: GeneratedDynamics = generate(asm, self.params)
         self.model = build_plant(asm, self.params, mismatch, self.np_random, self._mass_factors)
         self.data = mujoco.MjData(self.model)
+        if self.model.opt.timestep != self.dt_physics:
+            raise RuntimeError(f"model timestep {self.model.opt.timestep} differs from the env's {self.dt_physics}")
         self.n_dof = self.dyn.nv
         self.ctrl_of = actuator_order(self.model, self.dyn.dof_modules)
         self.mask = np.zeros(self.max_dof, np.float32)
@@ -293,7 +296,7 @@ class M2rEnv(gym.Env):
         ctrl, m, d = self._controller, self.model, self.data
         law = ctrl.kernel_args() if ctrl is not None else _NO_LAW
         sums = np.zeros(4)  # Σ e², Σ ė², Σ τ², Σ Δτ² over the substeps
-        tau = ctrl._tau if ctrl is not None else self._tau_base
+        tau = ctrl.tau if ctrl is not None else self._tau_base
         unstable = run_substeps(MJ_STEP, m._address, d._address, ctrl is not None, *law, d.qpos, d.qvel, d.qacc,
                                 d.ctrl, d.qfrc_applied, q_d, qd_d, qdd_d, self._disturbance(times), residual,
                                 feedforward, self.tau_max, self.ctrl_of, tau, self._tau_base, self.steps == 0,

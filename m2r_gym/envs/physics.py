@@ -16,8 +16,7 @@ import numpy as np
 from numba import njit
 
 from m2r_gym.control.laws import control_law
-
-MAX_SPEED = 100.0  # [rad/s]: a joint faster than this means the simulation has blown up
+from m2r_gym.stability import blown_up
 
 
 def _load_mj_step():
@@ -33,18 +32,6 @@ def _load_mj_step():
 
 
 MJ_STEP = _load_mj_step()
-
-
-@njit(cache=True)
-def blown_up(qacc: np.ndarray, qvel: np.ndarray) -> bool:
-    """NaN/inf accelerations or a joint faster than ``MAX_SPEED``."""
-    for v in qacc:
-        if not np.isfinite(v):
-            return True
-    for v in qvel:
-        if not abs(v) <= MAX_SPEED:
-            return True
-    return False
 
 
 @njit(cache=True, error_model="numpy")

@@ -4,10 +4,11 @@ All share one interface (:class:`Controller`): ``ctrl.reset(dyn, dt)`` with the 
 dynamics, then ``tau = ctrl(t, q, qd, q_d, qd_d, qdd_d)``, saturated at the motor limits.
 """
 
-from m2r_gym.control.adaptive import AdaptiveGains, FuzzyRobustAdaptiveController
+from m2r_gym.control.adaptive import FuzzyRobustAdaptiveController
 from m2r_gym.control.base import Controller
-from m2r_gym.control.classical import ComputedTorqueController, ComputedTorqueGains, PDController, PDGains
+from m2r_gym.control.classical import ComputedTorqueController, PDController
 from m2r_gym.control.config import GAIN_SETS, ControllerConfig, controller_config
+from m2r_gym.control.gains import AdaptiveGains, ComputedTorqueGains, PDGains
 
 CONTROLLERS = ("adaptive", "adaptive_model_free", "computed_torque", "pd")
 

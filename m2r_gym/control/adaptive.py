@@ -13,38 +13,13 @@ chattering. ``model_based=False`` is the model-free variant ``M0 = C0 = G0 = 0``
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from m2r_gym.control.base import Controller
+from m2r_gym.control.config import controller_config
 from m2r_gym.control.fuzzy import centres
+from m2r_gym.control.gains import AdaptiveGains
 from m2r_gym.control.laws import ADAPTIVE, ADAPTIVE_HEADER
-
-
-@dataclass(frozen=True)
-class AdaptiveGains:
-    """Gains of :class:`FuzzyRobustAdaptiveController` (the ``adaptive`` section of ``configs/controller.yaml``)."""
-
-    lam: float
-    kd: float
-    w: float
-    phi: float
-    gamma: float
-    theta_max: float
-    sets: int
-    q_range: float
-    qd_range: float
-
-    def __post_init__(self) -> None:
-        for name in ("lam", "kd", "gamma", "theta_max", "q_range", "qd_range"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name}: must be positive, got {getattr(self, name)}")
-        for name in ("w", "phi"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
-        if self.sets < 2:
-            raise ValueError(f"sets: need at least 2 fuzzy sets per input, got {self.sets}")
 
 
 class FuzzyRobustAdaptiveController(Controller):
@@ -58,8 +33,6 @@ class FuzzyRobustAdaptiveController(Controller):
 
     def __init__(self, gains: AdaptiveGains | None = None, model_based: bool = True, adapt: bool = True) -> None:
         super().__init__()
-        from m2r_gym.control.config import controller_config
-
         self.gains = controller_config().adaptive if gains is None else gains
         self.model_based, self.adapt = bool(model_based), bool(adapt)
         self.name = "adaptive" if model_based else "adaptive_model_free"

@@ -2,42 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from m2r_gym.control.base import Controller
+from m2r_gym.control.config import controller_config
+from m2r_gym.control.gains import ComputedTorqueGains, PDGains
 from m2r_gym.control.laws import COMPUTED_TORQUE, PD
-
-
-def _check_gains(gains: object, names: tuple[str, ...]) -> None:
-    for name in names:
-        value = getattr(gains, name)
-        if not (np.isfinite(value) and value >= 0):
-            raise ValueError(f"{name}: must be a finite non-negative gain, got {value}")
-
-
-@dataclass(frozen=True)
-class PDGains:
-    """``τ = K_p e + K_d ė (+ G0(q))``."""
-
-    kp: float
-    kd: float
-    gravity_compensation: bool
-
-    def __post_init__(self) -> None:
-        _check_gains(self, ("kp", "kd"))
-
-
-@dataclass(frozen=True)
-class ComputedTorqueGains:
-    """``τ = M0 (q̈_d + K_p e + K_d ė) + C0 q̇ + G0``."""
-
-    kp: float
-    kd: float
-
-    def __post_init__(self) -> None:
-        _check_gains(self, ("kp", "kd"))
 
 
 class PDController(Controller):
@@ -48,8 +18,6 @@ class PDController(Controller):
 
     def __init__(self, gains: PDGains | None = None) -> None:
         super().__init__()
-        from m2r_gym.control.config import controller_config
-
         self.gains = controller_config().pd if gains is None else gains
 
     def _gains_vector(self) -> np.ndarray:
@@ -64,8 +32,6 @@ class ComputedTorqueController(Controller):
 
     def __init__(self, gains: ComputedTorqueGains | None = None) -> None:
         super().__init__()
-        from m2r_gym.control.config import controller_config
-
         self.gains = controller_config().computed_torque if gains is None else gains
 
     def _gains_vector(self) -> np.ndarray:

@@ -14,8 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from m2r_gym import schema
-from m2r_gym.control.adaptive import AdaptiveGains
-from m2r_gym.control.classical import ComputedTorqueGains, PDGains
+from m2r_gym.control.gains import AdaptiveGains, ComputedTorqueGains, PDGains
 from m2r_gym.params import ConfigError
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"

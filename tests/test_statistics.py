@@ -205,4 +205,3 @@ def test_performance_profile_is_a_monotone_fraction():
     assert np.all(profiles["b"][0] >= profiles["a"][0])  # lower errors: profile dominates
     with pytest.raises(ValueError, match="^taus"):
         performance_profiles({"a": x}, STRATA, np.array([]), reps=10)
-

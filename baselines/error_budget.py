@@ -61,10 +61,10 @@ def mean_rms(policy, env_kwargs: dict, protocol: Protocol, bar) -> float:
     """Mean over the validation set's episodes of the RMS tracking error."""
     rms = []
     hi = protocol.n_modules[1]
-    for a, asm in enumerate(protocol.assemblies("validation")):
-        for e in range(protocol.episode_set("validation").episodes):
+    for asm, seeds in zip(protocol.assemblies("validation"), protocol.seeds("validation"), strict=True):
+        for seed in seeds:
             env = TrackEnv(assembly=asm, split=None, max_dof=hi - 1, max_modules=hi, **env_kwargs)
-            obs, _ = env.reset(seed=protocol.episode_seed("validation", a, e))
+            obs, _ = env.reset(seed=seed)
             mse, done = [], False
             while not done:
                 obs, _, terminated, truncated, info = env.step(policy(env, obs))

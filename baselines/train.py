@@ -140,9 +140,7 @@ class Validation(BaseCallback):
 
         self.out, self.run, self.freq, self.normalizer = out, run, freq, normalizer
         self.protocol = p = default_protocol()
-        self.assemblies = p.assemblies("validation")
-        n_eps = p.episode_set("validation").episodes
-        self.seeds = [[p.episode_seed("validation", a, e) for e in range(n_eps)] for a in range(len(self.assemblies))]
+        self.assemblies, self.seeds = p.assemblies("validation"), p.seeds("validation")
         self.best, self.best_step, self.history, self._next = np.inf, -1, [], 0
 
     def _on_training_start(self) -> None:

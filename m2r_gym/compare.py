@@ -88,8 +88,7 @@ def compare(
     if progress:
         print(f"drawing protocol v{p.version}'s test assemblies ...", flush=True)
     assemblies, strata = p.assemblies("test"), p.strata("test")
-    n_eps = p.episode_set("test").episodes
-    seeds = [[p.episode_seed("test", a, e) for e in range(n_eps)] for a in range(len(assemblies))]
+    n_eps, seeds = p.episode_set("test").episodes, p.seeds("test")
     results: dict[str, list[list[Episode]]] = {}
     with tqdm(total=len(methods) * len(assemblies) * n_eps, desc="compare", disable=not progress) as bar:
         for method in methods:
@@ -97,8 +96,7 @@ def compare(
             results[method] = run_method(method, assemblies, seeds, p.episode_seconds, p.n_modules,
                                          loaded.get(method), bar.update)  # fmt: skip
     errors = {m: np.array([[ep.rms_error for ep in row] for row in eps]) for m, eps in results.items()}
-    boot = {"reps": int(p.bootstrap["reps"]), "seed": int(p.bootstrap["seed"]),
-            "confidence": float(p.bootstrap["confidence"])}  # fmt: skip
+    boot = p.bootstrap
     summary = statistics.summarize(errors, strata, **boot)
     best = best_analytic()
     gains = statistics.gains(errors, strata, gain_pairs(tuple(methods), best), **boot)

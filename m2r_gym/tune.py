@@ -68,14 +68,10 @@ def with_gains(config: ControllerConfig, controller: str, values: dict[str, floa
 def score(controller: str, config: ControllerConfig, protocol: Protocol | None = None) -> Score:
     """Run ``controller`` with ``config``'s gains on every episode of the protocol's tuning set."""
     p = default_protocol() if protocol is None else protocol
-    errors, rates, unstable = [], [], 0
-    for a, asm in enumerate(p.assemblies("tuning")):
-        for e in range(p.episode_set("tuning").episodes):
-            ep = run_episode(asm, p.episode_seed("tuning", a, e), p.episode_seconds, p.n_modules, controller, config)
-            errors.append(ep.rms_error)
-            rates.append(ep.rms_torque_rate)
-            unstable += ep.unstable
-    return Score(float(np.mean(errors)), float(np.max(rates)), int(unstable))
+    pairs = zip(p.assemblies("tuning"), p.seeds("tuning"), strict=True)
+    eps = [run_episode(asm, seed, p.episode_seconds, p.n_modules, controller, config) for asm, s in pairs for seed in s]
+    errors, rates = [ep.rms_error for ep in eps], [ep.rms_torque_rate for ep in eps]
+    return Score(float(np.mean(errors)), float(np.max(rates)), sum(ep.unstable for ep in eps))
 
 
 def tune(

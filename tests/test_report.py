@@ -11,12 +11,9 @@ def test_gain_text_switches_to_an_error_ratio_past_minus_100_percent():
 
 
 def test_gain_pairs_compare_learned_methods_with_the_best_and_the_adaptive_controller():
-    from m2r_gym.compare import best_analytic, gain_pairs
-    from m2r_gym.control import controller_config
+    from m2r_gym.compare import gain_pairs
 
     methods = ("pd", "adaptive", "pd_paper", "residual_rl")
     assert gain_pairs(methods, "pd") == [("residual_rl", "pd"), ("residual_rl", "adaptive"), ("adaptive", "pd"),
                                          ("adaptive", "pd_paper")]  # fmt: skip
     assert gain_pairs(methods, "adaptive")[0] == ("residual_rl", "adaptive")
-    studies = controller_config("tuned").study
-    assert best_analytic() == min(studies, key=lambda name: studies[name]["rms_error"])

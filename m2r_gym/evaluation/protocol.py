@@ -90,7 +90,7 @@ class Protocol:
     locked_terminal: bool
     success_rms: float
     sets: dict[str, EpisodeSet]
-    bootstrap: dict[str, Any]
+    bootstrap: dict[str, Any]  #: ``reps``, ``seed``, ``confidence``: the keyword arguments of the statistics
 
     @property
     def n_modules(self) -> tuple[int, int]:
@@ -105,6 +105,11 @@ class Protocol:
     def strata(self, name: str) -> np.ndarray:
         """The module count of each assembly of set ``name``."""
         return np.array([a.n_modules for a in self.assemblies(name)])
+
+    def seeds(self, name: str) -> list[list[int]]:
+        """Every episode seed of set ``name``, ``[assembly][episode]`` (see :meth:`episode_seed`)."""
+        n_assemblies, n_episodes = len(self.assemblies(name)), self.episode_set(name).episodes
+        return [[self.episode_seed(name, a, e) for e in range(n_episodes)] for a in range(n_assemblies)]
 
     def episode_seed(self, name: str, assembly: int, episode: int) -> int:
         """The seed of episode ``episode`` on assembly ``assembly`` of set ``name``: ``seed + 1000·a + e``."""
@@ -144,7 +149,9 @@ class Protocol:
         return cls(version=schema.as_int(doc["version"], f"{where}.version", ConfigError), env=str(doc["env"]),
                    episode_seconds=float(doc["episode_seconds"]), module_counts=tuple(sorted(counts)),
                    locked_terminal=bool(doc["locked_terminal"]), success_rms=float(doc["success_rms"]), sets=parsed,
-                   bootstrap=dict(boot))  # fmt: skip
+                   bootstrap={"reps": schema.as_int(boot["reps"], f"{where}.bootstrap.reps", ConfigError),
+                              "seed": schema.as_int(boot["seed"], f"{where}.bootstrap.seed", ConfigError),
+                              "confidence": float(boot["confidence"])})  # fmt: skip
 
     @classmethod
     def from_yaml(cls, path: str | Path = DEFAULT_PROTOCOL) -> Protocol:

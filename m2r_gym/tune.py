@@ -170,7 +170,7 @@ def tuning_table(config: ControllerConfig) -> str:
     """The studies of a tuned gain set as a markdown table: budget, feasible trials, tuning-set error and
     torque rate of the tuned and of the paper gains, and the tuned gains."""
     header = ["controller", "trials (feasible)", "RMS error, tuned [rad]", "RMS error, paper gains [rad]",
-              "torque rate, tuned [N·m/s]", "tuned gains"]  # fmt: skip
+              "torque rate, tuned [N·m/s]", "torque rate, paper gains [N·m/s]", "tuned gains"]  # fmt: skip
     rows = []
     for name in CONTROLLERS:
         st = config.study.get(name)
@@ -178,8 +178,9 @@ def tuning_table(config: ControllerConfig) -> str:
             continue
         gains = ", ".join(f"{k} {getattr(config.gains(name), k):.4g}" for k in st["searched"])
         rows.append([name, f"{st['trials']} ({st['feasible']})", f"{st['rms_error']:.3g}",
-                     f"{st['paper_rms_error']:.3g}", f"{st['torque_rate']:.1f}", gains])  # fmt: skip
-    return markdown_table(header, rows, "lrrrrl")
+                     f"{st['paper_rms_error']:.3g}", f"{st['torque_rate']:.1f}", f"{st['paper_torque_rate']:.1f}",
+                     gains])  # fmt: skip
+    return markdown_table(header, rows, "lrrrrrl")
 
 
 def render_tuned(argument: str, root: Path) -> str:

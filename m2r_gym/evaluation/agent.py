@@ -54,8 +54,8 @@ class Agent:
         run = json.loads((path / "run.json").read_text())
         import torch
 
-        # small networks, one observation at a time: intra-op threads only add synchronisation (31 ms instead of
-        # 0.4 ms a step on this 2-core machine under load); train.py does the same
+        # small networks, one observation at a time: intra-op threads only add synchronisation, which on a
+        # loaded 2-core machine dominates each prediction; train.py does the same
         torch.set_num_threads(1)
         algos = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3}
         model = algos[run["algo"]].load(path / "model.zip", device="cpu")

@@ -45,9 +45,9 @@ def oracle_friction(scale: float):
     def act(env: TrackEnv, obs: dict) -> np.ndarray:
         n = env.n_dof
         qd_d = obs["joints"][:n, 3]
-        tau = scale * (env.model.dof_frictionloss[:n] * np.sign(qd_d) + env.model.dof_damping[:n] * qd_d)
+        tau = scale * (env.sim.model.dof_frictionloss[:n] * np.sign(qd_d) + env.sim.model.dof_damping[:n] * qd_d)
         a = np.zeros(env.action_space.shape, np.float32)
-        a[:n] = tau / (env.residual_scale * env.tau_max)
+        a[:n] = tau / (env.config.action_scale * env.tau_max)
         return np.clip(a, -1.0, 1.0)
 
     return act

@@ -128,7 +128,7 @@ def cmd_video(args: argparse.Namespace) -> None:
         done = terminated or truncated
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    imageio.mimwrite(out, frames, fps=env.unwrapped.control_hz)
+    imageio.mimwrite(out, frames, fps=env.unwrapped.config.control_hz)
     print(f"wrote {out}: {len(frames)} frames of the analytic baseline on {info['assembly']}")
 
 
@@ -164,6 +164,7 @@ def cmd_tune(args: argparse.Namespace) -> None:
     import dataclasses
 
     from m2r_gym.control import CONTROLLERS, ControllerConfig, controller_config
+    from m2r_gym.control.config import GAIN_SETS
     from m2r_gym.tune import score, tune_controllers, tuning_table, with_gains
 
     if args.evaluate is not None:
@@ -184,7 +185,20 @@ def cmd_tune(args: argparse.Namespace) -> None:
         print(f"- {args.controller} {gains}: mean RMS error {s.rms_error:.6f} rad on the tuning set, worst RMS torque "
               f"rate {s.max_torque_rate:.1f} N·m/s, {s.unstable} unstable episodes")  # fmt: skip
         return
+    if args.controller == "cpg":
+        from m2r_gym.control.cpg import GAIT_CONFIG
+        from m2r_gym.tune import tune_gait, write_gait
+
+        if args.evaluate is not None:
+            raise ValueError("--evaluate: scores controller gains; for a gait use m2r gait ASM.json")
+        gait, study = tune_gait(args.trials, args.seed)
+        out = write_gait(gait, study, GAIT_CONFIG if args.out is None else args.out)
+        print(f"gait {gait}: mean forward speed {study['forward_speed']:.4f} m/s on the tuning set (shipped start: "
+              f"{study['start_forward_speed']:.4f}), success rate {study['success_rate']:.2f}")  # fmt: skip
+        print(f"wrote {out}")
+        return
     names = CONTROLLERS if args.controller == "all" else (args.controller,)
+    args.out = GAIN_SETS["tuned"] if args.out is None else args.out
     tune_controllers(names, args.out, args.trials, args.seed, args.max_torque_rate)
     print("\n" + tuning_table(ControllerConfig.from_yaml(args.out)))
     print(f"wrote {args.out}")
@@ -304,12 +318,14 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("tune", help="tune the analytic controllers' gains, the same Optuna budget for each",
                        description="Tune gains on the protocol's tuning set (train split): objective the mean RMS "
                        "error, trials that chatter or blow up are infeasible (docs/tuning.md).")  # fmt: skip
-    p.add_argument("controller", choices=(*CONTROLLERS, "all"), help="which controller (all: every one)")
+    p.add_argument("controller", choices=(*CONTROLLERS, "all", "cpg"),
+                   help="which controller (all: every one; cpg: Locomotion-v0's gait)")  # fmt: skip
     p.add_argument("--trials", type=int, default=TRIALS, help="Optuna trials per controller")
     p.add_argument("--seed", type=int, default=0, help="sampler seed (the same for every controller)")
     p.add_argument("--max-torque-rate", type=float, default=MAX_TORQUE_RATE,
                    help="chattering limit: RMS rate of change of the 1 kHz command [N·m/s]")  # fmt: skip
-    p.add_argument("--out", default=str(GAIN_SETS["tuned"]), help="YAML file to write (other controllers kept)")
+    p.add_argument("--out", help="YAML file to write (default configs/tuned.yaml, other controllers kept; "
+                   "cpg: configs/gait.yaml)")  # fmt: skip
     p.add_argument("--evaluate", nargs="+", metavar="NAME=VALUE",
                    help="score these gains on the tuning set instead of tuning (others from --gains)")  # fmt: skip
     p.add_argument("--gains", choices=tuple(GAIN_SETS), default="paper", help="gain set that --evaluate starts from")

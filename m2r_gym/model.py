@@ -25,7 +25,7 @@ _UA_RGBA = (0.20, 0.40, 0.75, 1.0)
 _UB_RGBA = (0.95, 0.55, 0.15, 1.0)
 _LOCKED_RGBA = (0.55, 0.55, 0.55, 1.0)
 _COLLISION_RGBA = (0.9, 0.1, 0.1, 0.3)
-_VISUAL_GROUP, _COLLISION_GROUP, _SITE_GROUP = 2, 3, 4
+_VISUAL_GROUP, COLLISION_GROUP, _SITE_GROUP = 2, 3, 4  # geom groups; collision geoms are group COLLISION_GROUP
 
 
 TIMESTEP = 0.001  # [s]: the physics step of every model (1 kHz, the rate of the control laws)
@@ -222,7 +222,7 @@ def _add_block(body: mujoco.MjsBody, blk: Block, p: ModuleParams, locked: bool) 
     else:
         shape, pos, size = mujoco.mjtGeom.mjGEOM_BOX, (c - t / 2, 0.0, 0.0), (t / 2, 0.9 * c, 0.9 * c)
     body.add_geom(name=f"{blk.name}_collision", type=shape, pos=pos, size=size, rgba=_COLLISION_RGBA,
-                  group=_COLLISION_GROUP, mass=0)  # fmt: skip
+                  group=COLLISION_GROUP, mass=0)  # fmt: skip
     for k in (1,) if blk.side == "b" else (2, 3, 4):
         body.add_site(
             name=f"m{blk.module}_c{k}", pos=d * NORMALS[k], quat=_quat(connector_rotation(k)),

@@ -99,7 +99,7 @@ def simulate(
         data.qfrc_applied[:] = disturbances.torque(t)
         rec["q"][k], rec["qd"][k], rec["q_d"][k], rec["qd_d"][k], rec["tau"][k] = data.qpos, data.qvel, q_d, qd_d, tau
         mujoco.mj_step(model, data)
-        if blown_up(data.qacc, data.qvel) or not np.isfinite(data.qpos).all():
+        if blown_up(data.qpos, data.qvel, data.qacc, n, p.q_limit):
             unstable = True
             t_rec, rec = t_rec[: k + 1], {key: v[: k + 1] for key, v in rec.items()}
             break

@@ -15,7 +15,7 @@ import numpy as np
 
 from m2r_gym.assembly import Assembly
 from m2r_gym.blocks import block_tree
-from m2r_gym.model import build_mjspec
+from m2r_gym.model import COLLISION_GROUP, build_mjspec
 from m2r_gym.params import ModuleParams, default_params
 
 
@@ -69,14 +69,16 @@ def build_plant(
     mismatch: Mismatch = NO_MISMATCH,
     rng: np.random.Generator | None = None,
     mass_factors: dict[str, float] | None = None,
+    base: str = "fixed",
 ) -> mujoco.MjModel:
-    """The real robot: the assembly's MuJoCo model with the mismatch applied (fixed base).
+    """The real robot: the assembly's MuJoCo model with the mismatch applied (``base`` as in
+    :func:`~m2r_gym.model.build_mjspec`; a free base starts at the origin, see :func:`rest_on_floor`).
 
     Each block's mass factor is taken from ``mass_factors`` (block name → factor) or, if missing, drawn
     from ``rng`` and stored there, so a plant rebuilt after a reconfiguration keeps its modules' masses.
     """
     p = default_params() if params is None else params
-    spec = build_mjspec(asm, p)
+    spec = build_mjspec(asm, p, base, base_pose=np.eye(4))
     if mismatch.mass_spread > 0:
         rng = np.random.default_rng() if rng is None else rng
         mass_factors = {} if mass_factors is None else mass_factors
@@ -94,6 +96,106 @@ def build_plant(
             type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], rgba=[0.2, 0.7, 0.3, 1], contype=0, conaffinity=0,
             group=2, mass=0)  # fmt: skip
     return spec.compile()
+
+
+_ON_FLOOR = 1e-6  # [m]: hull vertices this close to a facet's plane lie on it
+_SPHERE_DIRECTIONS = np.array([[x, y, z] for x in (-1, 0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1)
+                               if (x, y, z) != (0, 0, 0)], float)  # fmt: skip
+_SPHERE_DIRECTIONS /= np.linalg.norm(_SPHERE_DIRECTIONS, axis=1)[:, None]
+
+
+def rest_on_floor(model: mujoco.MjModel, data: mujoco.MjData) -> float:
+    """Put a free base at rest on the floor at the current joint angles; returns the stability margin [m].
+
+    A rigid body rests on a face of the convex hull of its collision geometry: among the hull's faces
+    whose supporting plane has the centre of mass above the face itself, take the one where the centre of
+    mass projects deepest inside (the most stable rest), turn the robot so that face points down, and
+    lower it until its lowest collision geometry touches the floor (``z = 0``): no fall at the start, no
+    penetration. (Spheres enter the hull as 26 points on their surface; the lowering uses the exact shapes.)
+    """
+    from scipy.spatial import ConvexHull
+
+    mujoco.mj_kinematics(model, data)
+    pts = _collision_points(model, data, sphere_points=True)
+    mass = model.body_mass[1:]
+    com = (data.xipos[1:] * mass[:, None]).sum(axis=0) / mass.sum()
+    hull = ConvexHull(pts)
+    best, best_margin = np.array([0.0, 0.0, -1.0]), -np.inf
+    for normal in _faces_under(pts[hull.simplices], hull.equations, com):
+        face = pts[np.abs(pts @ normal - np.max(pts @ normal)) < _ON_FLOOR]
+        margin = _margin_in_face(face, com, normal)
+        if margin > best_margin:
+            best, best_margin = normal, margin
+    R = _rotation_onto(best, np.array([0.0, 0.0, -1.0]))  # the face's outward normal points down
+    R0 = data.xmat[1].reshape(3, 3)
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, (R @ R0).ravel())
+    data.qpos[3:7] = quat
+    mujoco.mj_kinematics(model, data)
+    data.qpos[2] -= _collision_points(model, data)[:, 2].min()
+    mujoco.mj_forward(model, data)
+    return float(best_margin)
+
+
+def _collision_points(model: mujoco.MjModel, data: mujoco.MjData, sphere_points: bool = False) -> np.ndarray:
+    """The corners of every collision box and the lowest point of every collision sphere (with
+    ``sphere_points``: 26 points on its surface), in the world."""
+    pts = []
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    for g in np.flatnonzero(model.geom_group == COLLISION_GROUP):  # not the visual meshes or the floor
+        centre, R, size = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3), model.geom_size[g]
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
+            pts.append(centre + size[0] * (_SPHERE_DIRECTIONS if sphere_points else np.array([[0.0, 0.0, -1.0]])))
+        else:
+            pts.append(centre + (corners * size) @ R.T)
+    return np.concatenate(pts)
+
+
+def _faces_under(triangles: np.ndarray, equations: np.ndarray, com: np.ndarray) -> np.ndarray:
+    """Outward normals of the hull faces (coplanar triangles merged) that the centre of mass projects
+    onto: the faces the robot can rest on. ``triangles``: ``(m, 3, 3)``, ``equations``: qhull's ``n·x + b``."""
+    n = equations[:, :3]
+    p = com - (n @ com + equations[:, 3])[:, None] * n  # projection onto each triangle's plane
+    a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
+    sides = [np.einsum("ij,ij->i", np.cross(v - u, p - u), n) for u, v in ((a, b), (b, c), (c, a))]
+    inside = (sides[0] >= -1e-12) & (sides[1] >= -1e-12) & (sides[2] >= -1e-12)
+    return np.unique(np.round(n[inside], 9), axis=0)
+
+
+def _margin_in_face(face: np.ndarray, com: np.ndarray, normal: np.ndarray) -> float:
+    """Signed distance from the centre of mass's projection onto a face's plane to the face's boundary
+    (positive inside: the robot rests stably on that face)."""
+    u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(normal, u)
+    poly = _convex_hull_2d(np.stack([face @ u, face @ v], axis=1))
+    c = np.array([com @ u, com @ v])
+    if len(poly) < 3:
+        return -np.inf
+    edges = np.roll(poly, -1, axis=0) - poly
+    inward = np.stack([-edges[:, 1], edges[:, 0]], axis=1) / np.linalg.norm(edges, axis=1)[:, None]
+    return float(np.min(((c - poly) * inward).sum(axis=1)))
+
+
+def _convex_hull_2d(points: np.ndarray) -> np.ndarray:
+    """The 2-D convex hull's vertices, counter-clockwise."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        return points[ConvexHull(points).vertices]
+    except QhullError:  # fewer than 3 points or all on a line: no area to stand on
+        return points[:0]
+
+
+def _rotation_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation that turns unit vector ``a`` onto unit vector ``b``."""
+    v, c = np.cross(a, b), float(a @ b)
+    if c < -1 + 1e-12:  # opposite: half a turn about any axis normal to a
+        axis = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+        axis /= np.linalg.norm(axis)
+        return 2 * np.outer(axis, axis) - np.eye(3)
+    V = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + V + V @ V / (1 + c)
 
 
 def actuator_order(model: mujoco.MjModel, dof_modules: np.ndarray) -> np.ndarray:

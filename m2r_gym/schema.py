@@ -87,7 +87,7 @@ def as_vector(value: Any, field: str, error: type[E], length: int) -> tuple[floa
 
 
 def flat_dataclass(cls: type, doc: Any, where: str, error: type[E]) -> Any:
-    """Build a dataclass of numbers and booleans from a mapping with exactly its fields."""
+    """Build a dataclass of numbers, booleans and strings from a mapping with exactly its fields."""
     fields = {f.name: f for f in dataclasses.fields(cls)}
     doc = check_keys({} if doc is None else doc, set(fields), set(), where, error)
     kwargs: dict[str, Any] = {}
@@ -100,6 +100,10 @@ def flat_dataclass(cls: type, doc: Any, where: str, error: type[E]) -> Any:
             kwargs[name] = value
         elif kind in (int, "int"):
             kwargs[name] = as_int(value, field, error)
+        elif kind in (str, "str"):
+            if not isinstance(value, str):
+                raise error(f"{field}: expected a string, got {value!r}")
+            kwargs[name] = value
         else:
             kwargs[name] = as_float(value, field, error)
     try:

@@ -2,6 +2,7 @@
 
     m2r tune all            # PD, computed torque, adaptive (model-based and model-free) → configs/tuned.yaml
     m2r tune pd --evaluate kp=270 kd=4.5    # one gain set on the tuning set, no tuning
+    m2r tune cpg            # Locomotion-v0's one-for-all gait → configs/gait.yaml
 
 Each controller gets the same number of trials of Optuna's TPE sampler with the same seed, starting from
 its paper gains (``configs/controller.yaml``) as trial 0. A trial runs the protocol's **tuning set**
@@ -9,12 +10,18 @@ its paper gains (``configs/controller.yaml``) as trial 0. A trial runs the proto
 episodes. A trial is infeasible when any episode blows up or chatters: the command's RMS rate of change
 at 1 kHz, ``sqrt(mean((Δτ/Δt)²))``, above ``max_torque_rate`` in any episode (docs/tuning.md has the
 measurements behind the 50 N·m/s default). The best feasible trial is the tuned gain set.
+
+Locomotion-v0's gait (:class:`~m2r_gym.control.cpg.CPG`) is tuned the same way (:func:`run_study`: the
+same sampler, trials, seed and start-up trials, the shipped parameters as trial 0) on the locomotion
+protocol's tuning set: the objective is the mean forward speed (flips count as no progress), and a trial
+with a blow-up is infeasible.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -23,10 +30,13 @@ import yaml
 
 from m2r_gym.control import CONTROLLERS, ControllerConfig, controller_config
 from m2r_gym.control.config import GAIN_SETS
+from m2r_gym.control.cpg import CPG, GAIT_CONFIG, PHASE_BY
 from m2r_gym.evaluation.episodes import run_episode
+from m2r_gym.evaluation.locomotion import run_locomotion_method
 from m2r_gym.evaluation.protocol import Protocol, default_protocol
 from m2r_gym.evaluation.report import markdown_table
 
+LOCOMOTION = "m2r_gym/Locomotion-v0"
 MAX_TORQUE_RATE = 50.0  # [N·m/s]
 TRIALS = 80
 STARTUP_TRIALS = 15  # random trials before TPE models the objective
@@ -74,6 +84,55 @@ def score(controller: str, config: ControllerConfig, protocol: Protocol | None =
     return Score(float(np.mean(errors)), float(np.max(rates)), sum(ep.unstable for ep in eps))
 
 
+Space = dict[str, tuple[float, float, bool] | tuple[str, ...]]  # a float box (low, high, log) or choices
+
+
+def run_study(
+    name: str,
+    space: Space,
+    evaluate: Callable[[dict[str, Any]], tuple[float, dict[str, float]]],
+    start: dict[str, Any],
+    trials: int = TRIALS,
+    seed: int = 0,
+    progress: bool = True,
+) -> list[Any]:
+    """Minimise ``evaluate(values) → (objective, constraints)`` over ``space`` with Optuna's TPE sampler:
+    ``trials`` trials, ``seed``, :data:`STARTUP_TRIALS` random ones, ``start`` as trial 0. A trial is
+    feasible when every constraint is ≤ 0. Returns the feasible trials (Optuna ``FrozenTrial``s)."""
+    try:
+        import optuna
+    except ImportError:
+        raise ValueError("tune: needs optuna: pip install 'm2r_gym[eval]'") from None
+    from tqdm import tqdm
+
+    if trials < 1:
+        raise ValueError(f"trials: expected at least 1, got {trials}")
+
+    def suggest(trial: optuna.Trial, key: str, box) -> Any:
+        if isinstance(box[0], str):
+            return trial.suggest_categorical(key, list(box))
+        lo, hi, log = box
+        return trial.suggest_float(key, lo, hi, log=log)
+
+    def objective(trial: optuna.Trial) -> float:
+        value, constraints = evaluate({k: suggest(trial, k, box) for k, box in space.items()})
+        for key, c in constraints.items():  # Optuna's convention: feasible when every value is ≤ 0
+            trial.set_constraint(key, c)
+        trial.set_user_attr("constraints", constraints)
+        return value
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=STARTUP_TRIALS)
+    study = optuna.create_study(direction="minimize", sampler=sampler)
+    study.enqueue_trial(start)
+    with tqdm(total=trials, desc=f"tune {name}", disable=not progress) as bar:
+        study.optimize(objective, n_trials=trials, callbacks=[lambda *_: bar.update()])
+    feasible = [t for t in study.trials if all(c <= 0 for c in t.user_attrs["constraints"].values())]
+    if not feasible:
+        raise RuntimeError(f"tune {name}: no feasible trial in {trials}")
+    return feasible
+
+
 def tune(
     controller: str,
     trials: int = TRIALS,
@@ -83,40 +142,24 @@ def tune(
     progress: bool = True,
 ) -> tuple[ControllerConfig, dict[str, Any]]:
     """Tune ``controller``: the paper config with its best feasible gains, and the study's summary."""
-    try:
-        import optuna
-    except ImportError:
-        raise ValueError("tune: needs optuna: pip install 'm2r_gym[eval]'") from None
-    from tqdm import tqdm
-
     if controller not in CONTROLLERS:
         raise ValueError(f"controller: expected one of {CONTROLLERS}, got {controller!r}")
-    if trials < 1:
-        raise ValueError(f"trials: expected at least 1, got {trials}")
     paper = controller_config("paper")
     space = SPACES[controller]
-    scores: dict[int, Score] = {}
+    scores: list[Score] = []
 
-    def objective(trial: optuna.Trial) -> float:
-        values = {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in space.items()}
+    def evaluate(values: dict[str, float]) -> tuple[float, dict[str, float]]:
         s = score(controller, with_gains(paper, controller, values), protocol)
-        scores[trial.number] = s
-        # Optuna's convention: feasible when every constraint value is ≤ 0
-        trial.set_constraint("torque_rate", s.max_torque_rate - max_torque_rate)
-        trial.set_constraint("unstable", float(s.unstable))
-        return s.rms_error
+        scores.append(s)
+        return s.rms_error, {"torque_rate": s.max_torque_rate - max_torque_rate, "unstable": float(s.unstable)}
 
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=STARTUP_TRIALS)
-    study = optuna.create_study(direction="minimize", sampler=sampler)
     start_gains = paper.gains(controller)
-    study.enqueue_trial({k: float(np.clip(getattr(start_gains, k), lo, hi)) for k, (lo, hi, _) in space.items()})
-    start = time.time()
-    with tqdm(total=trials, desc=f"tune {controller}", disable=not progress) as bar:
-        study.optimize(objective, n_trials=trials, callbacks=[lambda *_: bar.update()])
-    feasible = [t for t in study.trials if scores[t.number].feasible(max_torque_rate)]
-    if not feasible:
-        raise RuntimeError(f"tune {controller}: no feasible trial in {trials} (all chattered or blew up)")
+    start = {k: float(np.clip(getattr(start_gains, k), lo, hi)) for k, (lo, hi, _) in space.items()}
+    began = time.time()
+    try:
+        feasible = run_study(controller, space, evaluate, start, trials, seed, progress)
+    except RuntimeError:
+        raise RuntimeError(f"tune {controller}: no feasible trial in {trials} (all chattered or blew up)") from None
     best = min(feasible, key=lambda t: t.value)
     first = scores[0]
     summary = {
@@ -125,9 +168,77 @@ def tune(
         "rms_error": scores[best.number].rms_error, "torque_rate": scores[best.number].max_torque_rate,
         "paper_rms_error": first.rms_error, "paper_torque_rate": first.max_torque_rate,
         "searched": {k: [lo, hi, "log" if log else "linear"] for k, (lo, hi, log) in space.items()},
-        "wall_time_s": round(time.time() - start, 1),
+        "wall_time_s": round(time.time() - began, 1),
     }  # fmt: skip
     return with_gains(paper, controller, best.params), summary
+
+
+# Locomotion-v0's gait: the searched CPG parameters (ramp_seconds keeps its shipped value)
+GAIT_SPACE: Space = {"amplitude": (0.1, 1.4, False), "frequency": (0.2, 3.0, True), "phase_lag": (-np.pi, np.pi, False),
+                     "phase_by": PHASE_BY}  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class GaitScore:
+    """A gait on a set of episodes: mean forward speed [m/s] (flips and blow-ups count 0), success rate,
+    flips and blow-ups."""
+
+    forward_speed: float
+    success_rate: float
+    flips: int
+    unstable: int
+
+
+def score_gait(gait: CPG, protocol: Protocol | None = None, name: str = "tuning") -> GaitScore:
+    """``gait`` tracked by the tuned adaptive controller on set ``name`` of the locomotion protocol."""
+    p = default_protocol(LOCOMOTION) if protocol is None else protocol
+    assemblies = p.assemblies(name)
+    runs = run_locomotion_method("cpg", assemblies, p.seeds(name), p.episode_seconds, p.n_modules,
+                                 gaits=[gait] * len(assemblies))  # fmt: skip
+    eps = [ep for row in runs for ep in row]
+    return GaitScore(float(np.mean([ep.forward_speed for ep in eps])),
+                     float(np.mean([ep.success(p.success_speed) for ep in eps])), sum(ep.flipped for ep in eps),
+                     sum(ep.unstable for ep in eps))  # fmt: skip
+
+
+def tune_gait(
+    trials: int = TRIALS, seed: int = 0, protocol: Protocol | None = None, progress: bool = True
+) -> tuple[CPG, dict[str, Any]]:
+    """Tune the one-for-all gait on the locomotion protocol's tuning set; the gait and the study's summary."""
+    shipped = CPG.from_yaml()
+    scores: list[GaitScore] = []
+
+    def evaluate(values: dict[str, Any]) -> tuple[float, dict[str, float]]:
+        s = score_gait(dataclasses.replace(shipped, **values), protocol)
+        scores.append(s)
+        return -s.forward_speed, {"unstable": float(s.unstable)}
+
+    start = {k: getattr(shipped, k) for k in GAIT_SPACE}
+    began = time.time()
+    feasible = run_study("cpg", GAIT_SPACE, evaluate, start, trials, seed, progress)
+    best = min(feasible, key=lambda t: t.value)
+    b, first = scores[best.number], scores[0]
+    summary = {
+        "trials": trials, "feasible": len(feasible), "sampler": "optuna TPESampler", "seed": seed,
+        "startup_trials": STARTUP_TRIALS, "best_trial": best.number, "forward_speed": b.forward_speed,
+        "success_rate": b.success_rate, "flips": b.flips, "start_forward_speed": first.forward_speed,
+        "start_success_rate": first.success_rate, "start": start,
+        "searched": {k: list(box) if isinstance(box[0], str) else [box[0], box[1], "log" if box[2] else "linear"]
+                     for k, box in GAIT_SPACE.items()},
+        "wall_time_s": round(time.time() - began, 1),
+    }  # fmt: skip
+    return dataclasses.replace(shipped, **best.params), summary
+
+
+def write_gait(gait: CPG, study: dict[str, Any], path: str | Path = GAIT_CONFIG) -> Path:
+    """Write the gait and its study as YAML (``configs/gait.yaml``'s format)."""
+    header = (
+        "# Locomotion-v0's analytic gait: one CPG parameter set for every assembly (m2r_gym/control/cpg.py),\n"
+        "# written by `m2r tune cpg` (docs/locomotion.md): Optuna TPE on the locomotion protocol's tuning set.\n"
+    )
+    path = Path(path)
+    path.write_text(header + yaml.safe_dump({"cpg": dataclasses.asdict(gait), "study": study}, sort_keys=False))
+    return path
 
 
 def write_tuned(config: ControllerConfig, studies: dict[str, dict[str, Any]], path: str | Path) -> Path:

@@ -230,8 +230,8 @@ def test_error_budget_switches_effects_off_and_feeds_the_hidden_friction_forward
     obs, _ = env.reset(seed=1)
     obs, *_ = env.step(np.zeros(env.action_space.shape))
     n, qd_d = env.n_dof, obs["joints"][: env.n_dof, 3]
-    friction = env.model.dof_frictionloss[:n] * np.sign(qd_d) + env.model.dof_damping[:n] * qd_d
-    assert np.all(env.model.dof_frictionloss[:n] == pytest.approx(0.2))
+    friction = env.sim.model.dof_frictionloss[:n] * np.sign(qd_d) + env.sim.model.dof_damping[:n] * qd_d
+    assert np.all(env.sim.model.dof_frictionloss[:n] == pytest.approx(0.2))
     np.testing.assert_allclose(error_budget.oracle_friction(0.5)(env, obs)[:n], 0.5 * friction / (0.1 * 10.0),
                                rtol=1e-6)  # fmt: skip
 

@@ -174,12 +174,37 @@ def test_disturbance_schedule():
     assert d.torque(3.25) == pytest.approx(0.2)
 
 
+@pytest.mark.parametrize("name", ["computed_torque", "adaptive"])
+def test_floating_base_laws_are_the_joint_rows_of_mujocos_inverse_dynamics(name):
+    """On a free base the model terms are MuJoCo's ``qfrc_inverse`` joint rows at base acceleration 0:
+    computed torque's ``M v + C q̇ + G``, and the adaptive law's ``M q̈_r + C q̇_r + G`` at ``q̇_r = q̇``
+    (zero error, so ``s = 0`` and only the model term remains; θ starts at 0)."""
+    asm = Assembly.paper_config("double_branch")
+    params = ModuleParams(damping=0.0, frictionloss=0.0)
+    dyn = generate(asm, params, base="free")
+    model = build_plant(asm, params, base="free")
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(4)
+    n = dyn.n_joints
+    quat = rng.normal(size=4)
+    data.qpos[:] = np.concatenate([[0.1, -0.2, 0.5], quat / np.linalg.norm(quat), rng.uniform(-1, 1, n)])
+    data.qvel[:] = rng.normal(size=dyn.nv)
+    ctrl = make_controller(name, "paper")
+    ctrl.reset(dyn, 1e-3)
+    qdd = rng.normal(size=n)
+    tau = ctrl.law(0.0, data.qpos, data.qvel, data.qpos[7:], data.qvel[6:], qdd)  # on the reference: e = ė = 0
+    data.qacc[:] = np.concatenate([np.zeros(6), qdd])
+    mujoco.mj_inverse(model, data)
+    np.testing.assert_allclose(tau, data.qfrc_inverse[6:], rtol=1e-9, atol=1e-9)
+
+
 def test_interface_errors():
     ctrl = make_controller("pd")
     with pytest.raises(RuntimeError, match="reset"):
         ctrl(0.0, *np.zeros((5, 3)))
-    with pytest.raises(ValueError, match="fixed base"):
-        ctrl.reset(generate(Assembly.paper_config("a"), base="free"), 1e-3)
+    ctrl.reset(generate(Assembly.paper_config("a"), base="free"), 1e-3)
+    with pytest.raises(ValueError, match=r"q: expected shape \(9,\)"):  # a free base: 7 + 2 coordinates
+        ctrl(0.0, np.zeros(2), np.zeros(8), np.zeros(2), np.zeros(2), np.zeros(2))
     with pytest.raises(ValueError, match="dt: expected a positive"):
         ctrl.reset(DYN, 0.0)
     ctrl.reset(DYN, 1e-3)

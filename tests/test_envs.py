@@ -67,7 +67,7 @@ def test_mask_matches_the_assembly_and_padding_is_ignored():
     for seed in range(10):
         obs, info = env.reset(seed=seed)
         n = info["n_dof"]
-        assert n == len(Assembly.from_json(info["assembly"]).actuated) == env.dyn.nv
+        assert n == len(Assembly.from_json(info["assembly"]).actuated) == env.sim.dynamics.nv
         assert obs["mask"].tolist() == [1.0] * n + [0.0] * (env.max_dof - n)
         assert np.all(obs["joints"][n:] == 0)
         asm = Assembly.from_json(info["assembly"])
@@ -104,7 +104,7 @@ def test_friction_feedforward_switches_with_the_reference_velocity_at_every_phys
         env.step(np.concatenate([np.zeros(env.max_dof), f]))
         # ctrl holds the last physics step's command: f at the sign of that step's reference velocity
         expected = 0.5 * env.tau_max * f[: env.n_dof] * np.sign(env._qd_d)
-        np.testing.assert_allclose(env.data.ctrl[env.ctrl_of], np.clip(expected, -env.tau_max, env.tau_max))
+        np.testing.assert_allclose(env.sim.data.ctrl[env.sim.ctrl_of], np.clip(expected, -env.tau_max, env.tau_max))
     env.reset(seed=3)
     for _ in range(5):
         a = env.step(np.zeros(2 * env.max_dof))[0]["joints"]
@@ -192,7 +192,7 @@ def test_torque_step_statistic_is_the_change_of_the_motor_command():
     change of ``data.ctrl`` seen from outside (the first step of the episode has none)."""
     env = TrackEnv(n_modules=4, control_hz=1000)
     env.reset(seed=2)
-    m, d = env.unwrapped.model, env.unwrapped.data
+    m, d = env.unwrapped.sim.model, env.unwrapped.sim.data
     previous, stats = None, []
     for _ in range(60):
         info = env.step(np.zeros(env.action_space.shape))[4]
@@ -230,7 +230,7 @@ def test_reconfiguration_events_keep_the_episode_running():
             sizes.add(Assembly.from_json(info["assembly"]).n_modules)
             asm = Assembly.from_json(info["assembly"])
             assert obs["morphology"][: asm.n_modules, -1].sum() == asm.n_modules
-            assert env._controller.dyn is env.dyn  # the controller follows the new model
+            assert env.controller.dyn is env.sim.dynamics  # the controller follows the new model
         if tr:
             break
     assert any(e.startswith("attached") for e in events) and any(e.startswith("detached") for e in events)
@@ -249,17 +249,17 @@ def test_reconfiguration_keeps_the_hidden_masses_and_the_payload_in_place():
     def payload_parent(model):
         return model.body(int(model.body_parentid[model.body("payload").id])).name
 
-    first, holder, changes = masses(env.model), payload_parent(env.model), 0
+    first, holder, changes = masses(env.sim.model), payload_parent(env.sim.model), 0
     for _ in range(6):
-        before = masses(env.model)
+        before = masses(env.sim.model)
         _, _, te, _, info = env.step(np.zeros(env.max_dof))
         assert not te
-        after = masses(env.model)
+        after = masses(env.sim.model)
         if info["reconfigured"]:
             changes += 1
             assert after.keys() != before.keys()
         assert {k: after[k] for k in first if k in after} == {k: first[k] for k in first if k in after}
-        assert payload_parent(env.model) == holder
+        assert payload_parent(env.sim.model) == holder
     assert changes >= 3 and len({v for k, v in first.items() if k != "payload"}) > 1  # masses really are scaled
 
 
@@ -278,16 +278,27 @@ def test_unstable_physics_ends_the_episode_and_reset_recovers():
 
 
 def test_one_blow_up_criterion_for_the_envs_and_the_paper(monkeypatch):
-    """Both stop where ``m2r_gym.stability.blown_up`` says so: a joint above ``MAX_SPEED`` or NaN accelerations."""
+    """Both stop where ``m2r_gym.stability.blown_up`` says so: non-finite state, a coordinate above
+    ``MAX_SPEED``, a joint far past its limit, a free base far from the floor."""
     import m2r_gym.paper as paper
     from m2r_gym.control import make_controller
-    from m2r_gym.stability import MAX_SPEED, blown_up
+    from m2r_gym.stability import BASE_HEIGHT_RANGE, MAX_JOINT_EXCESS, MAX_SPEED, blown_up
 
-    assert not blown_up(np.zeros(3), np.full(3, MAX_SPEED))
-    assert blown_up(np.zeros(3), np.array([0.0, -1.01 * MAX_SPEED, 0.0]))
-    assert blown_up(np.array([0.0, np.nan]), np.zeros(2)) and blown_up(np.zeros(2), np.array([np.nan, 0.0]))
+    z, lim = np.zeros(3), np.pi / 2
+    assert not blown_up(z, np.full(3, MAX_SPEED), z, 3, lim)
+    assert blown_up(z, np.array([0.0, -1.01 * MAX_SPEED, 0.0]), z, 3, lim)
+    assert blown_up(z, z, np.array([0.0, np.nan, 0.0]), 3, lim) and blown_up(z, np.array([np.nan, 0, 0]), z, 3, lim)
+    assert blown_up(np.array([0.0, np.inf, 0.0]), z, z, 3, lim)
+    assert not blown_up(np.array([0.0, lim + 0.9 * MAX_JOINT_EXCESS, 0.0]), z, z, 3, lim)
+    assert blown_up(np.array([0.0, -lim - 1.1 * MAX_JOINT_EXCESS, 0.0]), z, z, 3, lim)
+    free = np.array([0.0, 0.0, 0.1, 1.0, 0.0, 0.0, 0.0, 0.2, -0.3])  # a free base, then 2 joints
+    v, a = np.zeros(8), np.zeros(8)
+    assert not blown_up(free, v, a, 2, lim)
+    for height in (BASE_HEIGHT_RANGE[0] - 0.1, BASE_HEIGHT_RANGE[1] + 0.1):
+        assert blown_up(np.concatenate([free[:2], [height], free[3:]]), v, a, 2, lim)
+    assert not blown_up(np.array([0.0, 0.0, 50.0, 0.0, 0.0]), z[:2], z[:2], 2, lim)  # no free base: no height test
     calls = []
-    monkeypatch.setattr(paper, "blown_up", lambda qacc, qvel: calls.append(1) or len(calls) == 3)
+    monkeypatch.setattr(paper, "blown_up", lambda qpos, qvel, qacc, n, q_limit: calls.append(1) or len(calls) == 3)
     traj = paper.simulate(Assembly.paper_config("c"), make_controller("pd"), duration=1.0)
     assert traj.unstable and len(traj.t) == 3  # the experiments stop at the shared criterion's first "yes"
 
@@ -297,7 +308,7 @@ def test_env_timing_comes_from_the_model_and_the_controller_buffer_is_public():
 
     env = TrackEnv(n_modules=3, control_hz=50)
     env.reset(seed=0)
-    assert env.unwrapped.model.opt.timestep == env.unwrapped.dt_physics == TIMESTEP
+    assert env.unwrapped.sim.timestep == env.unwrapped.dt_physics == TIMESTEP
     assert env.unwrapped.dt == pytest.approx(20 * TIMESTEP)
     env.step(np.zeros(env.action_space.shape))
     assert env.controller.tau is env.controller.tau and np.abs(env.controller.tau).max() > 0

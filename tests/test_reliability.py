@@ -167,7 +167,7 @@ def test_random_states_give_finite_dynamics(q, qd):
 def test_huge_timestep_blows_up_cleanly_and_reset_recovers():
     env = TrackEnv(n_modules=(3, 4))
     env.reset(seed=1)
-    env.model.opt.timestep = 5.0  # absurd: the simulation must diverge
+    env.sim.model.opt.timestep = 5.0  # absurd: the simulation must diverge
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for _ in range(20):
@@ -176,7 +176,7 @@ def test_huge_timestep_blows_up_cleanly_and_reset_recovers():
                 break
     assert te and info["unstable"] and np.all(np.isfinite(obs["joints"])) and r == -10.0
     obs, _ = env.reset()
-    assert env.model.opt.timestep == 0.001 and not env.step(np.zeros(env.max_dof))[4]["unstable"]
+    assert env.sim.model.opt.timestep == 0.001 and not env.step(np.zeros(env.max_dof))[4]["unstable"]
 
 
 def test_vector_env_keeps_running_through_a_blow_up():

@@ -47,14 +47,13 @@ def make_envs() -> dict[str, Any]:
 def physics_of(env) -> dict[str, Any]:
     """What one env step simulates: ``env_dt`` [s], ``physics_steps`` per env step, ``physics_dt`` [s].
 
-    Read from the env: ``substeps`` (m2r_gym) or ``frame_skip`` (Gymnasium's MuJoCo envs), ``dt``, and the
-    MuJoCo model's timestep.
+    Read from the env: ``substeps`` (m2r_gym) or ``frame_skip`` (Gymnasium's MuJoCo envs) and ``dt``.
     """
     u = env.unwrapped
     steps = getattr(u, "substeps", None)
     if steps is None:
         steps = u.frame_skip
-    return {"env_dt": float(u.dt), "physics_steps": int(steps), "physics_dt": float(u.model.opt.timestep)}
+    return {"env_dt": float(u.dt), "physics_steps": int(steps), "physics_dt": float(u.dt) / int(steps)}
 
 
 def describe_physics(p: dict[str, Any]) -> str:

@@ -49,15 +49,16 @@ class FuzzyRobustAdaptiveController(Controller):
         assert len(header) == ADAPTIVE_HEADER
         return np.concatenate([header, self._c_q, self._c_qd])
 
-    def _state(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """``θ = 0`` (one row of rule consequents per joint); scratch holds ``s, q̇_r, q̈_r, ξ, μ``."""
+    def _state(self, n: int, nv: int) -> tuple[np.ndarray, np.ndarray]:
+        """``θ = 0`` (one row of rule consequents per joint); scratch holds ``s, q̇_r, q̈_r`` (``nv`` each),
+        ``ξ, μ``."""
         rules = self.gains.sets**2
-        return np.zeros((n, rules)), np.zeros(3 * n + rules + 2 * self.gains.sets)
+        return np.zeros((n, rules)), np.zeros(3 * nv + rules + 2 * self.gains.sets)
 
     @property
     def s(self) -> np.ndarray:
         """The sliding variable ``s = ė + Λ e`` of the last step."""
-        return self.scratch[: self.dyn.nv]
+        return self.scratch[: self.dyn.n_joints]
 
     def lyapunov(self, q: np.ndarray, theta_star: np.ndarray | None = None) -> float:
         """``V = ½ sᵀ M(q) s + ½ Σ θ̃ᵢᵀ Γ⁻¹ θ̃ᵢ`` at the last step (``θ̃ = θ* − θ``, ``θ* = 0`` by default)."""

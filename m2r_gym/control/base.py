@@ -13,6 +13,9 @@ from m2r_gym.dynamics import GeneratedDynamics
 class Controller(ABC):
     """Joint-space tracking controller: ``reset(dyn, dt)``, then ``tau = ctrl(t, q, qd, q_d, qd_d, qdd_d)``.
 
+    ``q, qd`` are the model's whole state (``dyn.nq``, ``dyn.nv``: a floating base's free joint first),
+    the references and the torque are per joint (``dyn.n_joints``).
+
     The output is always finite and saturated at the motor limit ``dyn.torque_limit``. Controllers hold
     their nominal model (the generated equations of the nominal assembly) and their internal state
     (adaptive parameters); ``reset`` clears that state. The law itself is a compiled kernel
@@ -33,8 +36,8 @@ class Controller(ABC):
         self._take_model(dyn)
         self.dt = float(dt)
         self.gains_vector = self._gains_vector()
-        self.theta, self.scratch = self._state(dyn.nv)
-        self._tau = np.zeros(dyn.nv)
+        self.theta, self.scratch = self._state(dyn.n_joints, dyn.nv)
+        self._tau = np.zeros(dyn.nv)  # room for every coordinate; the joints' torques are the first n_joints
 
     def set_model(self, dyn: GeneratedDynamics) -> None:
         """Follow a reconfiguration: new nominal model, internal state kept when the joints are the same."""
@@ -46,8 +49,6 @@ class Controller(ABC):
     def _take_model(self, dyn: GeneratedDynamics) -> None:
         if not isinstance(dyn, GeneratedDynamics):
             raise TypeError(f"dyn: expected GeneratedDynamics, got {type(dyn).__name__}")
-        if dyn.floating:
-            raise ValueError("dyn: joint-space controllers need a fixed base (generate(asm, base='fixed'))")
         self.dyn = dyn
         self.data = dyn.create_data()
         self.tau_max = float(dyn.torque_limit)
@@ -59,7 +60,8 @@ class Controller(ABC):
 
     @property
     def tau(self) -> np.ndarray:
-        """The buffer the law writes its unsaturated torque into (the compiled physics loop writes it too)."""
+        """The buffer the law writes its unsaturated joint torques into (its first ``n_joints`` entries;
+        the compiled physics loop writes it too)."""
         return self._tau
 
     def law(
@@ -67,7 +69,7 @@ class Controller(ABC):
     ) -> np.ndarray:
         """The unsaturated law without input checks, into a buffer the next call overwrites."""
         control_law(*self.kernel_args(), q, qd, q_d, qd_d, qdd_d, self._tau)
-        return self._tau
+        return self._tau[: self.dyn.n_joints]
 
     def __call__(
         self, t: float, q: np.ndarray, qd: np.ndarray, q_d: np.ndarray, qd_d: np.ndarray, qdd_d: np.ndarray
@@ -75,12 +77,13 @@ class Controller(ABC):
         """Joint torques for state ``(q, q̇)`` and reference ``(q_d, q̇_d, q̈_d)`` at time ``t``."""
         if self.dyn is None:
             raise RuntimeError(f"{type(self).__name__}: call reset(dyn, dt) first")
-        n = self.dyn.nv
+        dyn, n = self.dyn, self.dyn.n_joints
         args = []
-        for name, x in (("q", q), ("qd", qd), ("q_d", q_d), ("qd_d", qd_d), ("qdd_d", qdd_d)):
+        sizes = (("q", q, dyn.nq), ("qd", qd, dyn.nv), ("q_d", q_d, n), ("qd_d", qd_d, n), ("qdd_d", qdd_d, n))
+        for name, x, size in sizes:
             x = np.ascontiguousarray(x, dtype=np.float64)
-            if x.shape != (n,):
-                raise ValueError(f"{name}: expected shape ({n},), got {x.shape}")
+            if x.shape != (size,):
+                raise ValueError(f"{name}: expected shape ({size},), got {x.shape}")
             args.append(x)
         with np.errstate(over="ignore", invalid="ignore"):  # absurd inputs may overflow; handled below
             tau = self.law(float(t), *args)
@@ -92,6 +95,6 @@ class Controller(ABC):
     def _gains_vector(self) -> np.ndarray:
         """The law's scalar gains, packed as its kernel reads them."""
 
-    def _state(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """``(theta, scratch)`` for ``n`` joints: no adaptive state, ``n`` numbers of scratch."""
-        return np.zeros((n, 1)), np.zeros(max(n, 1))
+    def _state(self, n: int, nv: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(theta, scratch)`` for ``n`` joints of ``nv`` coordinates: no adaptive state, ``nv`` numbers of scratch."""
+        return np.zeros((n, 1)), np.zeros(max(nv, 1))

@@ -5,7 +5,13 @@ compiled physics loop (``m2r_gym.envs.physics``) and the controller classes can 
 
 ``gains`` packs the scalar gains of the law, ``theta`` is its adaptive state (unused by PD and computed
 torque), ``scratch`` its workspace; ``topo, links, out, ws`` are the generated dynamics' kernel
-model and data. The law writes the unsaturated torque into ``tau``.
+model and data. ``q, qd`` are the whole state of the model (for a floating base: the free joint's 7
+positions and 6 velocities first), the references are those of the ``n`` joints only. The law writes
+the unsaturated joint torques into ``tau[:n]`` (``tau`` has room for all ``nv`` coordinates).
+
+On a floating base the model-based terms are the joint rows of the floating-base equations evaluated
+with the measured base velocity and a zero base acceleration in the reference motion: the base is
+not actuated, so its acceleration is what contacts make it; the fuzzy term learns the rest.
 """
 
 from __future__ import annotations
@@ -22,8 +28,29 @@ ADAPTIVE_HEADER = 12
 
 
 @njit(cache=True, error_model="numpy")
+def _offsets(q, qd, n):
+    """``(nqb, nvb)``: the base's position and velocity coordinates before the joints (0 or 7 and 6)."""
+    return q.shape[0] - n, qd.shape[0] - n
+
+
+@njit(cache=True, error_model="numpy")
+def _reference_motion(qd, n, nvb, qd_r, qdd_r):
+    """The base's part of the reference motion: its measured velocity, zero acceleration."""
+    for c in range(nvb):
+        qd_r[c] = qd[c]
+        qdd_r[c] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _shift_joint_torques(tau, n, nvb):
+    """Move the joint rows ``tau[nvb:nvb + n]`` of a whole-model torque to ``tau[:n]``."""
+    for i in range(n):
+        tau[i] = tau[nvb + i]
+
+
+@njit(cache=True, error_model="numpy")
 def _model_terms(topo, links, q, qd, out, ws, mode):
-    n = q.shape[0]
+    n = qd.shape[0]
     K.terms(topo, links, q, qd, mode, out, ws)
     return out[: n * n].reshape((n, n)), out[n * n : 2 * n * n].reshape((n, n)), out[2 * n * n : 2 * n * n + n]
 
@@ -35,19 +62,22 @@ def _adaptive(g, topo, links, out, ws, theta, scratch, q, qd, q_d, qd_d, qdd_d, 
     model_based, adapt, n_sets = g[9] > 0.5, g[10] > 0.5, int(g[11])
     c_q = g[ADAPTIVE_HEADER : ADAPTIVE_HEADER + n_sets]
     c_qd = g[ADAPTIVE_HEADER + n_sets : ADAPTIVE_HEADER + 2 * n_sets]
-    n, rules = q.shape[0], n_sets * n_sets
-    s, qd_r, qdd_r = scratch[:n], scratch[n : 2 * n], scratch[2 * n : 3 * n]
-    xi, mu = scratch[3 * n : 3 * n + rules], scratch[3 * n + rules : 3 * n + rules + 2 * n_sets]
+    n, nv, rules = q_d.shape[0], qd.shape[0], n_sets * n_sets
+    nqb, nvb = _offsets(q, qd, n)
+    s, qd_r, qdd_r = scratch[:n], scratch[nv : 2 * nv], scratch[2 * nv : 3 * nv]
+    xi, mu = scratch[3 * nv : 3 * nv + rules], scratch[3 * nv + rules : 3 * nv + rules + 2 * n_sets]
+    _reference_motion(qd, n, nvb, qd_r, qdd_r)
     for i in range(n):
-        e, ed = q_d[i] - q[i], qd_d[i] - qd[i]
+        e, ed = q_d[i] - q[nqb + i], qd_d[i] - qd[nvb + i]
         s[i] = ed + lam * e
-        qd_r[i] = qd_d[i] + lam * e
-        qdd_r[i] = qdd_d[i] + lam * ed
+        qd_r[nvb + i] = qd_d[i] + lam * e
+        qdd_r[nvb + i] = qdd_d[i] + lam * ed
         tau[i] = 0.0
     if model_based:
         K.passivity_torque(topo, links, q, qd, qd_r, qdd_r, tau, ws)  # M0 q̈_r + C0 q̇_r + G0, O(n)
+        _shift_joint_torques(tau, n, nvb)
     for i in range(n):
-        basis(q[i], qd[i], c_q, c_qd, w_q, w_qd, xi, mu)
+        basis(q[nqb + i], qd[nvb + i], c_q, c_qd, w_q, w_qd, xi, mu)
         f_hat = 0.0
         for k in range(rules):
             f_hat += theta[i, k] * xi[k]
@@ -68,23 +98,28 @@ def _adaptive(g, topo, links, out, ws, theta, scratch, q, qd, q_d, qd_d, qdd_d, 
 def _computed_torque(g, topo, links, out, ws, q, qd, q_d, qd_d, qdd_d, tau, v):
     """``τ = M0 (q̈_d + K_p e + K_d ė) + C0 q̇ + G0``."""
     kp, kd = g[0], g[1]
-    n = q.shape[0]
+    n = q_d.shape[0]
+    nqb, nvb = _offsets(q, qd, n)
+    for c in range(nvb):
+        v[c] = 0.0
     for i in range(n):
-        v[i] = qdd_d[i] + kp * (q_d[i] - q[i]) + kd * (qd_d[i] - qd[i])
+        v[nvb + i] = qdd_d[i] + kp * (q_d[i] - q[nqb + i]) + kd * (qd_d[i] - qd[nvb + i])
     K.passivity_torque(topo, links, q, qd, qd, v, tau, ws)  # M0 v + C0 q̇ + G0
+    _shift_joint_torques(tau, n, nvb)
 
 
 @njit(cache=True, error_model="numpy")
 def _pd(g, topo, links, out, ws, q, qd, q_d, qd_d, tau):
     """``τ = K_p e + K_d ė (+ G0(q))``."""
     kp, kd = g[0], g[1]
-    n = q.shape[0]
+    n = q_d.shape[0]
+    nqb, nvb = _offsets(q, qd, n)
     for i in range(n):
-        tau[i] = kp * (q_d[i] - q[i]) + kd * (qd_d[i] - qd[i])
+        tau[i] = kp * (q_d[i] - q[nqb + i]) + kd * (qd_d[i] - qd[nvb + i])
     if g[2] > 0.5:  # gravity compensation
         G = _model_terms(topo, links, q, qd, out, ws, K.WANT_G)[2]
         for i in range(n):
-            tau[i] += G[i]
+            tau[i] += G[nvb + i]
 
 
 @njit(cache=True, error_model="numpy")

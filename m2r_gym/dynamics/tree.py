@@ -194,6 +194,11 @@ class RigidBodyTree:
         return self.parent.shape[0]
 
     @property
+    def n_joints(self) -> int:
+        """Number of joints (the coordinates after a floating root's six)."""
+        return self.n_links - 1
+
+    @property
     def nv(self) -> int:
         """Number of velocity coordinates (``6 + n_joints`` for a floating root)."""
         return self.nv_of(self.n_links, self.floating)

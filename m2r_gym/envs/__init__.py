@@ -1,21 +1,44 @@
-"""Gymnasium environments, registered on ``import m2r_gym``: ``m2r_gym/Track-v0`` and ``m2r_gym/Reach-v0``."""
+"""Gymnasium environments, registered on ``import m2r_gym``: ``m2r_gym/Track-v0``, ``m2r_gym/Reach-v0`` and
+``m2r_gym/Locomotion-v0``."""
 
 from gymnasium.envs.registration import register, registry
 
 from m2r_gym.envs.base import AnalyticBaseline, M2rEnv
-from m2r_gym.envs.reach import ReachEnv
-from m2r_gym.envs.track import TrackEnv
+from m2r_gym.envs.config import EnvConfig
+from m2r_gym.envs.locomotion import LocomotionConfig, LocomotionEnv
+from m2r_gym.envs.reach import ReachConfig, ReachEnv
+from m2r_gym.envs.sim import Sim, build_sim
+from m2r_gym.envs.track import TrackConfig, TrackEnv
 
-ENV_IDS = ("m2r_gym/Track-v0", "m2r_gym/Reach-v0")
+ENTRY_POINTS = {
+    "m2r_gym/Track-v0": "m2r_gym.envs.track:TrackEnv",
+    "m2r_gym/Reach-v0": "m2r_gym.envs.reach:ReachEnv",
+    "m2r_gym/Locomotion-v0": "m2r_gym.envs.locomotion:LocomotionEnv",
+}
+ENV_IDS = tuple(ENTRY_POINTS)
 
 
 def register_envs() -> None:
     """Register the environments with Gymnasium (idempotent)."""
-    for env_id, entry in zip(ENV_IDS, ("m2r_gym.envs.track:TrackEnv", "m2r_gym.envs.reach:ReachEnv"), strict=True):
+    for env_id, entry in ENTRY_POINTS.items():
         if env_id not in registry:
             register(id=env_id, entry_point=entry)  # episodes end by the envs' own episode_seconds
 
 
 register_envs()
 
-__all__ = ["ENV_IDS", "AnalyticBaseline", "M2rEnv", "ReachEnv", "TrackEnv", "register_envs"]
+__all__ = [
+    "ENV_IDS",
+    "AnalyticBaseline",
+    "EnvConfig",
+    "LocomotionConfig",
+    "LocomotionEnv",
+    "M2rEnv",
+    "ReachConfig",
+    "ReachEnv",
+    "Sim",
+    "TrackConfig",
+    "TrackEnv",
+    "build_sim",
+    "register_envs",
+]

@@ -37,17 +37,22 @@ MJ_STEP = _load_mj_step()
 @njit(cache=True, error_model="numpy")
 def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, ws, theta, scratch,
                  qpos, qvel, qacc, ctrl, qfrc_applied, q_d, qd_d, qdd_d, disturbance, residual, feedforward,
-                 tau_max, ctrl_of, tau, tau_base, first, sums) -> bool:  # fmt: skip
+                 tau_max, q_limit, ctrl_of, tau, tau_base, first, sums) -> bool:  # fmt: skip
     """Step the plant ``len(disturbance)`` times; returns whether it blew up (then it stops early).
 
+    ``qpos, qvel`` are MuJoCo's whole state; the joints are their last ``len(residual)`` coordinates (after
+    a free base's 7 and 6), and the disturbance acts on the joints only.
+
     Per step: ``τ_base = sat(law(q, q̇, reference))``, ``ctrl = sat(τ_base + residual + feedforward·sign(q̇_d))``,
-    the disturbance into ``qfrc_applied``, ``mj_step``. ``sums`` accumulates ``Σ e², Σ ė², Σ τ²`` and
+    the disturbance into ``qfrc_applied``, ``mj_step``. ``sums`` accumulates ``Σ e², Σ ė², Σ τ²``,
     ``Σ (Δτ)²``, the change of the command from one physics step to the next (from the second step of an
-    episode on: ``first`` marks the episode's first call), for the chattering criterion of ``m2r tune``.
+    episode on: ``first`` marks the episode's first call), for the chattering criterion of ``m2r tune``,
+    and ``Σ |τ q̇|``, the motors' mechanical power.
     """
     n = residual.shape[0]
+    nqb, nvb = qpos.shape[0] - n, qvel.shape[0] - n
     for i in range(disturbance.shape[0]):
-        if blown_up(qacc, qvel):
+        if blown_up(qpos, qvel, qacc, n, q_limit):
             return True
         if has_law:
             control_law(kind, gains, topo, links, out, ws, theta, scratch, qpos, qvel, q_d[i], qd_d[i],
@@ -60,11 +65,12 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
                 du = u - ctrl[ctrl_of[j]]
                 sums[3] += du * du
             ctrl[ctrl_of[j]] = u
-            e, ed = q_d[i, j] - qpos[j], qd_d[i, j] - qvel[j]
+            e, ed = q_d[i, j] - qpos[nqb + j], qd_d[i, j] - qvel[nvb + j]
             sums[0] += e * e
             sums[1] += ed * ed
             sums[2] += u * u
-        for j in range(qfrc_applied.shape[0]):
+            sums[4] += abs(u * qvel[nvb + j])
+        for j in range(nvb, qfrc_applied.shape[0]):
             qfrc_applied[j] = disturbance[i]
         mj_step(m_ptr, d_ptr)
-    return blown_up(qacc, qvel)
+    return blown_up(qpos, qvel, qacc, n, q_limit)

@@ -2,10 +2,35 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from m2r_gym.envs.base import M2rEnv
+from m2r_gym.envs.config import EnvConfig, check_weights
 from m2r_gym.plant import terminal_block
+
+
+@dataclass(frozen=True)
+class ReachConfig(EnvConfig):
+    """Reach-v0's options: the shared ones (4 s episodes) and the task's (see :class:`ReachEnv`)."""
+
+    episode_seconds: float = 4.0
+    distance_weight: float = 1.0
+    torque_weight: float = 0.01
+    target_range: float = 1.0
+    ik_damping: float = 0.05
+    max_ik_step: float = 0.05
+    success_radius: float = 0.01
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_weights(distance_weight=self.distance_weight, torque_weight=self.torque_weight)
+        if not 0 < self.target_range < np.pi / 2:
+            raise ValueError(f"target_range: expected a value in (0, π/2), got {self.target_range}")
+        for name in ("ik_damping", "max_ik_step", "success_radius"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: expected a positive value, got {getattr(self, name)}")
 
 
 class ReachEnv(M2rEnv):
@@ -29,45 +54,35 @@ class ReachEnv(M2rEnv):
     the terms are in ``info`` with ``distance`` and ``success`` (``distance < success_radius``).
     A target is drawn by putting the joints at random angles within ``±target_range`` and taking the
     tip's position there, so it is always reachable.
+
+    **Arguments** (besides those of :class:`~m2r_gym.envs.base.M2rEnv`; ``episode_seconds`` defaults to 4):
+
+    ==================== ========== ===================================================================
+    argument             default    meaning
+    ==================== ========== ===================================================================
+    ``distance_weight``  ``1.0``    weight of the distance term
+    ``torque_weight``    ``0.01``   weight of the torque term
+    ``target_range``     ``1.0``    joint angles that define a target lie in ``±target_range`` [rad]
+    ``ik_damping``       ``0.05``   ``λ`` of the damped pseudo-inverse [m]
+    ``max_ik_step``      ``0.05``   largest reference change per agent step and joint [rad]
+    ``success_radius``   ``0.01``   ``success`` when the tip is this close to the target [m]
+    ==================== ========== ===================================================================
     """
 
+    Config = ReachConfig
     task_dim = 9
     reward_terms = ("distance", "torque")
-
-    def __init__(
-        self,
-        distance_weight: float = 1.0,
-        torque_weight: float = 0.01,
-        target_range: float = 1.0,
-        ik_damping: float = 0.05,
-        max_ik_step: float = 0.05,
-        success_radius: float = 0.01,
-        **kwargs,
-    ) -> None:
-        for name, v in (("distance_weight", distance_weight), ("torque_weight", torque_weight)):
-            if not v >= 0:
-                raise ValueError(f"{name}: expected a non-negative weight, got {v}")
-        if not 0 < target_range < np.pi / 2:
-            raise ValueError(f"target_range: expected a value in (0, π/2), got {target_range}")
-        for name, v in (("ik_damping", ik_damping), ("max_ik_step", max_ik_step), ("success_radius", success_radius)):
-            if not v > 0:
-                raise ValueError(f"{name}: expected a positive value, got {v}")
-        self.weights = {"distance": distance_weight, "torque": torque_weight}
-        self.target_range, self.ik_damping, self.max_ik_step = target_range, ik_damping, max_ik_step
-        self.success_radius = success_radius
-        kwargs.setdefault("episode_seconds", 4.0)
-        super().__init__(**kwargs)
 
     def _start_task(self) -> None:
         rng = self.np_random
         # the tip: the face centre opposite the leaf's mate (C1 on its outer Ub, C3 on its outer Ua)
-        tips = [f"m{m}_c1" if terminal_block(self.asm, self.params.d, m).endswith("_b") else f"m{m}_c3"
-                for m in self.asm.leaves]  # fmt: skip
+        tips = [f"m{m}_c1" if terminal_block(self.sim.assembly, self.params.d, m).endswith("_b") else f"m{m}_c3"
+                for m in self.sim.assembly.leaves]  # fmt: skip
         zero = np.zeros(self.n_dof)
-        movable = [t for t in tips if np.abs(self.dyn.jacobian(zero, t, kind="body")[3:]).max() > 1e-9]
+        movable = [t for t in tips if np.abs(self.sim.dynamics.jacobian(zero, t, kind="body")[3:]).max() > 1e-9]
         self._tip = tips[int(rng.integers(len(tips)))] if not movable else movable[int(rng.integers(len(movable)))]
-        q_star = rng.uniform(-self.target_range, self.target_range, self.n_dof)
-        self._target = self.dyn.frame_pose(q_star, self._tip)[:3, 3]
+        q_star = rng.uniform(-self.config.target_range, self.config.target_range, self.n_dof)
+        self._target = self.sim.dynamics.frame_pose(q_star, self._tip)[:3, 3]
         self._tip_cache = (None, None)
         self._q_ref = np.zeros(self.n_dof)
         self._q_prev = self._q_ref.copy()
@@ -76,17 +91,18 @@ class ReachEnv(M2rEnv):
     def _tip_now(self) -> np.ndarray:
         """The tip's position at the current state, computed once per agent step (reward and observation)."""
         if self._tip_cache[0] != self.t:
-            self._tip_cache = (self.t, self.dyn.frame_pose(self.data.qpos[: self.n_dof], self._tip)[:3, 3])
+            self._tip_cache = (self.t, self.sim.dynamics.frame_pose(self.sim.q, self._tip)[:3, 3])
         return self._tip_cache[1]
 
     def _ik_step(self) -> None:
         """One damped-least-squares step of the reference towards the target."""
         q = self._q_ref
-        T = self.dyn.frame_pose(q, self._tip)
-        J = T[:3, :3] @ self.dyn.jacobian(q, self._tip, kind="body")[3:]  # tip velocity, world axes
+        T = self.sim.dynamics.frame_pose(q, self._tip)
+        J = T[:3, :3] @ self.sim.dynamics.jacobian(q, self._tip, kind="body")[3:]  # tip velocity, world axes
         err = self._target - T[:3, 3]
-        dq = J.T @ np.linalg.solve(J @ J.T + self.ik_damping**2 * np.eye(3), err)
-        dq = np.clip(dq, -self.max_ik_step, self.max_ik_step)
+        cfg = self.config
+        dq = J.T @ np.linalg.solve(J @ J.T + cfg.ik_damping**2 * np.eye(3), err)
+        dq = np.clip(dq, -cfg.max_ik_step, cfg.max_ik_step)
         self._q_prev = q
         self._q_ref = np.clip(q + dq, -0.95 * self.params.q_limit, 0.95 * self.params.q_limit)
 
@@ -100,9 +116,10 @@ class ReachEnv(M2rEnv):
 
     def _reward(self, stats: dict[str, float]) -> tuple[float, dict[str, float]]:
         distance = float(np.linalg.norm(self._tip_now() - self._target))
-        terms = {"reward_distance": -self.weights["distance"] * distance / 0.1,
-                 "reward_torque": -self.weights["torque"] * stats["mse_torque"]}  # fmt: skip
-        return sum(terms.values()), {**terms, "distance": distance, "success": distance < self.success_radius,
+        cfg = self.config
+        terms = {"reward_distance": -cfg.distance_weight * distance / 0.1,
+                 "reward_torque": -cfg.torque_weight * stats["mse_torque"]}  # fmt: skip
+        return sum(terms.values()), {**terms, "distance": distance, "success": distance < cfg.success_radius,
                                      "rms_error": float(np.sqrt(stats["mse_error"]))}  # fmt: skip
 
     def _task_observation(self) -> np.ndarray:

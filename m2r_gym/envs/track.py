@@ -2,10 +2,41 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+import mujoco
 import numpy as np
 from numba import njit
 
-from m2r_gym.envs.base import M2rEnv, check_range
+from m2r_gym.envs.base import M2rEnv
+from m2r_gym.envs.config import EnvConfig, check_range, check_weights
+
+
+@dataclass(frozen=True)
+class TrackConfig(EnvConfig):
+    """Track-v0's options: the shared ones and the task's (see :class:`TrackEnv`)."""
+
+    tracking_weight: float = 1.0
+    velocity_weight: float = 0.1
+    torque_weight: float = 0.01
+    amplitude_range: tuple[float, float] = (0.2, 0.6)
+    frequency_range: tuple[float, float] = (0.1, 0.5)
+    n_sines: int = 2
+    reference_tries: int = 20
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_weights(tracking_weight=self.tracking_weight, velocity_weight=self.velocity_weight,
+                      torque_weight=self.torque_weight)  # fmt: skip
+        for name in ("amplitude_range", "frequency_range"):
+            check_range(name, getattr(self, name))
+        if self.amplitude_range[1] >= np.pi / 2:
+            raise ValueError(f"amplitude_range: references must stay inside the joint limits (π/2), "
+                             f"got {self.amplitude_range}")  # fmt: skip
+        if not isinstance(self.n_sines, (int, np.integer)) or self.n_sines < 1:
+            raise ValueError(f"n_sines: expected an integer of at least 1, got {self.n_sines!r}")
+        if not isinstance(self.reference_tries, (int, np.integer)) or self.reference_tries < 1:
+            raise ValueError(f"reference_tries: expected an integer of at least 1, got {self.reference_tries!r}")
 
 
 class TrackEnv(M2rEnv):
@@ -35,10 +66,24 @@ class TrackEnv(M2rEnv):
     **Reward** — ``−(w_track·c_track + w_vel·c_vel + w_torque·c_torque)``, costs averaged over the
     physics steps of the agent step: ``c_track = mean(e²)/(0.01 rad)²``, ``c_vel = mean(ė²)/(0.1 rad/s)²``,
     ``c_torque = mean((τ/τ_max)²)``. Each weighted term is in ``info`` (``reward_tracking``, ...), with
-    ``rms_error``. Unstable physics (NaN, ``|q̇| > 100 rad/s``) ends the episode with
-    ``info["unstable"] = True`` and reward −10.
+    ``rms_error``. Unstable physics (see :class:`~m2r_gym.envs.base.M2rEnv`) ends the episode with
+    ``info["unstable"] = True`` and reward ``−unstable_penalty``.
 
     **Episode** — ``episode_seconds`` (default 10 s, 500 agent steps at 50 Hz), then truncated.
+
+    **Arguments** (besides those of :class:`~m2r_gym.envs.base.M2rEnv`):
+
+    ==================== ================ ==============================================================
+    argument             default          meaning
+    ==================== ================ ==============================================================
+    ``tracking_weight``  ``1.0``          weight of ``c_track``
+    ``velocity_weight``  ``0.1``          weight of ``c_vel``
+    ``torque_weight``    ``0.01``         weight of ``c_torque``
+    ``amplitude_range``  ``(0.2, 0.6)``   each joint's total reference amplitude [rad] (below π/2)
+    ``frequency_range``  ``(0.1, 0.5)``   frequency of each sinusoid [Hz]
+    ``n_sines``          ``2``            sinusoids per joint
+    ``reference_tries``  ``20``           draws of a collision-free reference before taking the last
+    ==================== ================ ==============================================================
 
     References are redrawn (up to ``reference_tries`` times) until they keep the assembly out of
     self-contact at 41 sampled times: a reference through the robot's own body is no tracking task.
@@ -50,61 +95,32 @@ class TrackEnv(M2rEnv):
     keeping the state, and the controller and morphology observation follow.
     """
 
+    Config = TrackConfig
     task_dim = 3
     reward_terms = ("tracking", "velocity", "torque")
 
-    def __init__(
-        self,
-        tracking_weight: float = 1.0,
-        velocity_weight: float = 0.1,
-        torque_weight: float = 0.01,
-        amplitude_range: tuple[float, float] = (0.2, 0.6),
-        frequency_range: tuple[float, float] = (0.1, 0.5),
-        n_sines: int = 2,
-        reference_tries: int = 20,
-        **kwargs,
-    ) -> None:
-        for name, r in (("amplitude_range", amplitude_range), ("frequency_range", frequency_range)):
-            check_range(name, r)
-        if amplitude_range[1] >= np.pi / 2:
-            raise ValueError(f"amplitude_range: references must stay inside the joint limits, got {amplitude_range}")
-        if n_sines < 1:
-            raise ValueError(f"n_sines: expected at least 1, got {n_sines}")
-        if reference_tries < 1:
-            raise ValueError(f"reference_tries: expected at least 1, got {reference_tries}")
-        self.reference_tries = int(reference_tries)
-        for name, w in (("tracking_weight", tracking_weight), ("velocity_weight", velocity_weight),
-                        ("torque_weight", torque_weight)):  # fmt: skip
-            if not w >= 0:
-                raise ValueError(f"{name}: expected a non-negative weight, got {w}")
-        self.weights = {"tracking": tracking_weight, "velocity": velocity_weight, "torque": torque_weight}
-        self.amplitude_range, self.frequency_range, self.n_sines = amplitude_range, frequency_range, int(n_sines)
-        super().__init__(**kwargs)
-
     def _start_task(self) -> None:
-        rng = self.np_random
-        shape = (self.n_dof, self.n_sines)
-        for _ in range(self.reference_tries):
-            split = rng.dirichlet(np.ones(self.n_sines), size=self.n_dof)  # amplitudes sum to the joint's budget
-            self._amp = split * rng.uniform(*self.amplitude_range, size=(self.n_dof, 1))
-            self._omega = 2 * np.pi * rng.uniform(*self.frequency_range, size=shape)
+        rng, cfg = self.np_random, self.config
+        shape = (self.n_dof, cfg.n_sines)
+        for _ in range(cfg.reference_tries):
+            split = rng.dirichlet(np.ones(cfg.n_sines), size=self.n_dof)  # amplitudes sum to the joint's budget
+            self._amp = split * rng.uniform(*cfg.amplitude_range, size=(self.n_dof, 1))
+            self._omega = 2 * np.pi * rng.uniform(*cfg.frequency_range, size=shape)
             self._phase = rng.uniform(0, 2 * np.pi, size=shape)
             if self._reference_is_collision_free():
                 break
         # start on the reference, at rest on the reference's initial angle
         q0, qd0, _ = self._references(np.zeros(1))
-        self.data.qpos[: self.n_dof] = q0[0]
+        self.sim.q[:] = q0[0]
         self._q_d, self._qd_d = q0[0], qd0[0]
 
     def _reference_is_collision_free(self, samples: int = 41) -> bool:
         """Whether the reference keeps the assembly out of self-contact (kinematically, at ``samples`` times)."""
-        import mujoco
-
-        data = self.data  # at rest before the episode: its positions are set again right after
-        for q in self._references(np.linspace(0.0, self.episode_seconds, samples))[0]:
-            data.qpos[: self.n_dof] = q
-            mujoco.mj_fwdPosition(self.model, data)
-            if data.ncon:
+        sim = self.sim  # at rest before the episode: its positions are set again right after
+        for q in self._references(np.linspace(0.0, self.config.episode_seconds, samples))[0]:
+            sim.q[:] = q
+            mujoco.mj_fwdPosition(sim.model, sim.data)
+            if sim.data.ncon:
                 return False
         return True
 
@@ -115,14 +131,16 @@ class TrackEnv(M2rEnv):
         return out[0], out[1], out[2]
 
     def _reward(self, stats: dict[str, float]) -> tuple[float, dict[str, float]]:
+        cfg = self.config
         costs = {"tracking": stats["mse_error"] / 0.01**2, "velocity": stats["mse_velocity_error"] / 0.1**2,
                  "torque": stats["mse_torque"]}  # fmt: skip
-        terms = {f"reward_{k}": -self.weights[k] * v for k, v in costs.items()}
+        weights = {"tracking": cfg.tracking_weight, "velocity": cfg.velocity_weight, "torque": cfg.torque_weight}
+        terms = {f"reward_{k}": -weights[k] * v for k, v in costs.items()}
         return sum(terms.values()), {**terms, "rms_error": float(np.sqrt(stats["mse_error"]))}
 
     def _task_observation(self) -> np.ndarray:
         w = 2 * np.pi * 0.25 * self.t
-        return np.array([self.t / self.episode_seconds, np.sin(w), np.cos(w)])
+        return np.array([self.t / self.config.episode_seconds, np.sin(w), np.cos(w)])
 
 
 @njit(cache=True)

@@ -22,7 +22,9 @@ from m2r_gym.params import ConfigError
 from m2r_gym.sampling import sample_assembly
 from m2r_gym.split import SPLITS, dynamics_signature, split_of
 
-DEFAULT_PROTOCOL = Path(__file__).resolve().parents[1] / "configs" / "protocol.yaml"
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+DEFAULT_PROTOCOL = CONFIGS / "protocol.yaml"
+PROTOCOLS = {"m2r_gym/Track-v0": DEFAULT_PROTOCOL, "m2r_gym/Locomotion-v0": CONFIGS / "protocol_locomotion.yaml"}
 PATIENCE = 300  # draws without a new dynamics class before a stratum reuses the classes it found
 
 
@@ -81,16 +83,18 @@ class EpisodeSet:
 
 @dataclass(frozen=True)
 class Protocol:
-    """The evaluation protocol: env, episode length, module counts, the three episode sets, the bootstrap."""
+    """The evaluation protocol: env, episode length, module counts, the three episode sets, the bootstrap,
+    and what success is (``success_rms`` for tracking, ``success_speed`` for locomotion)."""
 
     version: int
     env: str
     episode_seconds: float
     module_counts: tuple[int, ...]
     locked_terminal: bool
-    success_rms: float
     sets: dict[str, EpisodeSet]
     bootstrap: dict[str, Any]  #: ``reps``, ``seed``, ``confidence``: the keyword arguments of the statistics
+    success_rms: float | None = None  #: [rad]: a tracking episode succeeds when stable with an RMS error below it
+    success_speed: float | None = None  #: [m/s]: a locomotion episode succeeds when it travels faster, unflipped
 
     @property
     def n_modules(self) -> tuple[int, int]:
@@ -123,9 +127,12 @@ class Protocol:
     @classmethod
     def from_dict(cls, doc: Any, where: str = "protocol") -> Protocol:
         """Strict: missing or unknown keys and wrong types raise :class:`ConfigError` naming the field."""
-        keys = {"version", "env", "episode_seconds", "module_counts", "locked_terminal", "success_rms", "sets",
-                "bootstrap"}  # fmt: skip
-        doc = schema.check_keys(doc, keys, set(), where, ConfigError)
+        keys = {"version", "env", "episode_seconds", "module_counts", "locked_terminal", "sets", "bootstrap"}
+        doc = schema.check_keys(doc, keys, {"success_rms", "success_speed"}, where, ConfigError)
+        success = {k: schema.as_float(doc[k], f"{where}.{k}", ConfigError) for k in ("success_rms", "success_speed")
+                   if k in doc}  # fmt: skip
+        if len(success) != 1:
+            raise ConfigError(f"{where}: expected one of success_rms (tracking) or success_speed (locomotion)")
         sets = schema.check_keys(doc["sets"], {"test", "validation", "tuning"}, set(), f"{where}.sets", ConfigError)
         parsed = {}
         for name, d in sets.items():
@@ -148,7 +155,7 @@ class Protocol:
                                  ConfigError)  # fmt: skip
         return cls(version=schema.as_int(doc["version"], f"{where}.version", ConfigError), env=str(doc["env"]),
                    episode_seconds=float(doc["episode_seconds"]), module_counts=tuple(sorted(counts)),
-                   locked_terminal=bool(doc["locked_terminal"]), success_rms=float(doc["success_rms"]), sets=parsed,
+                   locked_terminal=bool(doc["locked_terminal"]), **success, sets=parsed,
                    bootstrap={"reps": schema.as_int(boot["reps"], f"{where}.bootstrap.reps", ConfigError),
                               "seed": schema.as_int(boot["seed"], f"{where}.bootstrap.seed", ConfigError),
                               "confidence": float(boot["confidence"])})  # fmt: skip
@@ -165,6 +172,8 @@ def _assemblies(split: str, seed: int, counts: tuple[int, ...], per: int, locked
 
 
 @cache
-def default_protocol() -> Protocol:
-    """The shipped ``configs/protocol.yaml``."""
-    return Protocol.from_yaml(DEFAULT_PROTOCOL)
+def default_protocol(env: str = "m2r_gym/Track-v0") -> Protocol:
+    """The shipped protocol of ``env``: ``configs/protocol.yaml`` (Track-v0) or ``configs/protocol_locomotion.yaml``."""
+    if env not in PROTOCOLS:
+        raise ValueError(f"env: expected one of {tuple(PROTOCOLS)}, got {env!r}")
+    return Protocol.from_yaml(PROTOCOLS[env])

@@ -1,0 +1,179 @@
+"""The options every m2r_gym environment shares, as one frozen value validated once (:class:`EnvConfig`).
+
+Each environment extends it with its task's options (``TrackConfig``, ``ReachConfig``,
+``LocomotionConfig``); ``gym.make(env_id, **kwargs)`` builds the env's config from the keyword arguments,
+and a misspelled one is a ``ValueError`` that lists the valid names.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+import numpy as np
+
+from m2r_gym.assembly import Assembly
+from m2r_gym.control import CONTROLLERS, GAIN_SETS, ControllerConfig
+from m2r_gym.model import TIMESTEP
+from m2r_gym.params import ModuleParams, default_params
+
+BASE_CONTROLLERS = (*CONTROLLERS, None)
+PHYSICS_HZ = round(1.0 / TIMESTEP)  # the models' physics rate (m2r_gym.model.TIMESTEP)
+
+C = TypeVar("C", bound="EnvConfig")
+
+
+def check_range(name: str, r: Sequence[float]) -> None:
+    """``r`` must be a finite range ``0 <= lo <= hi``; a ``ValueError`` naming the argument otherwise."""
+    if len(r) != 2 or not np.all(np.isfinite(r)) or not 0.0 <= r[0] <= r[1]:
+        raise ValueError(f"{name}: expected a range 0 <= lo <= hi, got {r}")
+
+
+def check_weights(**weights: float) -> None:
+    """Reward weights must be non-negative numbers."""
+    for name, w in weights.items():
+        if not w >= 0:
+            raise ValueError(f"{name}: expected a non-negative weight, got {w}")
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, (int, np.integer)) and not isinstance(x, bool)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The shared options (the Arguments table of :class:`~m2r_gym.envs.base.M2rEnv` documents each)."""
+
+    n_modules: int | tuple[int, int] = (2, 6)
+    branching: bool = True
+    locked_terminal: bool = True
+    split: str | None = "train"
+    assembly: Assembly | None = None
+    max_dof: int | None = None
+    max_modules: int | None = None
+    base_controller: str | None = "adaptive"
+    controller_gains: str | ControllerConfig = "tuned"
+    residual_scale: float | None = None
+    friction_feedforward: bool = False
+    control_hz: int = 50
+    episode_seconds: float = 10.0
+    obs_mode: str = "dict"
+    coulomb_range: tuple[float, float] = (0.0, 0.3)
+    viscous_range: tuple[float, float] = (0.0, 0.2)
+    disturbance_range: tuple[float, float] = (0.0, 0.2)
+    payload_range: tuple[float, float] = (0.0, 0.1)
+    mass_spread: float = 0.1
+    reconfigure_prob: float = 0.0
+    max_attached: int = 2
+    unstable_penalty: float = 10.0
+    params: ModuleParams | None = None
+    render_mode: str | None = None
+    width: int = 480
+    height: int = 360
+
+    @classmethod
+    def from_kwargs(cls: type[C], kwargs: Mapping[str, Any]) -> C:
+        """The config of ``gym.make``'s keyword arguments; unknown names are a ``ValueError`` listing the valid ones."""
+        names = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(kwargs) - set(names))
+        if unknown:
+            raise ValueError(f"unknown option(s) {', '.join(unknown)}; valid options: {', '.join(names)}")
+        return cls(**kwargs)
+
+    def __post_init__(self) -> None:
+        if self.assembly is not None and not isinstance(self.assembly, Assembly):
+            raise ValueError(f"assembly: expected an Assembly, got {type(self.assembly).__name__}")
+        n = self.n_modules
+        pair = (n, n) if _is_int(n) else tuple(n) if isinstance(n, (tuple, list)) else ()
+        if len(pair) != 2 or not all(_is_int(x) for x in pair) or not 1 <= pair[0] <= pair[1]:
+            raise ValueError(f"n_modules: expected an integer or a range 1 <= lo <= hi of integers, got {n!r}")
+        if self.split not in ("train", "test", None):
+            raise ValueError(f"split: expected 'train', 'test' or None, got {self.split!r}")
+        for name in ("max_dof", "max_modules"):
+            v = getattr(self, name)
+            if v is not None and not _is_int(v):
+                raise ValueError(f"{name}: expected an integer or None, got {v!r}")
+        if self.max_dof is not None and self.max_dof < max(self.largest_dof, 1):
+            raise ValueError(f"max_dof: {self.max_dof} is below the largest sampled DOF ({self.largest_dof})")
+        if self.max_modules is not None and self.max_modules < self.largest_assembly:
+            raise ValueError(f"max_modules: {self.max_modules} is below the largest assembly "
+                             f"({self.largest_assembly} modules)")  # fmt: skip
+        if self.base_controller not in BASE_CONTROLLERS:
+            raise ValueError(f"base_controller: expected one of {BASE_CONTROLLERS}, got {self.base_controller!r}")
+        if not isinstance(self.controller_gains, ControllerConfig) and self.controller_gains not in GAIN_SETS:
+            raise ValueError(f"controller_gains: expected one of {tuple(GAIN_SETS)} or a ControllerConfig, "
+                             f"got {self.controller_gains!r}")  # fmt: skip
+        if not 0.0 <= self.action_scale <= 1.0:
+            raise ValueError(f"residual_scale: expected a value in [0, 1], got {self.residual_scale}")
+        if not _is_int(self.control_hz) or self.control_hz <= 0 or PHYSICS_HZ % self.control_hz:
+            raise ValueError(f"control_hz: expected a divisor of the {PHYSICS_HZ} Hz physics rate, "
+                             f"got {self.control_hz}")  # fmt: skip
+        if not self.episode_seconds > 0:
+            raise ValueError(f"episode_seconds: expected a positive duration, got {self.episode_seconds}")
+        if self.obs_mode not in ("dict", "flat"):
+            raise ValueError(f"obs_mode: expected 'dict' or 'flat', got {self.obs_mode!r}")
+        for name in ("coulomb_range", "viscous_range", "disturbance_range", "payload_range"):
+            check_range(name, getattr(self, name))
+        if not 0.0 <= self.mass_spread < 1.0:
+            raise ValueError(f"mass_spread: expected a value in [0, 1), got {self.mass_spread}")
+        if not 0.0 <= self.reconfigure_prob <= 1.0:
+            raise ValueError(f"reconfigure_prob: expected a probability, got {self.reconfigure_prob}")
+        if not _is_int(self.max_attached) or self.max_attached < 0:
+            raise ValueError(f"max_attached: expected a non-negative integer, got {self.max_attached!r}")
+        if not 0.0 <= self.unstable_penalty < np.inf:
+            raise ValueError(f"unstable_penalty: expected a finite non-negative value, got {self.unstable_penalty}")
+        if self.render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode: expected None or 'rgb_array', got {self.render_mode!r}")
+        if not (_is_int(self.width) and _is_int(self.height)) or self.width < 1 or self.height < 1:
+            raise ValueError(f"width, height: expected positive sizes, got {self.width}x{self.height}")
+
+    # derived values: properties, so that dataclasses.replace never carries a stale one
+    @property
+    def n_range(self) -> tuple[int, int]:
+        """The range of assembly sizes drawn at reset (a fixed assembly's own size)."""
+        if self.assembly is not None:
+            return self.assembly.n_modules, self.assembly.n_modules
+        n = self.n_modules
+        return (int(n), int(n)) if _is_int(n) else (int(n[0]), int(n[1]))
+
+    @property
+    def largest_dof(self) -> int:
+        """The most joints an assembly drawn by this config has."""
+        if self.assembly is not None:
+            return len(self.assembly.actuated)
+        hi = self.n_range[1]
+        return hi - (1 if self.locked_terminal and hi > 1 else 0)
+
+    @property
+    def largest_assembly(self) -> int:
+        """The most modules an assembly has, payload modules attached by reconfiguration included."""
+        return self.n_range[1] + (self.max_attached if self.reconfigure_prob > 0 else 0)
+
+    @property
+    def dof_slots(self) -> int:
+        """Joint slots of the padded spaces (``max_dof``, by default the largest DOF drawn)."""
+        return self.largest_dof if self.max_dof is None else int(self.max_dof)
+
+    @property
+    def module_slots(self) -> int:
+        """Module slots of the morphology observation (``max_modules``, by default the largest assembly)."""
+        return self.largest_assembly if self.max_modules is None else int(self.max_modules)
+
+    @property
+    def action_scale(self) -> float:
+        """``residual_scale``, resolved: 0.1 over a base controller, 1 for pure RL."""
+        if self.residual_scale is not None:
+            return float(self.residual_scale)
+        return 0.1 if self.base_controller else 1.0
+
+    @property
+    def module_params(self) -> ModuleParams:
+        """The module parameters (``configs/module.yaml`` unless ``params`` is given)."""
+        return default_params() if self.params is None else self.params
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per agent step."""
+        return PHYSICS_HZ // self.control_hz

@@ -1,0 +1,161 @@
+"""``m2r_gym/Locomotion-v0``: a new free-floating random assembly every episode, crawling on a flat floor."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from m2r_gym.control.cpg import CPG
+from m2r_gym.envs.base import M2rEnv
+from m2r_gym.envs.config import EnvConfig, check_weights
+
+COMMANDS = ("distance", "heading")
+
+
+@dataclass(frozen=True)
+class LocomotionConfig(EnvConfig):
+    """Locomotion-v0's options: the shared ones (3–8 modules, every joint actuated) and the task's
+    (see :class:`LocomotionEnv`)."""
+
+    n_modules: int | tuple[int, int] = (3, 8)
+    locked_terminal: bool = False
+    command: str = "distance"
+    progress_weight: float = 1.0
+    torque_weight: float = 0.01
+    flip_degrees: float = 90.0
+    gait: CPG | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.command not in COMMANDS:
+            raise ValueError(f"command: expected one of {COMMANDS}, got {self.command!r}")
+        check_weights(progress_weight=self.progress_weight, torque_weight=self.torque_weight)
+        if not 0.0 < self.flip_degrees <= 180.0:
+            raise ValueError(f"flip_degrees: expected an angle in (0, 180], got {self.flip_degrees}")
+        if self.gait is not None and not isinstance(self.gait, CPG):
+            raise ValueError(f"gait: expected a CPG or None, got {type(self.gait).__name__}")
+        if self.reconfigure_prob > 0:
+            raise ValueError("reconfigure_prob: reconfiguration events are not supported on a free base yet")
+
+    @property
+    def cpg(self) -> CPG:
+        """The gait: ``gait``, or the shipped one-for-all parameter set (``configs/gait.yaml``)."""
+        return CPG.from_yaml() if self.gait is None else self.gait
+
+
+class LocomotionEnv(M2rEnv):
+    """Crawl as far as possible on a flat floor with a random free-floating assembly.
+
+    Every reset samples an assembly (3–8 modules, branching allowed, every joint actuated unless
+    ``locked_terminal``), places it at zero joint angles resting on the floor (its lowest collision
+    geometry at height 0) and starts a central pattern generator (:class:`~m2r_gym.control.cpg.CPG`): a
+    travelling wave over the assembly's tree, ramped up from rest, whose joint references the base
+    controller (the paper's adaptive controller on the generated floating-base equations) tracks at
+    1 kHz. The agent adds residual torques, as in Track-v0, or commands the torques alone
+    (``base_controller=None``).
+
+    **Task** — ``command="distance"`` (default): a random assembly has no front, so the task is to get
+    as far as possible from the start in the plane. ``command="heading"``: a heading drawn per episode;
+    progress is the centre of mass's velocity along it.
+
+    **Action** — as Track-v0: ``Box(-1, 1, (max_dof,))``, ``τ = τ_base + residual_scale · τ_max · a``.
+
+    **Observation** — Track-v0's ``joints``, ``mask``, ``morphology`` (references from the CPG), and
+
+    ========== ========= =================================================================================
+    key        shape     content
+    ========== ========= =================================================================================
+    ``base``   ``(10,)`` gravity direction, linear velocity [m/s], angular velocity [rad/s] of the base
+                         module, all in its frame; its height [m]
+    ``task``   ``(4,)``  the commanded heading as a unit vector in the base frame (zeros for
+                         ``"distance"``), episode time / duration
+    ========== ========= =================================================================================
+
+    **Reward** — ``w_progress · progress − w_torque · mean((τ/τ_max)²)`` per agent step; ``progress`` [m/s]
+    is the growth of the CoM's horizontal distance from its start per second (``"distance"``) or the
+    CoM's velocity along the heading (``"heading"``). ``info`` has both terms (``reward_progress``,
+    ``reward_torque``), ``distance`` [m], ``forward_speed`` [m/s] (displacement ÷ time so far, along the
+    heading for ``"heading"``), ``energy`` [J] of the step (``Σ |τ q̇| Δt``) and ``flipped``.
+
+    **Episode** — 10 s (500 agent steps at 50 Hz), truncated; terminated when the physics blows up
+    (reward ``−unstable_penalty``) or the base module turns more than ``flip_degrees`` away from its
+    starting orientation (a flip: evaluation counts no progress for it).
+
+    **Arguments** (besides those of :class:`~m2r_gym.envs.base.M2rEnv`; ``n_modules`` defaults to
+    ``(3, 8)`` and ``locked_terminal`` to ``False``):
+
+    =================== =========== =================================================================
+    argument            default     meaning
+    =================== =========== =================================================================
+    ``command``         ``"distance"`` ``"distance"`` or ``"heading"``
+    ``progress_weight`` ``1.0``     weight of the progress term [per m/s]
+    ``torque_weight``   ``0.01``    weight of the torque term
+    ``flip_degrees``    ``90.0``    a base turned this far from its start has flipped
+    ``gait``            ``None``    a :class:`~m2r_gym.control.cpg.CPG` (default ``configs/gait.yaml``)
+    =================== =========== =================================================================
+    """
+
+    Config = LocomotionConfig
+    base = "free"
+    base_dim = 10
+    task_dim = 4
+    reward_terms = ("progress", "torque")
+
+    def __init__(self, config: LocomotionConfig | None = None, **kwargs) -> None:
+        super().__init__(config, **kwargs)
+        self._cpg = self.config.cpg
+
+    def _start_task(self) -> None:
+        sim = self.sim
+        self._phases = self._cpg.phases(sim.assembly, sim.dynamics.dof_modules)
+        self._q_d, self._qd_d = np.zeros(self.n_dof), np.zeros(self.n_dof)
+        theta = self.np_random.uniform(0, 2 * np.pi) if self.config.command == "heading" else 0.0
+        self._heading = np.array([np.cos(theta), np.sin(theta), 0.0])
+        self._com_start = self._com().copy()
+        self._com_prev = self._com_start.copy()
+        self._up_start = sim.data.xmat[1].reshape(3, 3)[:, 2].copy()  # the base module's z axis in the world
+
+    def _com(self) -> np.ndarray:
+        """The robot's centre of mass in the plane (MuJoCo's ``subtree_com`` of the world)."""
+        return self.sim.data.subtree_com[0, :2]
+
+    def _references(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self._cpg.references(times, self._phases)
+
+    def _progress(self, com: np.ndarray) -> tuple[float, float]:
+        """``(distance or displacement along the heading, speed of it over the last step)``."""
+        if self.config.command == "heading":
+            along = float((com - self._com_start) @ self._heading[:2])
+            return along, float((com - self._com_prev) @ self._heading[:2]) / self.dt
+        d = float(np.linalg.norm(com - self._com_start))
+        return d, (d - float(np.linalg.norm(self._com_prev - self._com_start))) / self.dt
+
+    def _flipped(self) -> bool:
+        up = self.sim.data.xmat[1].reshape(3, 3)[:, 2]
+        return bool(up @ self._up_start < np.cos(np.radians(self.config.flip_degrees)))
+
+    def _reward(self, stats: dict[str, float]) -> tuple[float, dict[str, float]]:
+        cfg = self.config
+        com = self._com().copy()
+        distance, progress = self._progress(com)
+        self._com_prev = com
+        terms = {"reward_progress": cfg.progress_weight * progress,
+                 "reward_torque": -cfg.torque_weight * stats["mse_torque"]}  # fmt: skip
+        info = {"distance": distance, "forward_speed": distance / max(self.t, self.dt),
+                "energy": stats["power"] * self.dt, "flipped": self._flipped()}  # fmt: skip
+        return sum(terms.values()), {**terms, **info}
+
+    def _task_failed(self) -> bool:
+        return self._flipped()
+
+    def _base_observation(self) -> np.ndarray:
+        d = self.sim.data
+        R = d.xmat[1].reshape(3, 3)
+        gravity = R.T @ np.array([0.0, 0.0, -1.0])
+        return np.concatenate([gravity, R.T @ d.qvel[:3], d.qvel[3:6], d.qpos[2:3]])
+
+    def _task_observation(self) -> np.ndarray:
+        R = self.sim.data.xmat[1].reshape(3, 3)
+        heading = R.T @ self._heading if self.config.command == "heading" else np.zeros(3)
+        return np.concatenate([heading, [self.t / self.config.episode_seconds]])

@@ -1,0 +1,123 @@
+"""What one loaded assembly is inside an environment: a :class:`Sim` value, built by :func:`build_sim`.
+
+A reset builds a Sim; a reconfiguration builds the next one from the previous (carrying the state
+over) and keeps the previous one if the new one is rejected. Nothing else in an env describes the
+loaded assembly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from m2r_gym.assembly import Assembly
+from m2r_gym.dynamics import GeneratedDynamics, generate
+from m2r_gym.model import TIMESTEP
+from m2r_gym.params import ModuleParams
+from m2r_gym.plant import Mismatch, actuator_order, build_plant, rest_on_floor
+from m2r_gym.ways import N_WAYS
+
+MORPHOLOGY_FEATURES = N_WAYS + 5  # way one-hot, reversed, parent slot, depth, locked, present
+
+
+@dataclass(frozen=True, eq=False)
+class Sim:
+    """One loaded assembly: its plant (MuJoCo model and data), its nominal generated equations, how the
+    controller's joints map onto the plant, and its part of the observation."""
+
+    assembly: Assembly
+    base: str  #: ``"fixed"`` or ``"free"``
+    model: mujoco.MjModel  #: the plant (with the episode's mismatch)
+    data: mujoco.MjData
+    dynamics: GeneratedDynamics  #: the nominal equations the controller is given
+    ctrl_of: np.ndarray  #: ``ctrl`` index of each joint, in the dynamics' joint order
+    mask: np.ndarray  #: ``(max_dof,)``: 1 for the assembly's joints, 0 for padding
+    morphology: np.ndarray  #: ``(max_modules, MORPHOLOGY_FEATURES)``, see :func:`encode_morphology`
+    assembly_json: str
+    mass_factors: Mapping[str, float]  #: block name → mass factor of the plant
+
+    @property
+    def n_dof(self) -> int:
+        """Number of actuated joints."""
+        return self.dynamics.n_joints
+
+    @property
+    def q(self) -> np.ndarray:
+        """The joint angles (a view of ``data.qpos`` past a free base's 7 coordinates)."""
+        return self.data.qpos[self.model.nq - self.n_dof :]
+
+    @property
+    def qd(self) -> np.ndarray:
+        """The joint velocities (a view of ``data.qvel``)."""
+        return self.data.qvel[self.model.nv - self.n_dof :]
+
+    @property
+    def timestep(self) -> float:
+        """The plant's physics step [s]."""
+        return float(self.model.opt.timestep)
+
+
+def build_sim(
+    asm: Assembly,
+    params: ModuleParams,
+    base: str,
+    mismatch: Mismatch,
+    rng: np.random.Generator,
+    mass_factors: Mapping[str, float],
+    max_dof: int,
+    max_modules: int,
+    previous: Sim | None = None,
+) -> Sim:
+    """The Sim of ``asm``; ``rng`` draws the mass factors of blocks not in ``mass_factors``.
+
+    Without ``previous`` the assembly starts at rest at zero joint angles (a free base resting on the
+    floor); with it, the joint angles and velocities of the modules they share, the base's state and the
+    time are carried over (a reconfiguration).
+    """
+    dyn = generate(asm, params, base)
+    factors = dict(mass_factors)
+    model = build_plant(asm, params, mismatch, rng, factors, base)
+    if model.opt.timestep != TIMESTEP:
+        raise RuntimeError(f"model timestep {model.opt.timestep} differs from m2r_gym.model.TIMESTEP ({TIMESTEP})")
+    data = mujoco.MjData(model)
+    if previous is not None:
+        _carry_state(previous, model, data, dyn)
+    elif base == "free":
+        rest_on_floor(model, data)
+    mujoco.mj_forward(model, data)
+    mask = np.zeros(max_dof, np.float32)
+    mask[: dyn.n_joints] = 1.0
+    return Sim(asm, base, model, data, dyn, actuator_order(model, dyn.dof_modules), mask,
+               encode_morphology(asm, max_modules), asm.to_json(), factors)  # fmt: skip
+
+
+def _carry_state(old: Sim, model: mujoco.MjModel, data: mujoco.MjData, dyn: GeneratedDynamics) -> None:
+    """The joint state of the modules both assemblies have, the free base's state and the time."""
+    for m in dyn.dof_modules:
+        j_new, j_old = model.joint(f"m{m}_joint"), old.model.joint(f"m{m}_joint")
+        data.qpos[j_new.qposadr[0]] = old.data.qpos[j_old.qposadr[0]]
+        data.qvel[j_new.dofadr[0]] = old.data.qvel[j_old.dofadr[0]]
+    if old.base == "free":
+        data.qpos[:7], data.qvel[:6] = old.data.qpos[:7], old.data.qvel[:6]
+    data.time = old.data.time
+
+
+def encode_morphology(asm: Assembly, max_modules: int) -> np.ndarray:
+    """Per module slot: way one-hot of its parent edge, reversed flag, parent slot, depth, locked, present
+    (slots and depths divided by ``max_modules − 1``)."""
+    out = np.zeros((max_modules, MORPHOLOGY_FEATURES), np.float32)
+    depth = asm.depth()
+    scale = max(max_modules - 1, 1)
+    for m in range(asm.n_modules):
+        e = asm.parent_edge(m)
+        if e is not None:
+            out[m, e.way] = 1.0
+            out[m, N_WAYS] = 1.0 if e.src == m else 0.0
+            out[m, N_WAYS + 1] = asm.parent(m) / scale
+        out[m, N_WAYS + 2] = depth[m] / scale
+        out[m, N_WAYS + 3] = 1.0 if m in asm.locked else 0.0
+        out[m, N_WAYS + 4] = 1.0
+    return out

@@ -1,0 +1,125 @@
+"""Locomotion-v0 episodes: one method on one assembly with one seed, and the metrics of the run.
+
+Methods: ``cpg`` (the one-for-all gait of ``configs/gait.yaml`` tracked by the tuned adaptive controller),
+``cpg_cmaes`` (a gait searched for that assembly alone with CMA-ES, :mod:`m2r_gym.gait_search`: an
+upper reference no deployed controller has), ``residual_rl`` (an agent's residual torques over ``cpg``)
+and ``pure_rl`` (an agent's torques alone). Every method of an evaluation sees the same assemblies,
+friction, disturbance, payload and mass errors: they depend only on the episode seed.
+
+A flipped or blown-up episode travels nothing: its ``forward_speed`` is 0, whatever it covered before.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from m2r_gym.assembly import Assembly
+from m2r_gym.control.cpg import CPG
+
+GRAVITY = 9.81  # [m/s²], for the cost of transport
+LOCOMOTION_ANALYTIC = ("cpg", "cpg_cmaes")
+LOCOMOTION_LEARNED = ("pure_rl", "residual_rl")
+LOCOMOTION_METHODS = (*LOCOMOTION_ANALYTIC, *LOCOMOTION_LEARNED)
+
+
+@dataclass
+class LocomotionEpisode:
+    """One episode's metrics."""
+
+    forward_speed: float  #: [m/s] horizontal CoM displacement from the start ÷ episode time; 0 if flipped or unstable
+    distance: float  #: [m] horizontal CoM displacement at the end (at the flip for a flipped episode)
+    flipped: bool
+    unstable: bool
+    energy: float  #: [J] Σ |τ q̇| Δt of the motors
+    mass: float  #: [kg] of the robot (payload included)
+    rms_torque: float  #: [N·m]
+
+    @property
+    def cost_of_transport(self) -> float:
+        """``E / (m g d)``: energy per weight and distance (``inf`` without progress)."""
+        return self.energy / (self.mass * GRAVITY * self.distance) if self.forward_speed > 0 else np.inf
+
+    def success(self, threshold: float) -> bool:
+        return self.forward_speed > threshold
+
+
+def run_locomotion_episode(
+    asm: Assembly,
+    seed: int,
+    episode_seconds: float,
+    n_modules: tuple[int, int],
+    gait: CPG | None = None,
+    controller: str | None = "adaptive",
+    agent=None,
+    env_kwargs: dict | None = None,
+) -> LocomotionEpisode:
+    """One Locomotion-v0 episode on ``asm``: ``gait`` (default ``configs/gait.yaml``) tracked by
+    ``controller`` (``None``: pure RL), plus ``agent``'s actions if given; spaces padded for ``n_modules``."""
+    from m2r_gym.envs import LocomotionEnv
+
+    hi = n_modules[1]
+    env = LocomotionEnv(assembly=asm, base_controller=controller, split=None, episode_seconds=episode_seconds,
+                        max_dof=hi, max_modules=hi, gait=gait, **(env_kwargs or {}))  # fmt: skip
+    obs, _ = env.reset(seed=seed)
+    if agent is not None:
+        agent.reset()
+    zero = np.zeros(env.action_space.shape, np.float32)
+    energy, mse_tau = 0.0, []
+    while True:
+        action = zero if agent is None else agent.predict(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        mse_tau.append(info["mse_torque"])
+        if info["unstable"]:
+            break
+        energy += info["energy"]
+        if terminated or truncated:
+            break
+    flipped, unstable = bool(info.get("flipped", False)), bool(info["unstable"])
+    distance = float(info.get("distance", 0.0))
+    speed = 0.0 if flipped or unstable else distance / episode_seconds
+    mass = float(env.sim.model.body_subtreemass[0])
+    return LocomotionEpisode(speed, distance, flipped, unstable, energy, mass,
+                             float(np.sqrt(np.mean(mse_tau)) * env.tau_max))  # fmt: skip
+
+
+def run_locomotion_method(
+    method: str,
+    assemblies: list[Assembly],
+    seeds: list[list[int]],
+    episode_seconds: float,
+    n_modules: tuple[int, int],
+    agent=None,
+    gaits: list[CPG] | None = None,
+    progress: Callable[[], None] | None = None,
+) -> list[list[LocomotionEpisode]]:
+    """``method`` on every assembly with its seeds: episodes as ``[assembly][episode]``.
+
+    ``agent`` is required for the learned methods, ``gaits`` (one per assembly) for ``cpg_cmaes``; for the
+    other methods ``gaits`` replaces the shipped gait (``m2r tune cpg`` scores candidates this way).
+    """
+    if method not in LOCOMOTION_METHODS:
+        raise ValueError(f"method: expected one of {LOCOMOTION_METHODS}, got {method!r}")
+    if method in LOCOMOTION_LEARNED and agent is None:
+        raise ValueError(f"method {method!r} needs an agent")
+    if method == "cpg_cmaes" and (gaits is None or len(gaits) != len(assemblies)):
+        raise ValueError("method 'cpg_cmaes' needs one searched gait per assembly")
+    controller = None if method == "pure_rl" else "adaptive"
+    env_kwargs = {}
+    if agent is not None:
+        from m2r_gym.evaluation.episodes import action_kwargs
+
+        env_kwargs = action_kwargs(agent)
+    out = []
+    for a, (asm, asm_seeds) in enumerate(zip(assemblies, seeds, strict=True)):
+        gait = gaits[a] if gaits is not None else None
+        row = []
+        for seed in asm_seeds:
+            row.append(run_locomotion_episode(asm, seed, episode_seconds, n_modules, gait, controller,
+                                              agent if method in LOCOMOTION_LEARNED else None, env_kwargs))  # fmt: skip
+            if progress is not None:
+                progress()
+        out.append(row)
+    return out

@@ -5,9 +5,10 @@
 Hyperparameters come from ``configs/<algo>.yml`` (RL Baselines3 Zoo format, keyed by env id), so
 ``rl_zoo3 train --algo ppo --gym-packages m2r_gym --env m2r_gym/Track-v0 --conf-file configs/ppo.yml``
 trains the same agent. Training uses the train split of assemblies and never touches the test split.
-For Track-v0 the protocol's validation set (``configs/protocol.yaml``: train-split assemblies of every
-module count, fixed seeds) scores the deterministic policy every ``--val-freq`` steps and the best
-checkpoint is kept in ``best/`` (with its own ``run.json``). Residual agents start
+The env's protocol's validation set (``configs/protocol.yaml`` for Track-v0,
+``configs/protocol_locomotion.yaml`` for Locomotion-v0: train-split assemblies of every module count,
+fixed seeds) scores the deterministic policy every ``--val-freq`` steps (mean RMS tracking error, or mean
+forward speed) and the best checkpoint is kept in ``best/`` (with its own ``run.json``). Residual agents start
 from a zero residual (the actor's last layer is zeroed), so step 0 is exactly the analytic baseline.
 Each run writes ``model.zip``, ``vecnormalize.pkl``, ``run.json`` (config, seed, steps, wall time, git
 commit, package versions) and CSV + TensorBoard logs in ``logs/``.
@@ -41,6 +42,7 @@ from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 import m2r_gym
 
 ALGOS = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3}
+LOCOMOTION = "m2r_gym/Locomotion-v0"
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -126,12 +128,12 @@ class TrackingLogger(BaseCallback):
 
 
 class Validation(BaseCallback):
-    """Mean RMS tracking error of the deterministic policy on the protocol's validation set; keeps the best
-    checkpoint.
+    """The deterministic policy on the env's protocol's validation set; keeps the best checkpoint.
 
-    The validation set (``configs/protocol.yaml``) has train-split assemblies of every module count with
-    their own seeds and the settings of ``m2r compare``, so selecting on it never looks at the test split.
-    Step 0 (the zero residual, i.e. the analytic controller alone) is scored too.
+    The validation set has train-split assemblies of every module count with their own seeds and the
+    settings of ``m2r compare``, so selecting on it never looks at the test split. Step 0 (the zero
+    residual, i.e. the analytic baseline alone) is scored too. The score is the mean RMS tracking error
+    (Track-v0, lower is better) or the mean forward speed (Locomotion-v0, higher is better).
     """
 
     def __init__(self, out: Path, run: dict, freq: int, normalizer) -> None:
@@ -139,9 +141,11 @@ class Validation(BaseCallback):
         from m2r_gym.evaluation.protocol import default_protocol
 
         self.out, self.run, self.freq, self.normalizer = out, run, freq, normalizer
-        self.protocol = p = default_protocol()
+        self.protocol = p = default_protocol(run["env"])
+        self.locomotion = run["env"] == LOCOMOTION
+        self.metric = "forward_speed" if self.locomotion else "rms_error"
         self.assemblies, self.seeds = p.assemblies("validation"), p.seeds("validation")
-        self.best, self.best_step, self.history, self._next = np.inf, -1, [], 0
+        self.best, self.best_step, self.history, self._next = None, -1, [], 0
 
     def _on_training_start(self) -> None:
         from m2r_gym.evaluation.agent import Agent
@@ -150,19 +154,26 @@ class Validation(BaseCallback):
 
     def score(self) -> float:
         from m2r_gym.evaluation.episodes import run_method
+        from m2r_gym.evaluation.locomotion import run_locomotion_method
 
         method = "residual_rl" if self.run["mode"] == "residual" else "pure_rl"
         p = self.protocol
-        episodes = run_method(method, self.assemblies, self.seeds, p.episode_seconds, p.n_modules, self.agent)
-        return float(np.mean([ep.rms_error for row in episodes for ep in row]))
+        runner = run_locomotion_method if self.locomotion else run_method
+        episodes = runner(method, self.assemblies, self.seeds, p.episode_seconds, p.n_modules, self.agent)
+        return float(np.mean([getattr(ep, self.metric) for row in episodes for ep in row]))
+
+    def better(self, value: float) -> bool:
+        if self.best is None:
+            return True
+        return value > self.best if self.locomotion else value < self.best
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
             self._next = self.num_timesteps + self.freq
             value = self.score()
             self.history.append([self.num_timesteps, value])
-            self.logger.record("val/rms_error", value)
-            if value < self.best:
+            self.logger.record(f"val/{self.metric}", value)
+            if self.better(value):
                 self.best, self.best_step = value, self.num_timesteps
                 best = self.out / "best"
                 best.mkdir(parents=True, exist_ok=True)
@@ -174,8 +185,8 @@ class Validation(BaseCallback):
     def summary(self) -> dict:
         s = self.protocol.episode_set("validation")
         return {"protocol": self.protocol.version, "set": "validation", "assemblies": len(self.assemblies),
-                "split": s.split, "seed": s.seed, "best_step": self.best_step, "best_rms_error": self.best,
-                "history": self.history}  # fmt: skip
+                "split": s.split, "seed": s.seed, "metric": self.metric, "best_step": self.best_step,
+                f"best_{self.metric}": self.best, "history": self.history}  # fmt: skip
 
 
 def git_commit() -> str:
@@ -200,8 +211,9 @@ def main(argv: list[str] | None = None) -> Path:
     ap.add_argument("--env-kwargs", nargs="+", default=[], metavar="KEY:VALUE",
                     help="environment options, as in rl_zoo3 (e.g. friction_feedforward:True)")  # fmt: skip
     ap.add_argument("--val-freq", type=int, default=20_000,
-                    help="env steps between validation scores (Track-v0; 0: no validation)")  # fmt: skip
-    ap.add_argument("--n-modules", nargs=2, type=int, default=(2, 6), metavar=("LO", "HI"))
+                    help="env steps between validation scores (Track-v0, Locomotion-v0; 0: no validation)")  # fmt: skip
+    ap.add_argument("--n-modules", nargs=2, type=int, metavar=("LO", "HI"),
+                    help="assembly sizes (default: the env's protocol's module counts)")  # fmt: skip
     ap.add_argument("--out", type=Path, help="run folder (default runs/<algo>_<mode>_<seed>)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
@@ -227,7 +239,13 @@ def main(argv: list[str] | None = None) -> Path:
         if isinstance(hp.get(key), str) and hp[key].startswith("lin_"):
             hp[key] = linear_schedule(float(hp[key][4:]))
 
-    env_kwargs = {"n_modules": tuple(args.n_modules), "split": "train"} | key_values(args.env_kwargs, "--env-kwargs")
+    from m2r_gym.evaluation.protocol import PROTOCOLS, default_protocol
+
+    if args.n_modules:
+        n_modules = tuple(args.n_modules)
+    else:
+        n_modules = default_protocol(args.env).n_modules if args.env in PROTOCOLS else (2, 6)
+    env_kwargs = {"n_modules": n_modules, "split": "train"} | key_values(args.env_kwargs, "--env-kwargs")
     if args.mode == "pure":
         env_kwargs["base_controller"] = None
     else:  # the base controller's gains, recorded so that evaluation runs the agent over the same ones
@@ -252,7 +270,7 @@ def main(argv: list[str] | None = None) -> Path:
     run = {"algo": args.algo, "env": args.env, "mode": args.mode, "env_kwargs": env_kwargs, "seed": args.seed,
            "steps": steps, "config": config}  # fmt: skip
     validation = None
-    if args.val_freq > 0 and args.env == "m2r_gym/Track-v0":
+    if args.val_freq > 0 and args.env in PROTOCOLS:
         validation = Validation(out, run, args.val_freq, normalizer)
     callbacks = [c for c in (TrackingLogger(), validation) if c is not None]
     commit = git_commit()  # before training: the checkout may move while a long run trains

@@ -28,3 +28,17 @@ m2r_gym/Reach-v0:
   batch_size: 256
   gamma: 0.98
   policy_kwargs: "dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), log_std_init=-1.5)"
+m2r_gym/Locomotion-v0:
+  n_timesteps: !!float 5e5
+  policy: 'MultiInputPolicy'
+  normalize: "dict(norm_obs=True, norm_reward=True)"
+  n_envs: 2
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: !!float 3e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), log_std_init=-1.0)"

@@ -1,6 +1,7 @@
 """The main job: the analytic controllers and the learned agents on the same held-out assemblies.
 
     m2r compare --out out/compare          # or: python baselines/evaluate.py --out out/compare
+    m2r compare --env m2r_gym/Locomotion-v0 --out out/locomotion
 
 Runs protocol v2's test set (``configs/protocol.yaml``: test-split assemblies stratified by module count,
 never used for development) for every method: PD, computed torque and the adaptive controller
@@ -9,24 +10,34 @@ never used for development) for every method: PD, computed torque and the adapti
 ``gains.csv`` (stratified bootstrap CIs over assemblies, rliable), ``results.md``, a bar chart,
 performance profiles and an example trajectory.
 
+With ``--env m2r_gym/Locomotion-v0`` it runs the locomotion protocol's test set
+(``configs/protocol_locomotion.yaml``) for ``cpg`` (the one-for-all gait), ``cpg_cmaes`` (a gait searched
+per test assembly with CMA-ES: an upper reference), ``pure_rl`` and ``residual_rl`` (over ``cpg``), and
+writes the same files with the forward speed as the score (higher is better) and speed ratios as gains.
+
 Loading an agent unpickles code: only load agent files you trust. By default the agents shipped in
 ``m2r_gym/agents/`` are loaded, and nothing else.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 
 from m2r_gym.control import CONTROLLERS, controller_config
-from m2r_gym.evaluation.agent import DEFAULT_AGENTS, Agent
+from m2r_gym.evaluation.agent import DEFAULT_AGENTS, LOCOMOTION_AGENTS, Agent
 from m2r_gym.evaluation.episodes import ANALYTIC, ANALYTIC_PAPER, LEARNED, METHODS, Episode, run_method
+from m2r_gym.evaluation.locomotion import LOCOMOTION_LEARNED, LOCOMOTION_METHODS, run_locomotion_method
 from m2r_gym.evaluation.protocol import Protocol, default_protocol
 from m2r_gym.evaluation.report import (
     COLUMNS,
     GAIN_COLUMNS,
+    LOCOMOTION_COLUMNS,
+    locomotion_markdown,
+    locomotion_rows,
     plot_bars,
     plot_example,
     plot_profiles,
@@ -38,6 +49,8 @@ from m2r_gym.evaluation.report import (
 DEFAULT_METHODS = (*ANALYTIC, *ANALYTIC_PAPER, *LEARNED)
 OUTPUTS = ("results.csv", "gains.csv", "results.md", "episodes.json", "rms_error.png", "performance_profile.png",
            "example_trajectory.png")  # fmt: skip
+LOCOMOTION = "m2r_gym/Locomotion-v0"
+LOCOMOTION_OUTPUTS = ("results.csv", "gains.csv", "results.md", "episodes.json", "forward_speed.png")
 
 
 def best_analytic() -> str:
@@ -61,6 +74,80 @@ def gain_pairs(methods: tuple[str, ...], best: str) -> list[tuple[str, str]]:
     return pairs
 
 
+def _load_agents(methods, learned, agents, p: Protocol) -> dict[str, Agent]:
+    """The agents of the learned ``methods``, checked to have been trained on the protocol's sizes."""
+    loaded = {m: Agent.load(agents[m]) for m in methods if m in learned}
+    for m, agent in loaded.items():
+        trained = tuple(agent.run["env_kwargs"].get("n_modules", (2, 6)))
+        if trained != p.n_modules:
+            raise ValueError(f"n_modules: the {m} agent was trained on {trained}, not the protocol's {p.n_modules}")
+        if agent.run.get("env", "m2r_gym/Track-v0") != p.env:
+            raise ValueError(f"agent: the {m} agent was trained on {agent.run.get('env')}, not {p.env}")
+    return loaded
+
+
+def compare_locomotion(
+    out: str | Path,
+    agents: dict[str, str | Path] | None = None,
+    methods: tuple[str, ...] = LOCOMOTION_METHODS,
+    protocol: Protocol | None = None,
+    budget: int | None = None,
+    progress: bool = True,
+) -> list[dict]:
+    """Evaluate locomotion ``methods`` on the locomotion protocol's test set; write the results into ``out``.
+
+    ``cpg_cmaes`` first searches a gait for each test assembly (``budget`` evaluations on its own search
+    seeds, :mod:`m2r_gym.gait_search`), then runs it on the test episodes like every other method.
+    """
+    from tqdm import tqdm
+
+    from m2r_gym.evaluation import statistics
+    from m2r_gym.gait_search import BUDGET, search_gait
+
+    p = default_protocol(LOCOMOTION) if protocol is None else protocol
+    unknown = [m for m in methods if m not in LOCOMOTION_METHODS]
+    if unknown or not methods:
+        raise ValueError(f"methods: unknown {unknown}; expected some of {LOCOMOTION_METHODS}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    loaded = _load_agents(methods, LOCOMOTION_LEARNED, LOCOMOTION_AGENTS if agents is None else agents, p)
+    if progress:
+        print(f"drawing locomotion protocol v{p.version}'s test assemblies ...", flush=True)
+    assemblies, strata = p.assemblies("test"), p.strata("test")
+    n_eps, seeds = p.episode_set("test").episodes, p.seeds("test")
+    gaits, budget = None, BUDGET if budget is None else budget
+    if "cpg_cmaes" in methods:
+        gaits = [search_gait(asm, budget, episode_seconds=p.episode_seconds, n_modules=p.n_modules)[0]
+                 for asm in tqdm(assemblies, desc=f"CMA-ES gait search ({budget} evaluations each)",
+                                 disable=not progress)]  # fmt: skip
+    results: dict[str, list] = {}
+    with tqdm(total=len(methods) * len(assemblies) * n_eps, desc="compare", disable=not progress) as bar:
+        for method in methods:
+            bar.set_postfix_str(method)
+            results[method] = run_locomotion_method(method, assemblies, seeds, p.episode_seconds, p.n_modules,
+                                                    loaded.get(method), gaits, bar.update)  # fmt: skip
+    speeds = {m: np.array([[ep.forward_speed for ep in row] for row in eps]) for m, eps in results.items()}
+    boot = p.bootstrap
+    summary = statistics.summarize(speeds, strata, **boot)
+    pairs = [(m, "cpg") for m in methods if m != "cpg"] if "cpg" in methods else []
+    gains = statistics.gains(speeds, strata, pairs, **boot, higher_is_better=True)
+    rows = locomotion_rows(results, summary, p.env, p.success_speed)
+    write_csv(out / "results.csv", rows, LOCOMOTION_COLUMNS)
+    write_csv(out / "gains.csv", [{k: g[k] for k in GAIN_COLUMNS} for g in gains], GAIN_COLUMNS)
+    per = statistics.per_stratum(speeds, strata, **boot)
+    (out / "results.md").write_text(locomotion_markdown(rows, gains, per, len(assemblies), n_eps, p.success_speed))
+    meta = {"protocol": p.version, "env": p.env, "set": "test", "assemblies": [a.to_dict() for a in assemblies],
+            "seeds": seeds, "episode_seconds": p.episode_seconds, "cmaes_budget": budget if gaits else None,
+            "gaits": [dataclasses.asdict(g) for g in gaits] if gaits else None,
+            "agents": {m: str((LOCOMOTION_AGENTS if agents is None else agents)[m]) for m in loaded},
+            "forward_speed": {m: v.tolist() for m, v in speeds.items()},
+            "flipped": {m: [[ep.flipped for ep in row] for row in eps] for m, eps in results.items()}}  # fmt: skip
+    (out / "episodes.json").write_text(json.dumps(meta, indent=1))
+    plot_bars(rows, out / "forward_speed.png", f"Locomotion-v0, protocol v{p.version} test set (mean, 95 % CI)",
+              key="forward_speed_mean", label="forward speed [m/s]", log=False)  # fmt: skip
+    return rows
+
+
 def compare(
     out: str | Path,
     agents: dict[str, str | Path] | None = None,
@@ -80,11 +167,7 @@ def compare(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     agents = DEFAULT_AGENTS if agents is None else agents
-    loaded = {m: Agent.load(agents[m]) for m in methods if m in LEARNED}
-    for m, agent in loaded.items():
-        trained = tuple(agent.run["env_kwargs"].get("n_modules", (2, 6)))
-        if trained != p.n_modules:
-            raise ValueError(f"n_modules: the {m} agent was trained on {trained}, not the protocol's {p.n_modules}")
+    loaded = _load_agents(methods, LEARNED, agents, p)
     if progress:
         print(f"drawing protocol v{p.version}'s test assemblies ...", flush=True)
     assemblies, strata = p.assemblies("test"), p.strata("test")

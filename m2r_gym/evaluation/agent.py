@@ -13,6 +13,7 @@ import numpy as np
 
 AGENTS = Path(__file__).resolve().parents[1] / "agents"
 DEFAULT_AGENTS = {"residual_rl": AGENTS / "track_residual_ppo", "pure_rl": AGENTS / "track_pure_ppo"}
+LOCOMOTION_AGENTS = {"residual_rl": AGENTS / "locomotion_residual_ppo", "pure_rl": AGENTS / "locomotion_pure_ppo"}
 
 
 class Agent:
@@ -91,7 +92,10 @@ class Agent:
 
 
 def _spaces_env(run: dict):
-    """A Track-v0 env with the observation space of the agent of ``run`` (single frame)."""
-    from m2r_gym.envs import TrackEnv
+    """An env of the agent's env id with the observation space of the agent of ``run`` (single frame)."""
+    import gymnasium as gym
 
-    return TrackEnv(n_modules=tuple(run["env_kwargs"].get("n_modules", (2, 6))), split=None)
+    import m2r_gym  # noqa: F401  (registers the environments)
+
+    n_modules = tuple(run["env_kwargs"].get("n_modules", (2, 6)))
+    return gym.make(run.get("env", "m2r_gym/Track-v0"), n_modules=n_modules, split=None).unwrapped

@@ -67,6 +67,13 @@ def _gain_sentence(g: dict) -> str:
     return f"{g['method']} vs {g['reference']}: {label}{gain} (95 % CI {ci}){verdict}"
 
 
+def _ratio_sentence(g: dict) -> str:
+    """One line per speed ratio (``gains(..., higher_is_better=True)`` rows: ratio = 1 + gain), with its CI."""
+    lo, hi = 1 + g["ci_low"], 1 + g["ci_high"]
+    verdict = "" if lo > 1 or hi < 1 else " (the CI includes 1: no difference shown)"
+    return f"{g['method']} vs {g['reference']}: {1 + g['gain_mean']:.2f}× the speed (95 % CI {lo:.2f}× … {hi:.2f}×){verdict}"
+
+
 def _err(x: float) -> str:
     """An RMS error [rad] with 3 significant digits: errors span micro- to deci-radians."""
     return f"{x:.3g}"
@@ -105,6 +112,57 @@ def results_markdown(
     return "\n".join(out)
 
 
+LOCOMOTION_COLUMNS = ("method", "env", "n_episodes", "forward_speed_mean", "forward_speed_ci95", "ci_low", "ci_high",
+                      "iqm", "distance_mean", "flip_rate", "unstable_rate", "cost_of_transport_mean", "success_rate")  # fmt: skip
+
+
+def locomotion_rows(episodes: dict[str, list[list]], summary: dict[str, dict[str, Estimate]], env: str,
+                    success_speed: float) -> list[dict]:  # fmt: skip
+    """One ``results.csv`` row per method of a locomotion evaluation: the bootstrap mean forward speed (and
+    its CI), IQM, distance, flip and blow-up rates, cost of transport (over the successful episodes: it is
+    infinite without progress) and success rate."""
+    rows = []
+    for method, per_assembly in episodes.items():
+        eps = [ep for row in per_assembly for ep in row]
+        mean, iqm = summary[method]["mean"], summary[method]["iqm"]
+        cot = [ep.cost_of_transport for ep in eps if ep.success(success_speed)]
+        rows.append({"method": method, "env": env, "n_episodes": len(eps), "forward_speed_mean": mean.value,
+                     "forward_speed_ci95": (mean.ci_high - mean.ci_low) / 2, "ci_low": mean.ci_low,
+                     "ci_high": mean.ci_high, "iqm": iqm.value,
+                     "distance_mean": float(np.mean([ep.distance for ep in eps])),
+                     "flip_rate": float(np.mean([ep.flipped for ep in eps])),
+                     "unstable_rate": float(np.mean([ep.unstable for ep in eps])),
+                     "cost_of_transport_mean": float(np.mean(cot)) if cot else float("nan"),
+                     "success_rate": float(np.mean([ep.success(success_speed) for ep in eps]))})  # fmt: skip
+    return rows
+
+
+def locomotion_markdown(rows: list[dict], gain_rows: list[dict], strata: dict[str, dict[int, Estimate]],
+                        n_assemblies: int, episodes: int, success_speed: float) -> str:  # fmt: skip
+    """``results.md`` of a locomotion evaluation: methods with bootstrap CIs, speed ratios, the table by size."""
+    header = ["method", "episodes", "forward speed [m/s], mean (95 % CI)", "IQM", "distance [m]", "flips",
+              "cost of transport", "success"]  # fmt: skip
+    table = [[r["method"], r["n_episodes"], f"{r['forward_speed_mean']:.4f} ({r['ci_low']:.4f} … {r['ci_high']:.4f})",
+              f"{r['iqm']:.4f}", f"{r['distance_mean']:.3f}", f"{r['flip_rate']:.2f}",
+              f"{r['cost_of_transport_mean']:.3g}", f"{r['success_rate']:.2f}"] for r in rows]  # fmt: skip
+    out = [markdown_table(header, table), "",
+           f"{n_assemblies} held-out assemblies × {episodes} episodes; CIs: stratified bootstrap over assemblies "
+           f"(strata: module counts; episodes averaged per assembly first). Forward speed: horizontal CoM "
+           f"displacement from the start ÷ episode time, 0 for a flipped or blown-up episode. Success: faster than "
+           f"{success_speed:g} m/s. Cost of transport: motor energy / (m g distance), over the successful episodes.",
+           ""]  # fmt: skip
+    if gain_rows:
+        out += ["Speed ratios (mean forward speed ÷ the reference's; paired bootstrap over the same assemblies):", ""]
+        out += [f"- {_ratio_sentence(g)}" for g in gain_rows]
+        out.append("")
+    counts = sorted(next(iter(strata.values())))
+    header = ["method", *[f"{n} modules" for n in counts]]
+    table = [[m, *[f"{per[n].value:.4f} ({per[n].ci_low:.4f} … {per[n].ci_high:.4f})" for n in counts]]
+             for m, per in strata.items()]  # fmt: skip
+    out += ["Mean forward speed [m/s] by module count (95 % CI):", "", markdown_table(header, table)]
+    return "\n".join(out)
+
+
 def _plt():
     import matplotlib
 
@@ -118,17 +176,21 @@ def _color(method: str) -> str:
     return LEARNED_COLORS.get(method, ANALYTIC_COLOR)
 
 
-def plot_bars(rows: list[dict], path: Path, title: str) -> None:
-    """Mean RMS error per method with its bootstrap CI (log scale)."""
+def plot_bars(
+    rows: list[dict], path: Path, title: str, key: str = "rms_error_mean", label: str = "RMS tracking error [rad]",
+    log: bool = True,
+) -> None:  # fmt: skip
+    """The mean of ``key`` per method with its bootstrap CI (``ci_low``, ``ci_high``)."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 3.8))
     names = [r["method"] for r in rows]
-    means = np.array([r["rms_error_mean"] for r in rows])
+    means = np.array([r[key] for r in rows])
     err = np.array([[m - r["ci_low"] for m, r in zip(means, rows, strict=True)],
                     [r["ci_high"] - m for m, r in zip(means, rows, strict=True)]])  # fmt: skip
     ax.bar(names, means, yerr=err, capsize=4, color=[_color(n) for n in names])
-    ax.set_yscale("log")
-    ax.set_ylabel("RMS tracking error [rad]")
+    if log:
+        ax.set_yscale("log")
+    ax.set_ylabel(label)
     ax.set_title(title)
     ax.tick_params(axis="x", rotation=30)
     fig.tight_layout()

@@ -101,13 +101,16 @@ def gains(
     reps: int = 2000,
     seed: int = 0,
     confidence: float = 0.95,
+    higher_is_better: bool = False,
 ) -> list[dict]:
     """Relative error reduction of each ``(method, reference)`` pair, with a paired stratified bootstrap CI.
 
     ``gain_mean = 1 - mean_err(method) / mean_err(reference)`` (positive: the method is better). Both methods are
     resampled with the same assemblies, so the CI measures the difference between methods, not assembly
-    difficulty. ``gain_iqm`` is the same ratio of IQMs, as a point value only.
+    difficulty. ``gain_iqm`` is the same ratio of IQMs, as a point value only. For a score where higher is
+    better (a speed) ``higher_is_better=True`` gives ``gain = mean(method) / mean(reference) - 1`` instead.
     """
+    sign = -1.0 if higher_is_better else 1.0
     matrices = _matrices(errors, strata)
     _check_bootstrap_args(reps, confidence)
     rows = []
@@ -117,10 +120,10 @@ def gains(
                 raise ValueError(f"pairs: unknown method {name!r} (known: {', '.join(matrices)})")
         m, r = matrices[method], matrices[reference]
         if metrics.aggregate_mean(r) <= 0:
-            raise ValueError(f"method {reference!r}: mean error must be > 0 to serve as a reference")
+            raise ValueError(f"method {reference!r}: mean score must be > 0 to serve as a reference")
 
         def gain(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-            return np.array([1.0 - metrics.aggregate_mean(a) / metrics.aggregate_mean(b)])
+            return np.array([sign * (1.0 - metrics.aggregate_mean(a) / metrics.aggregate_mean(b))])
 
         point, ci = _bootstrap(gain, (m, r), reps, seed, confidence)
         gain_mean, ci_low, ci_high = _floats(point[0], ci[0, 0], ci[1, 0])
@@ -131,10 +134,16 @@ def gains(
                 "gain_mean": gain_mean,
                 "ci_low": ci_low,
                 "ci_high": ci_high,
-                "gain_iqm": float(1.0 - metrics.aggregate_iqm(m) / metrics.aggregate_iqm(r)),
+                "gain_iqm": _iqm_gain(m, r, sign),
             }
         )
     return rows
+
+
+def _iqm_gain(m: np.ndarray, r: np.ndarray, sign: float) -> float:
+    """The gain of IQMs (NaN when the reference's IQM is 0: a quarter of assemblies or more score 0)."""
+    iqm_r = metrics.aggregate_iqm(r)
+    return float(sign * (1.0 - metrics.aggregate_iqm(m) / iqm_r)) if iqm_r > 0 else float("nan")
 
 
 def per_stratum(

@@ -148,16 +148,42 @@ def cmd_soak(args: argparse.Namespace) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
-    from m2r_gym.compare import OUTPUTS, compare
-    from m2r_gym.evaluation.agent import DEFAULT_AGENTS
-    from m2r_gym.evaluation.protocol import Protocol, default_protocol
+    from m2r_gym.compare import DEFAULT_METHODS, LOCOMOTION, LOCOMOTION_OUTPUTS, OUTPUTS, compare, compare_locomotion
+    from m2r_gym.evaluation.agent import DEFAULT_AGENTS, LOCOMOTION_AGENTS
+    from m2r_gym.evaluation.episodes import METHODS
+    from m2r_gym.evaluation.locomotion import LOCOMOTION_METHODS
+    from m2r_gym.evaluation.protocol import PROTOCOLS, Protocol, default_protocol
 
-    agents = {"residual_rl": args.agent or DEFAULT_AGENTS["residual_rl"],
-              "pure_rl": args.pure_agent or DEFAULT_AGENTS["pure_rl"]}  # fmt: skip
-    protocol = default_protocol() if args.protocol is None else Protocol.from_yaml(args.protocol)
-    compare(args.out, agents, methods=tuple(args.methods), protocol=protocol)
+    if args.env not in PROTOCOLS:
+        raise ValueError(f"--env: expected one of {tuple(PROTOCOLS)}, got {args.env!r}")
+    locomotion = args.env == LOCOMOTION
+    shipped = LOCOMOTION_AGENTS if locomotion else DEFAULT_AGENTS
+    agents = {"residual_rl": args.agent or shipped["residual_rl"], "pure_rl": args.pure_agent or shipped["pure_rl"]}
+    protocol = default_protocol(args.env) if args.protocol is None else Protocol.from_yaml(args.protocol)
+    valid = LOCOMOTION_METHODS if locomotion else DEFAULT_METHODS
+    methods = tuple(args.methods) if args.methods else valid
+    wrong = [m for m in methods if m not in (LOCOMOTION_METHODS if locomotion else METHODS)]
+    if wrong:
+        raise ValueError(f"--methods: {', '.join(wrong)} not a method of {args.env} (expected some of {valid})")
+    if locomotion:
+        compare_locomotion(args.out, agents, methods, protocol, budget=args.cmaes_budget)
+    else:
+        compare(args.out, agents, methods=methods, protocol=protocol)
     print((Path(args.out) / "results.md").read_text())
-    print(f"wrote {', '.join(str(Path(args.out) / name) for name in OUTPUTS)}")
+    print(f"wrote {', '.join(str(Path(args.out) / n) for n in (LOCOMOTION_OUTPUTS if locomotion else OUTPUTS))}")
+
+
+def cmd_gait(args: argparse.Namespace) -> None:
+    import dataclasses
+
+    from m2r_gym.gait_search import search_gait
+
+    asm = Assembly.load(args.assembly)
+    gait, summary = search_gait(asm, args.budget, args.episodes, seed=args.seed)
+    print(f"gait for {args.assembly}: {dataclasses.asdict(gait)}")
+    speed, start = summary["forward_speed"], summary["start_forward_speed"]
+    print(f"mean forward speed {speed:.4f} m/s over {args.episodes} search episode(s) (the shipped gait: "
+          f"{start:.4f}) after {summary['evaluations']} evaluations")  # fmt: skip
 
 
 def cmd_tune(args: argparse.Namespace) -> None:
@@ -284,7 +310,7 @@ def parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_paper)
 
     p = sub.add_parser("video", help="record an episode of the analytic baseline (residual mode, zero action)")
-    p.add_argument("env_id", metavar="ENV_ID", help="m2r_gym/Track-v0 or m2r_gym/Reach-v0")
+    p.add_argument("env_id", metavar="ENV_ID", help="m2r_gym/Track-v0, m2r_gym/Reach-v0 or m2r_gym/Locomotion-v0")
     p.add_argument("--out", default="clip.mp4", help="video file (.mp4 or .gif)")
     p.add_argument("--seed", type=int, default=0, help="episode seed")
     p.add_argument("--n-modules", nargs=2, type=int, default=(3, 6), metavar=("LO", "HI"), help="module count range")
@@ -301,15 +327,28 @@ def parser() -> argparse.ArgumentParser:
         "WARNING: loading an agent unpickles code from its files; pass only --agent/--pure-agent folders you trust. "
         "Without them, only the agents shipped in m2r_gym/agents/ are loaded.",
     )
-    from m2r_gym.compare import DEFAULT_METHODS
     from m2r_gym.evaluation.episodes import METHODS
+    from m2r_gym.evaluation.locomotion import LOCOMOTION_METHODS
+    from m2r_gym.gait_search import BUDGET
 
+    p.add_argument("--env", default="m2r_gym/Track-v0", help="m2r_gym/Track-v0 or m2r_gym/Locomotion-v0")
     p.add_argument("--out", default="out/compare", help="output folder")
     p.add_argument("--agent", help="residual agent folder (model.zip, vecnormalize.pkl, run.json); runs pickled code")
     p.add_argument("--pure-agent", help="pure-RL agent folder; runs pickled code")
     p.add_argument("--protocol", help="protocol YAML (default: configs/protocol.yaml)")
-    p.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS), choices=METHODS, help="methods to evaluate")
+    p.add_argument("--methods", nargs="+", metavar="METHOD",
+                   help=f"methods to evaluate (default: all; Track-v0: {', '.join(METHODS)}; Locomotion-v0: "
+                   f"{', '.join(LOCOMOTION_METHODS)})")  # fmt: skip
+    p.add_argument("--cmaes-budget", type=int, default=BUDGET,
+                   help="Locomotion-v0: CMA-ES evaluations per test assembly for cpg_cmaes")  # fmt: skip
     p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("gait", help="search a gait for one assembly with CMA-ES (Locomotion-v0's upper reference)")
+    p.add_argument("assembly", help="assembly file (.json or .yaml)")
+    p.add_argument("--budget", type=int, default=BUDGET, help="evaluations (each --episodes 10 s episodes)")
+    p.add_argument("--episodes", type=int, default=1, help="search episodes per evaluation")
+    p.add_argument("--seed", type=int, default=0, help="CMA-ES seed")
+    p.set_defaults(func=cmd_gait)
 
     from m2r_gym.control import CONTROLLERS
     from m2r_gym.control.config import GAIN_SETS

@@ -124,8 +124,9 @@ def compare_locomotion(
     with tqdm(total=len(methods) * len(assemblies) * n_eps, desc="compare", disable=not progress) as bar:
         for method in methods:
             bar.set_postfix_str(method)
+            searched = gaits if method == "cpg_cmaes" else None  # every other method runs the shipped gait
             results[method] = run_locomotion_method(method, assemblies, seeds, p.episode_seconds, p.n_modules,
-                                                    loaded.get(method), gaits, bar.update)  # fmt: skip
+                                                    loaded.get(method), searched, bar.update)  # fmt: skip
     speeds = {m: np.array([[ep.forward_speed for ep in row] for row in eps]) for m, eps in results.items()}
     boot = p.bootstrap
     summary = statistics.summarize(speeds, strata, **boot)

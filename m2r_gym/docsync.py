@@ -333,6 +333,10 @@ TRACK_RATE = f"{TRACK} (6 modules, *), env steps/s"
 TRACK_SIM = f"{TRACK} (6 modules), simulated s per wall-clock s"
 TRACK_PHYS = f"{TRACK} (6 modules), wall time per physics step"
 TRACK_RESET = "Track-v0 reset (6 modules: sample, build, compile, generate)"
+LOCO = "Locomotion-v0 residual (adaptive base)"
+LOCO_RATE = f"{LOCO} (6 modules, *), env steps/s"
+LOCO_SIM = f"{LOCO} (6 modules), simulated s per wall-clock s"
+LOCO_RESET = "Locomotion-v0 reset (6 modules: sample, build, compile, generate, rest on the floor)"
 RSS_GROWTH = "RSS growth over * Track-v0 resets"
 
 
@@ -413,6 +417,23 @@ def _bench_targets(argument: str, recs: Records) -> str:
             "envs",
             TRACK_RESET,
             lambda r: "Track-v0 reset, 6 modules (sample, build, compile, generate)",
+            "value",
+            "≤",
+            5.0,
+        ),
+        (
+            "envs",
+            LOCO_RATE,
+            lambda r: f"Locomotion-v0 env steps/s ÷ Ant-v5 env steps/s, residual mode ({steps(r)}; both floating)",
+            "ratio",
+            "≥",
+            1.0,
+        ),
+        ("envs", LOCO_SIM, lambda r: "Locomotion-v0 simulated s per wall-clock s ÷ Ant-v5's", "ratio", "≥", 1.0),
+        (
+            "envs",
+            LOCO_RESET,
+            lambda r: "Locomotion-v0 reset, 6 modules (sample, build, compile, generate, rest on the floor)",
             "value",
             "≤",
             5.0,

@@ -21,7 +21,8 @@ from m2r_gym.evaluation.locomotion import run_locomotion_episode
 SEARCH_SEED = 900_000
 # searched parameters: name → (low, high); CMA-ES works in [0, 1]^3, mapped linearly onto these boxes
 BOXES = {"amplitude": (0.1, 1.4), "frequency": (0.2, 3.0), "phase_lag": (-np.pi, np.pi)}
-BUDGET = 24  # episodes' worth of evaluations per assembly (m2r compare's default)
+BUDGET = 24  # evaluations per assembly (m2r compare's default): the shipped gait, then about 4 generations per ordering
+POPSIZE = 3  # CMA-ES population: a small one, for a budget of a few dozen evaluations
 
 
 def _gait_of(x: np.ndarray, base: CPG, phase_by: str) -> CPG:
@@ -59,20 +60,23 @@ def search_gait(
     x0 = np.array([(getattr(start, k) - lo) / (hi - lo) for k, (lo, hi) in BOXES.items()])
     best, best_speed, evaluations = start, speed(start), 1
     start_speed = best_speed
-    for i, phase_by in enumerate(PHASE_BY):  # the ordering is discrete: half the budget for each
-        options = {"bounds": [0, 1], "seed": seed + i + 1, "maxfevals": (budget - 1) // len(PHASE_BY),
-                   "verbose": -9, "popsize": 6}  # fmt: skip
-        es = cma.CMAEvolutionStrategy(np.clip(x0, 0, 1), 0.25, options)
-        while not es.stop():
+    for i, phase_by in enumerate(PHASE_BY):  # the ordering is discrete: an equal share of the budget for each
+        share = (budget - 1) // len(PHASE_BY) + (1 if i < (budget - 1) % len(PHASE_BY) else 0)
+        es = cma.CMAEvolutionStrategy(np.clip(x0, 0, 1), 0.25, {"bounds": [0, 1], "seed": seed + i + 1,
+                                                                "verbose": -9, "popsize": POPSIZE})  # fmt: skip
+        used = 0
+        while used < share:
             xs = es.ask()
             values = []
-            for x in xs:
+            for x in xs[: share - used]:  # the last generation may be cut short by the budget
                 gait = _gait_of(np.asarray(x), start, phase_by)
                 v = speed(gait)
-                evaluations += 1
                 values.append(-v)
                 if v > best_speed:
                     best, best_speed = gait, v
-            es.tell(xs, values)
+            used += len(values)
+            evaluations += len(values)
+            if len(values) == len(xs):
+                es.tell(xs, values)
     return best, {"forward_speed": best_speed, "start_forward_speed": start_speed, "evaluations": evaluations,
                   "episodes": episodes, "seed": seed}  # fmt: skip

@@ -75,10 +75,12 @@ def build_mjspec(
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
     spec.worldbody.add_light(name="sun", pos=[0, 0, 3], dir=[0, 0, -1], diffuse=[0.6, 0.6, 0.6])
-    if floor:
-        spec.worldbody.add_geom(
-            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], rgba=[0.8, 0.8, 0.8, 1]
-        )
+    if floor:  # a checker floor (10 cm squares), so that motion shows in pictures and videos
+        spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+                         rgb1=[0.85, 0.85, 0.85], rgb2=[0.65, 0.65, 0.65], width=64, height=64)  # fmt: skip
+        material = spec.add_material(name="floor", texrepeat=[5.0, 5.0])
+        material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
+        spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], material="floor")
 
     _add_visual_meshes(spec, p.d)
     blocks = block_tree(asm, p.d)

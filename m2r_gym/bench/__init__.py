@@ -9,7 +9,7 @@ run that every figure in the docs is rendered from (:mod:`m2r_gym.docsync`). The
 ========== ==========================================================================================
 build      sample + build + compile an assembly's MuJoCo model vs compiling Ant-v5 (:mod:`.build`)
 dynamics   M + C + G (fused; 3 calls vs 3) and inverse dynamics vs Pinocchio and MuJoCo (:mod:`.dynamics`)
-envs       Track-v0 / Reach-v0 vs Ant-v5: steps/s, simulated s/s, per physics step; reset (:mod:`.envs`)
+envs       the envs vs Ant-v5: steps/s, simulated s/s, per physics step; reset (:mod:`.envs`)
 scaling    cost per dynamics call and per env step for n = 2 … 16 modules, growth order (:mod:`.scaling`)
 vec        1 and 2 worker processes (SubprocVecEnv, AsyncVectorEnv) vs one in-process env (:mod:`.vec`)
 memory     RSS per env vs Ant-v5, RSS growth over 10 000 resets (:mod:`.memory`)

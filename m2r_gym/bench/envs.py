@@ -1,8 +1,10 @@
-"""``m2r bench envs``: Track-v0 / Reach-v0 vs Gymnasium ``Ant-v5`` in the same run; reset time.
+"""``m2r bench envs``: Track-v0 / Reach-v0 / Locomotion-v0 vs Gymnasium ``Ant-v5`` in the same run; reset time.
 
 An env step is not the same work in both: a Track-v0 / Reach-v0 step is 20 physics steps of 1 ms (0.02 s
 simulated, fixed-base arm, with the base controller at every physics step), an Ant-v5 step 5 of 10 ms
-(0.05 s simulated, floating quadruped). So each env is reported three ways, from the same timed runs:
+(0.05 s simulated, floating quadruped). Locomotion-v0 is the like-for-like one: a floating base with floor
+contacts, as Ant-v5, but 20 physics steps of 1 ms with the base controller at each. So each env is
+reported three ways, from the same timed runs:
 
 * env steps per second (what an RL algorithm sees per sample), ratio > 1: ours faster;
 * simulated seconds per wall-clock second (env steps/s × the env's ``dt``), ratio > 1: ours faster;
@@ -41,6 +43,7 @@ def make_envs() -> dict[str, Any]:
         "Track-v0 pure RL": gym.make("m2r_gym/Track-v0", base_controller=None, **ENV_KWARGS),
         "Reach-v0 residual (adaptive base)": gym.make("m2r_gym/Reach-v0", **ENV_KWARGS),
         "Reach-v0 pure RL": gym.make("m2r_gym/Reach-v0", base_controller=None, **ENV_KWARGS),
+        "Locomotion-v0 residual (adaptive base)": gym.make("m2r_gym/Locomotion-v0", **ENV_KWARGS),
     }
 
 
@@ -128,10 +131,12 @@ def bench_envs(repeats: int = 15, steps: int = 400) -> list[dict[str, Any]]:
     # reset = sample + build + compile + generate: compiling one Ant-v5 model is the like-for-like reference
     n = max(repeats, 5) * 4
     t_compile = compile_ant_ms(n)
-    for name in ("Track-v0 residual (adaptive base)", "Reach-v0 residual (adaptive base)"):
+    for name in ("Track-v0 residual (adaptive base)", "Reach-v0 residual (adaptive base)",
+                 "Locomotion-v0 residual (adaptive base)"):  # fmt: skip
         env = envs[name].unwrapped
         t_reset = timeit(lambda env=env: env.reset(), repeats=n) * 1e3
-        label = f"{name.split()[0]} reset (6 modules: sample, build, compile, generate)"
+        rest = ", rest on the floor" if name.startswith("Locomotion") else ""
+        label = f"{name.split()[0]} reset (6 modules: sample, build, compile, generate{rest})"
         records.append(median_record(label, t_reset, "ms", "compile Ant-v5 XML; ratio < 1: ours faster", t_compile))
     # the training envs draw from the train split: each new assembly's dynamics signature is computed once
     import gymnasium as gym

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from m2r_gym.control.cpg import CPG
@@ -114,7 +115,7 @@ class LocomotionEnv(M2rEnv):
         self._heading = np.array([np.cos(theta), np.sin(theta), 0.0])
         self._com_start = self._com().copy()
         self._com_prev = self._com_start.copy()
-        self._up_start = sim.data.xmat[1].reshape(3, 3)[:, 2].copy()  # the base module's z axis in the world
+        self._up_start = self._base_rotation()[:, 2].copy()  # the base module's z axis in the world
 
     def _com(self) -> np.ndarray:
         """The robot's centre of mass in the plane (MuJoCo's ``subtree_com`` of the world)."""
@@ -131,8 +132,14 @@ class LocomotionEnv(M2rEnv):
         d = float(np.linalg.norm(com - self._com_start))
         return d, (d - float(np.linalg.norm(self._com_prev - self._com_start))) / self.dt
 
+    def _base_rotation(self) -> np.ndarray:
+        """The base module's orientation now, from the free joint's quaternion (``xmat`` lags a physics step)."""
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, self.sim.data.qpos[3:7])
+        return R.reshape(3, 3)
+
     def _flipped(self) -> bool:
-        up = self.sim.data.xmat[1].reshape(3, 3)[:, 2]
+        up = self._base_rotation()[:, 2]
         return bool(up @ self._up_start < np.cos(np.radians(self.config.flip_degrees)))
 
     def _reward(self, stats: dict[str, float]) -> tuple[float, dict[str, float]]:
@@ -151,11 +158,10 @@ class LocomotionEnv(M2rEnv):
 
     def _base_observation(self) -> np.ndarray:
         d = self.sim.data
-        R = d.xmat[1].reshape(3, 3)
+        R = self._base_rotation()
         gravity = R.T @ np.array([0.0, 0.0, -1.0])
         return np.concatenate([gravity, R.T @ d.qvel[:3], d.qvel[3:6], d.qpos[2:3]])
 
     def _task_observation(self) -> np.ndarray:
-        R = self.sim.data.xmat[1].reshape(3, 3)
-        heading = R.T @ self._heading if self.config.command == "heading" else np.zeros(3)
+        heading = self._base_rotation().T @ self._heading if self.config.command == "heading" else np.zeros(3)
         return np.concatenate([heading, [self.t / self.config.episode_seconds]])

@@ -71,7 +71,8 @@ def _ratio_sentence(g: dict) -> str:
     """One line per speed ratio (``gains(..., higher_is_better=True)`` rows: ratio = 1 + gain), with its CI."""
     lo, hi = 1 + g["ci_low"], 1 + g["ci_high"]
     verdict = "" if lo > 1 or hi < 1 else " (the CI includes 1: no difference shown)"
-    return f"{g['method']} vs {g['reference']}: {1 + g['gain_mean']:.2f}× the speed (95 % CI {lo:.2f}× … {hi:.2f}×){verdict}"
+    ratio = 1 + g["gain_mean"]
+    return f"{g['method']} vs {g['reference']}: {ratio:.2f}× the speed (95 % CI {lo:.2f}× … {hi:.2f}×){verdict}"
 
 
 def _err(x: float) -> str:
@@ -113,7 +114,8 @@ def results_markdown(
 
 
 LOCOMOTION_COLUMNS = ("method", "env", "n_episodes", "forward_speed_mean", "forward_speed_ci95", "ci_low", "ci_high",
-                      "iqm", "distance_mean", "flip_rate", "unstable_rate", "cost_of_transport_mean", "success_rate")  # fmt: skip
+                      "iqm", "distance_mean", "flip_rate", "unstable_rate", "cost_of_transport_mean",
+                      "success_rate")  # fmt: skip
 
 
 def locomotion_rows(episodes: dict[str, list[list]], summary: dict[str, dict[str, Estimate]], env: str,

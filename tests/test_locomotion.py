@@ -1,0 +1,191 @@
+"""Locomotion-v0: resting start, the progress reward against MuJoCo's CoM, flips, the CPG, the gait search
+and the locomotion comparison. (Gymnasium/SB3 checkers, determinism and pickling: tests/test_envs.py.)"""
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from m2r_gym.control.cpg import CPG
+from m2r_gym.envs import LocomotionEnv
+from m2r_gym.evaluation import statistics
+from m2r_gym.evaluation.locomotion import run_locomotion_episode, run_locomotion_method
+from m2r_gym.evaluation.protocol import default_protocol
+from m2r_gym.model import COLLISION_GROUP
+
+STILL = CPG(amplitude=0.0)  # references stay at zero: the controller holds the start pose
+
+
+def _collision_bottom(model, data) -> float:
+    """The lowest point of the collision geometry, computed from MuJoCo's geom poses."""
+    low = np.inf
+    for g in np.flatnonzero(model.geom_group == COLLISION_GROUP):
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
+            low = min(low, data.geom_xpos[g, 2] - model.geom_size[g, 0])
+        else:
+            R = data.geom_xmat[g].reshape(3, 3)
+            corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * model.geom_size[g]
+            low = min(low, (data.geom_xpos[g] + corners @ R.T)[:, 2].min())
+    return low
+
+
+def test_assemblies_start_resting_on_the_floor_without_penetration_or_a_fall():
+    env = LocomotionEnv(gait=STILL, split=None)
+    drops, tilts = [], []
+    for seed in range(12):
+        env.reset(seed=seed)
+        m, d = env.sim.model, env.sim.data
+        assert abs(_collision_bottom(m, d)) < 1e-9  # touching the floor ...
+        assert all(d.contact[i].dist > -1e-6 for i in range(d.ncon))  # ... without penetrating it
+        z0, up0 = d.qpos[2], d.xmat[1].reshape(3, 3)[:, 2].copy()
+        for _ in range(25):  # 0.5 s holding the start pose
+            env.step(np.zeros(env.action_space.shape))
+        drops.append(z0 - d.qpos[2])
+        tilts.append(np.degrees(np.arccos(np.clip(d.xmat[1].reshape(3, 3)[:, 2] @ up0, -1, 1))))
+    # resting on the most stable face of the hull: the robot settles by millimetres, it does not topple
+    # (without the hull search half of these assemblies tipped over, by up to 55°)
+    assert max(drops) < 0.005 and np.median(tilts) < 1.0 and max(tilts) < 15.0
+
+
+@pytest.mark.parametrize("command", ["distance", "heading"])
+def test_progress_reward_integrates_to_mujocos_centre_of_mass_displacement(command):
+    """Σ progress · dt telescopes to the final distance (or displacement along the heading), measured
+    independently from MuJoCo's body positions and masses."""
+    env = LocomotionEnv(n_modules=5, split=None, command=command, torque_weight=0.0)
+    obs, _ = env.reset(seed=3)
+    m, d = env.sim.model, env.sim.data
+
+    def com() -> np.ndarray:
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        return (d.xipos[1:, :2] * m.body_mass[1:, None]).sum(axis=0) / m.body_mass[1:].sum()
+
+    start, total = com(), 0.0
+    for _ in range(150):
+        obs, r, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
+        assert r == pytest.approx(info["reward_progress"] + info["reward_torque"])
+        total += info["reward_progress"] * env.dt
+        if terminated or truncated:
+            break
+    moved = com() - start
+    expected = np.linalg.norm(moved) if command == "distance" else moved @ env._heading[:2]
+    # subtree_com is read after each step: at most one physics step behind the end state
+    assert total == pytest.approx(expected, abs=2e-3)
+    assert info["distance"] == pytest.approx(expected, abs=2e-3)
+    if command == "heading":
+        assert np.linalg.norm(obs["task"][:3]) == pytest.approx(1.0)
+
+
+def test_base_observation_is_in_the_base_frame():
+    """Gravity, velocities and height of the base module, against MuJoCo's own body-frame velocity."""
+    env = LocomotionEnv(n_modules=4, split=None)
+    env.reset(seed=0)
+    m, d = env.sim.model, env.sim.data
+    for _ in range(30):
+        obs, *_ = env.step(np.zeros(env.action_space.shape))
+    mujoco.mj_forward(m, d)  # MuJoCo's body poses and velocities at the observed state
+    R = d.xmat[1].reshape(3, 3)
+    np.testing.assert_allclose(R @ obs["base"][:3], [0, 0, -1], atol=1e-6)  # gravity direction
+    twist = np.zeros(6)  # (ω, v) of the base body in its own frame
+    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_XBODY, 1, twist, 1)
+    np.testing.assert_allclose(obs["base"][3:6], twist[3:], rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(obs["base"][6:9], twist[:3], rtol=1e-5, atol=1e-6)
+    assert obs["base"][9] == pytest.approx(d.xpos[1, 2], rel=1e-6)
+
+
+def test_a_flip_ends_the_episode_and_counts_no_progress():
+    env = LocomotionEnv(n_modules=4, split=None)
+    env.reset(seed=2)
+    d = env.sim.data
+    turned = np.empty(4)
+    mujoco.mju_mulQuat(turned, np.array([0.0, 1.0, 0.0, 0.0]), d.qpos[3:7].copy())  # half a turn about world x
+    d.qpos[3:7] = turned  # upside down relative to the start
+    mujoco.mj_forward(env.sim.model, d)
+    _, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
+    assert terminated and not truncated and info["flipped"] and not info["unstable"]
+
+
+def test_a_base_far_from_the_floor_is_a_blow_up_with_a_bounded_reward():
+    env = LocomotionEnv(n_modules=4, split=None, unstable_penalty=7.0)
+    env.reset(seed=2)
+    env.sim.data.qpos[2] = 50.0  # launched
+    obs, r, terminated, _, info = env.step(np.zeros(env.action_space.shape))
+    assert terminated and info["unstable"] and r == -7.0
+    assert all(np.all(np.isfinite(v)) for v in obs.values())
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"command": "north"}, "command: expected one of"),
+        ({"flip_degrees": 0.0}, "flip_degrees"),
+        ({"progress_weight": -1.0}, "progress_weight"),
+        ({"gait": "fast"}, "gait: expected a CPG"),
+        ({"reconfigure_prob": 0.1}, "reconfigure_prob"),
+        ({"progres_weight": 1.0}, "unknown option.*valid options: .*progress_weight"),
+        ({"n_modules": 2.5}, "n_modules"),
+    ],
+)
+def test_bad_options_are_one_line_value_errors(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        LocomotionEnv(**kwargs)
+
+
+def test_cpg_references_are_consistent_and_start_from_rest():
+    gait = CPG(amplitude=0.7, frequency=1.3, phase_lag=0.9, ramp_seconds=0.8, phase_by="dfs")
+    phases = np.array([0.0, 0.9, 1.8])
+    t = np.linspace(0.0, 3.0, 3001)
+    q, qd, qdd = gait.references(t, phases)
+    h = t[1] - t[0]
+    np.testing.assert_allclose(np.gradient(q, h, axis=0)[5:-5], qd[5:-5], atol=2e-3)
+    smooth = (np.abs(t - gait.ramp_seconds) > 0.01)[5:-5]  # q̈_d jumps where the ramp ends (its r̈ does)
+    np.testing.assert_allclose(np.gradient(qd, h, axis=0)[5:-5][smooth], qdd[5:-5][smooth], atol=0.2)
+    assert np.all(q[0] == 0) and np.all(qd[0] == 0)  # the ramp starts from rest
+    assert np.abs(q).max() <= gait.amplitude + 1e-12
+    asm = default_protocol("m2r_gym/Locomotion-v0").assemblies("tuning")[-1]
+    by_depth = CPG(phase_lag=0.5).phases(asm, np.arange(asm.n_modules))
+    np.testing.assert_allclose(by_depth, 0.5 * asm.depth())
+    with pytest.raises(ValueError, match="amplitude"):
+        CPG(amplitude=2.0)
+
+
+def test_gait_search_is_reproducible_and_never_worse_than_its_start():
+    from m2r_gym.gait_search import search_gait
+
+    asm = default_protocol("m2r_gym/Locomotion-v0").assemblies("tuning")[4]
+    kw = {"budget": 5, "episode_seconds": 2.0}
+    g1, s1 = search_gait(asm, **kw)
+    g2, s2 = search_gait(asm, **kw)
+    assert g1 == g2 and s1 == s2 and s1["evaluations"] == 5
+    assert s1["forward_speed"] >= s1["start_forward_speed"]
+    # the reported speed is the gait's own on the search seed
+    assert run_locomotion_episode(asm, 900_000, 2.0, (asm.n_modules,) * 2, g1).forward_speed == pytest.approx(
+        s1["forward_speed"]
+    )
+
+
+def test_speed_gains_are_ratios_of_means():
+    rng = np.random.default_rng(0)
+    strata = np.repeat([3, 4], 5)
+    a, b = rng.uniform(0.02, 0.05, (10, 2)), rng.uniform(0.01, 0.03, (10, 2))
+    (g,) = statistics.gains({"a": a, "b": b}, strata, [("a", "b")], reps=200, higher_is_better=True)
+    assert g["gain_mean"] == pytest.approx(a.mean() / b.mean() - 1)
+    assert g["ci_low"] < g["gain_mean"] < g["ci_high"]
+
+
+def test_compare_locomotion_writes_every_output(tmp_path):
+    from m2r_gym.compare import LOCOMOTION_OUTPUTS, compare_locomotion
+
+    p = default_protocol("m2r_gym/Locomotion-v0")
+    tiny = dataclasses.replace(
+        p, module_counts=(3, 4), episode_seconds=1.0,
+        sets={**p.sets, "test": dataclasses.replace(p.sets["test"], assemblies_per_count=2, episodes=1)},
+    )  # fmt: skip
+    rows = compare_locomotion(tmp_path, methods=("cpg", "cpg_cmaes"), protocol=tiny, budget=3, progress=False)
+    assert [r["method"] for r in rows] == ["cpg", "cpg_cmaes"]
+    assert all((tmp_path / name).exists() for name in LOCOMOTION_OUTPUTS)
+    assert "cpg_cmaes vs cpg" in (tmp_path / "results.md").read_text()
+    # the same assemblies and seeds give the same episodes as running the method directly
+    eps = run_locomotion_method("cpg", tiny.assemblies("test"), tiny.seeds("test"), 1.0, tiny.n_modules)
+    assert rows[0]["forward_speed_mean"] == pytest.approx(np.mean([e.forward_speed for row in eps for e in row]))

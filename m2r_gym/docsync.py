@@ -580,4 +580,5 @@ SOURCES: dict[str, Callable[[str, Path], str] | str] = {
     "bench": render_bench,
     "file": render_file,
     "tuned": "m2r_gym.tune:render_tuned",
+    "gait": "m2r_gym.tune:render_gait",
 }

@@ -299,3 +299,24 @@ def render_tuned(argument: str, root: Path) -> str:
     if argument != "table":
         raise ValueError(f"tuned: expected the argument 'table', got {argument!r}")
     return tuning_table(ControllerConfig.from_yaml(root / "configs" / "tuned.yaml"))
+
+
+def gait_table(path: str | Path = GAIT_CONFIG) -> str:
+    """The gait's study as a markdown table: budget, tuning-set speed and success of the tuned and of the
+    starting gait, and the tuned parameters."""
+    doc = yaml.safe_load(Path(path).read_text())
+    st, gait = doc["study"], CPG.from_yaml(path)
+    values = {k: getattr(gait, k) for k in st["searched"]}
+    params = ", ".join(f"{k} {v}" if isinstance(v, str) else f"{k} {v:.4g}" for k, v in values.items())
+    header = ["trials (feasible)", "forward speed, tuned [m/s]", "success, tuned", "flips, tuned",
+              "forward speed, start [m/s]", "success, start", "tuned gait"]  # fmt: skip
+    row = [f"{st['trials']} ({st['feasible']})", f"{st['forward_speed']:.4f}", f"{st['success_rate']:.2f}",
+           str(st["flips"]), f"{st['start_forward_speed']:.4f}", f"{st['start_success_rate']:.2f}", params]  # fmt: skip
+    return markdown_table(header, [row], "rrrrrrl")
+
+
+def render_gait(argument: str, root: Path) -> str:
+    """``m2r docs`` source ``gait table``: :func:`gait_table` of ``root / configs/gait.yaml``."""
+    if argument != "table":
+        raise ValueError(f"gait: expected the argument 'table', got {argument!r}")
+    return gait_table(root / "configs" / "gait.yaml")

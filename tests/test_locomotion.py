@@ -189,3 +189,24 @@ def test_compare_locomotion_writes_every_output(tmp_path):
     # the same assemblies and seeds give the same episodes as running the method directly
     eps = run_locomotion_method("cpg", tiny.assemblies("test"), tiny.seeds("test"), 1.0, tiny.n_modules)
     assert rows[0]["forward_speed_mean"] == pytest.approx(np.mean([e.forward_speed for row in eps for e in row]))
+
+
+def test_reference_residual_moves_the_gait_and_zero_is_the_gait():
+    """``residual="reference"``: a zero action is the CPG itself (the same episode as the torque mode's zero
+    action); a constant action shifts the tracked references by ``reference_scale · a``."""
+    runs = {}
+    for mode in ("torque", "reference"):
+        env = LocomotionEnv(n_modules=4, split=None, residual=mode)
+        env.reset(seed=6)
+        runs[mode] = [env.step(np.zeros(env.action_space.shape))[0]["joints"] for _ in range(40)]
+    assert all(np.array_equal(a, b) for a, b in zip(runs["torque"], runs["reference"], strict=True))
+    env = LocomotionEnv(n_modules=4, split=None, residual="reference", reference_scale=0.2, gait=STILL)
+    env.reset(seed=6)
+    a = np.linspace(-1, 1, env.action_space.shape[0])
+    for _ in range(60):
+        obs, *_ = env.step(a)
+    n = env.n_dof
+    np.testing.assert_allclose(obs["joints"][:n, 2], 0.2 * a[:n], atol=1e-6)  # q_d = CPG (0) + offset
+    assert np.abs(obs["joints"][:n, 0] - 0.2 * a[:n]).max() < 0.02  # and the controller tracks it
+    with pytest.raises(ValueError, match="needs a base controller"):
+        LocomotionEnv(residual="reference", base_controller=None)

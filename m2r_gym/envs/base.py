@@ -193,11 +193,7 @@ class M2rEnv(gym.Env):
 
     def step(self, action):
         cfg = self.config
-        a = self._check_action(action)
-        scale = cfg.action_scale * self.tau_max
-        residual = scale * a[: self.n_dof]
-        # friction feed-forward: magnitudes applied along sign(q̇_d) at every physics step (zero when off)
-        feedforward = scale * a[self.max_dof : self.max_dof + self.n_dof] if cfg.friction_feedforward else 0 * residual
+        residual, feedforward = self._action_torques(self._check_action(action))
         stats = self._simulate(residual, feedforward)
         self.steps += 1
         unstable = stats.pop("unstable")
@@ -213,6 +209,15 @@ class M2rEnv(gym.Env):
         truncated = bool(not terminated and self.t >= cfg.episode_seconds - 1e-9)
         info = self._info({**terms, **stats, "unstable": unstable, "reconfigured": reconfigured})
         return self._observation(), float(reward), terminated, truncated, info
+
+    def _action_torques(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(residual, feedforward)`` torques of an action: ``residual_scale · τ_max · a`` on the joints, and the
+        friction feed-forward magnitudes applied along ``sign(q̇_d)`` at every physics step (zero when off)."""
+        scale = self.config.action_scale * self.tau_max
+        residual = scale * a[: self.n_dof]
+        if not self.config.friction_feedforward:
+            return residual, 0 * residual
+        return residual, scale * a[self.max_dof : self.max_dof + self.n_dof]
 
     def _check_action(self, action) -> np.ndarray:
         """Actions outside [-1, 1] are clipped; NaN, inf or a wrong shape is a ``ValueError``."""

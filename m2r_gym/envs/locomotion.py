@@ -12,6 +12,7 @@ from m2r_gym.envs.base import M2rEnv
 from m2r_gym.envs.config import EnvConfig, check_weights
 
 COMMANDS = ("distance", "heading")
+RESIDUALS = ("torque", "reference")
 
 
 @dataclass(frozen=True)
@@ -26,6 +27,8 @@ class LocomotionConfig(EnvConfig):
     torque_weight: float = 0.01
     flip_degrees: float = 90.0
     gait: CPG | None = None
+    residual: str = "torque"
+    reference_scale: float = 0.3
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -36,6 +39,13 @@ class LocomotionConfig(EnvConfig):
             raise ValueError(f"flip_degrees: expected an angle in (0, 180], got {self.flip_degrees}")
         if self.gait is not None and not isinstance(self.gait, CPG):
             raise ValueError(f"gait: expected a CPG or None, got {type(self.gait).__name__}")
+        if self.residual not in RESIDUALS:
+            raise ValueError(f"residual: expected one of {RESIDUALS}, got {self.residual!r}")
+        if self.residual == "reference" and (self.base_controller is None or self.friction_feedforward):
+            raise ValueError("residual='reference': needs a base controller to track the references, and no "
+                             "friction_feedforward")  # fmt: skip
+        if not 0.0 < self.reference_scale < np.pi / 2:
+            raise ValueError(f"reference_scale: expected an angle in (0, π/2), got {self.reference_scale}")
         if self.reconfigure_prob > 0:
             raise ValueError("reconfigure_prob: reconfiguration events are not supported on a free base yet")
 
@@ -60,7 +70,11 @@ class LocomotionEnv(M2rEnv):
     as far as possible from the start in the plane. ``command="heading"``: a heading drawn per episode;
     progress is the centre of mass's velocity along it.
 
-    **Action** — as Track-v0: ``Box(-1, 1, (max_dof,))``, ``τ = τ_base + residual_scale · τ_max · a``.
+    **Action** — ``Box(-1, 1, (max_dof,))``. ``residual="torque"`` (default), as Track-v0:
+    ``τ = τ_base + residual_scale · τ_max · a``. ``residual="reference"``: the action moves the gait's joint
+    references instead, ``q_d ← q_d,CPG + reference_scale · a`` (reached linearly over the agent step, so
+    the references stay continuous; clipped to 95 % of the joint limits), and the base controller tracks
+    them — the agent modulates the pattern generator rather than fighting its controller.
 
     **Observation** — Track-v0's ``joints``, ``mask``, ``morphology`` (references from the CPG), and
 
@@ -94,6 +108,8 @@ class LocomotionEnv(M2rEnv):
     ``torque_weight``   ``0.01``    weight of the torque term
     ``flip_degrees``    ``90.0``    a base turned this far from its start has flipped
     ``gait``            ``None``    a :class:`~m2r_gym.control.cpg.CPG` (default ``configs/gait.yaml``)
+    ``residual``        ``"torque"`` ``"torque"`` or ``"reference"``: what the action adds to
+    ``reference_scale`` ``0.3``     [rad]: the largest reference offset of ``residual="reference"``
     =================== =========== =================================================================
     """
 
@@ -111,6 +127,7 @@ class LocomotionEnv(M2rEnv):
         sim = self.sim
         self._phases = self._cpg.phases(sim.assembly, sim.dynamics.dof_modules)
         self._q_d, self._qd_d = np.zeros(self.n_dof), np.zeros(self.n_dof)
+        self._offset = self._offset_prev = np.zeros(self.n_dof)
         theta = self.np_random.uniform(0, 2 * np.pi) if self.config.command == "heading" else 0.0
         self._heading = np.array([np.cos(theta), np.sin(theta), 0.0])
         self._com_start = self._com().copy()
@@ -121,8 +138,23 @@ class LocomotionEnv(M2rEnv):
         """The robot's centre of mass in the plane (MuJoCo's ``subtree_com`` of the world)."""
         return self.sim.data.subtree_com[0, :2]
 
+    def _action_torques(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.config.residual == "torque":
+            return super()._action_torques(a)
+        self._offset_prev, self._offset = self._offset, self.config.reference_scale * a[: self.n_dof]
+        zero = np.zeros(self.n_dof)
+        return zero, zero
+
     def _references(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return self._cpg.references(times, self._phases)
+        """The CPG's references, plus the agent's offset (``residual="reference"``) ramped over the step."""
+        q, qd, qdd = self._cpg.references(times, self._phases)
+        if self.config.residual == "reference":
+            frac = (np.arange(1, times.shape[0] + 1) / times.shape[0])[:, None]
+            step = self._offset - self._offset_prev
+            limit = 0.95 * self.params.q_limit
+            q = np.clip(q + self._offset_prev + frac * step, -limit, limit)
+            qd = qd + step / self.dt
+        return q, qd, qdd
 
     def _progress(self, com: np.ndarray) -> tuple[float, float]:
         """``(distance or displacement along the heading, speed of it over the last step)``."""

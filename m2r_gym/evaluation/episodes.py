@@ -31,7 +31,8 @@ def analytic_controller(method: str) -> tuple[str, str]:
     return name, gains
 
 
-ACTION_KWARGS = ("residual_scale", "friction_feedforward")  # env options that define what an action means
+# env options that define what an action means (``residual``, ``reference_scale``: Locomotion-v0's)
+ACTION_KWARGS = ("residual_scale", "friction_feedforward", "residual", "reference_scale")
 
 
 def action_kwargs(agent) -> dict:

@@ -98,7 +98,6 @@ def build_plant(
     return spec.compile()
 
 
-_ON_FLOOR = 1e-6  # [m]: hull vertices this close to a facet's plane lie on it
 _SPHERE_DIRECTIONS = np.array([[x, y, z] for x in (-1, 0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1)
                                if (x, y, z) != (0, 0, 0)], float)  # fmt: skip
 _SPHERE_DIRECTIONS /= np.linalg.norm(_SPHERE_DIRECTIONS, axis=1)[:, None]
@@ -108,10 +107,10 @@ def rest_on_floor(model: mujoco.MjModel, data: mujoco.MjData) -> float:
     """Put a free base at rest on the floor at the current joint angles; returns the stability margin [m].
 
     A rigid body rests on a face of the convex hull of its collision geometry: among the hull's faces
-    whose supporting plane has the centre of mass above the face itself, take the one where the centre of
-    mass projects deepest inside (the most stable rest), turn the robot so that face points down, and
-    lower it until its lowest collision geometry touches the floor (``z = 0``): no fall at the start, no
-    penetration. (Spheres enter the hull as 26 points on their surface; the lowering uses the exact shapes.)
+    that the centre of mass projects onto, take the one where it projects deepest inside (the most stable
+    rest), turn the robot so that face points down, and lower it until its lowest collision geometry
+    touches the floor (``z = 0``): no fall at the start, no penetration. (Spheres enter the hull as 26
+    points on their surface; the lowering uses the exact shapes.)
     """
     from scipy.spatial import ConvexHull
 
@@ -120,12 +119,7 @@ def rest_on_floor(model: mujoco.MjModel, data: mujoco.MjData) -> float:
     mass = model.body_mass[1:]
     com = (data.xipos[1:] * mass[:, None]).sum(axis=0) / mass.sum()
     hull = ConvexHull(pts)
-    best, best_margin = np.array([0.0, 0.0, -1.0]), -np.inf
-    for normal in _faces_under(pts[hull.simplices], hull.equations, com):
-        face = pts[np.abs(pts @ normal - np.max(pts @ normal)) < _ON_FLOOR]
-        margin = _margin_in_face(face, com, normal)
-        if margin > best_margin:
-            best, best_margin = normal, margin
+    best, best_margin = _most_stable_face(pts, hull.simplices, hull.equations, com)
     R = _rotation_onto(best, np.array([0.0, 0.0, -1.0]))  # the face's outward normal points down
     R0 = data.xmat[1].reshape(3, 3)
     quat = np.empty(4)
@@ -134,57 +128,52 @@ def rest_on_floor(model: mujoco.MjModel, data: mujoco.MjData) -> float:
     mujoco.mj_kinematics(model, data)
     data.qpos[2] -= _collision_points(model, data)[:, 2].min()
     mujoco.mj_forward(model, data)
-    return float(best_margin)
+    return best_margin
+
+
+_CORNERS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
 
 
 def _collision_points(model: mujoco.MjModel, data: mujoco.MjData, sphere_points: bool = False) -> np.ndarray:
     """The corners of every collision box and the lowest point of every collision sphere (with
     ``sphere_points``: 26 points on its surface), in the world."""
-    pts = []
-    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
-    for g in np.flatnonzero(model.geom_group == COLLISION_GROUP):  # not the visual meshes or the floor
-        centre, R, size = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3), model.geom_size[g]
-        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE:
-            pts.append(centre + size[0] * (_SPHERE_DIRECTIONS if sphere_points else np.array([[0.0, 0.0, -1.0]])))
-        else:
-            pts.append(centre + (corners * size) @ R.T)
-    return np.concatenate(pts)
+    geoms = np.flatnonzero(model.geom_group == COLLISION_GROUP)  # not the visual meshes or the floor
+    sphere = model.geom_type[geoms] == mujoco.mjtGeom.mjGEOM_SPHERE
+    s, b = geoms[sphere], geoms[~sphere]
+    dirs = _SPHERE_DIRECTIONS if sphere_points else np.array([[0.0, 0.0, -1.0]])
+    on_spheres = data.geom_xpos[s, None, :] + model.geom_size[s, 0, None, None] * dirs[None]
+    R = data.geom_xmat[b].reshape(-1, 3, 3)
+    corners = data.geom_xpos[b, None, :] + np.einsum("gij,gkj->gki", R, _CORNERS[None] * model.geom_size[b, None, :])
+    return np.concatenate([on_spheres.reshape(-1, 3), corners.reshape(-1, 3)])
 
 
-def _faces_under(triangles: np.ndarray, equations: np.ndarray, com: np.ndarray) -> np.ndarray:
-    """Outward normals of the hull faces (coplanar triangles merged) that the centre of mass projects
-    onto: the faces the robot can rest on. ``triangles``: ``(m, 3, 3)``, ``equations``: qhull's ``n·x + b``."""
+def _most_stable_face(
+    pts: np.ndarray, simplices: np.ndarray, equations: np.ndarray, com: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """``(outward normal, margin)`` of the hull face on which the centre of mass projects deepest inside.
+
+    A face is the set of hull triangles with one plane (qhull's ``n·x + b``, coplanar triangles share it);
+    the centre of mass rests on it when its projection falls inside one of them, and the margin is the
+    projection's distance to the face's boundary (the edges that only one of its triangles has).
+    """
     n = equations[:, :3]
-    p = com - (n @ com + equations[:, 3])[:, None] * n  # projection onto each triangle's plane
-    a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
+    keys = np.round(n, 9)
+    p = com - (n @ com + equations[:, 3])[:, None] * n  # the projection onto each triangle's plane
+    a, b, c = (pts[simplices[:, k]] for k in range(3))
     sides = [np.einsum("ij,ij->i", np.cross(v - u, p - u), n) for u, v in ((a, b), (b, c), (c, a))]
-    inside = (sides[0] >= -1e-12) & (sides[1] >= -1e-12) & (sides[2] >= -1e-12)
-    return np.unique(np.round(n[inside], 9), axis=0)
-
-
-def _margin_in_face(face: np.ndarray, com: np.ndarray, normal: np.ndarray) -> float:
-    """Signed distance from the centre of mass's projection onto a face's plane to the face's boundary
-    (positive inside: the robot rests stably on that face)."""
-    u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
-    u /= np.linalg.norm(u)
-    v = np.cross(normal, u)
-    poly = _convex_hull_2d(np.stack([face @ u, face @ v], axis=1))
-    c = np.array([com @ u, com @ v])
-    if len(poly) < 3:
-        return -np.inf
-    edges = np.roll(poly, -1, axis=0) - poly
-    inward = np.stack([-edges[:, 1], edges[:, 0]], axis=1) / np.linalg.norm(edges, axis=1)[:, None]
-    return float(np.min(((c - poly) * inward).sum(axis=1)))
-
-
-def _convex_hull_2d(points: np.ndarray) -> np.ndarray:
-    """The 2-D convex hull's vertices, counter-clockwise."""
-    from scipy.spatial import ConvexHull, QhullError
-
-    try:
-        return points[ConvexHull(points).vertices]
-    except QhullError:  # fewer than 3 points or all on a line: no area to stand on
-        return points[:0]
+    under = (sides[0] >= -1e-12) & (sides[1] >= -1e-12) & (sides[2] >= -1e-12)
+    best, best_margin = np.array([0.0, 0.0, -1.0]), -np.inf
+    candidates = np.flatnonzero(under)
+    _, first = np.unique(keys[candidates], axis=0, return_index=True)
+    for k in candidates[first]:  # one triangle of each face under the centre of mass
+        tri = simplices[np.all(keys == keys[k], axis=1)]  # the face's triangles
+        edges, counts = np.unique(np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1),
+                                  axis=0, return_counts=True)  # fmt: skip
+        A, B = pts[edges[counts == 1, 0]], pts[edges[counts == 1, 1]]
+        margin = float(np.min(np.linalg.norm(np.cross(B - A, p[k] - A), axis=1) / np.linalg.norm(B - A, axis=1)))
+        if margin > best_margin:
+            best, best_margin = n[k], margin
+    return best, best_margin
 
 
 def _rotation_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -3,9 +3,9 @@
     python baselines/agent_tables.py validation runs/residual_s0 runs/residual_s1 ...  # from each run.json
     python baselines/agent_tables.py test out/seed_residual_s0 out/seed_residual_s1 ...  # from m2r compare outputs
 
-``validation``: each run's validation history (the protocol's validation set, train split): the score of
-step 0 (for a residual agent: the base controller alone), the best score and its step, and the gain of
-the selected checkpoint over step 0. ``test``: each ``m2r compare`` output folder's gains (``gains.csv``,
+``validation``: each run's validation history (its env's protocol's validation set, train split): the
+score of step 0 (for a residual agent: the base policy alone), the best score and its step, and the gain
+of the selected checkpoint over step 0 (a speed ratio − 1 on Locomotion-v0). ``test``: each ``m2r compare`` output folder's gains (``gains.csv``,
 paired bootstrap CIs over the test assemblies) for the agent it evaluated.
 """
 
@@ -20,19 +20,24 @@ from m2r_gym.evaluation.report import gain_text, markdown_table
 
 
 def validation_table(runs: list[Path]) -> str:
+    """Every run's validation history: its env's score (Track-v0: RMS error [rad], lower is better;
+    Locomotion-v0: forward speed [m/s], higher is better) at step 0, at the end and at its best."""
     rows = []
     for run in runs:
         r = json.loads((run / "run.json").read_text())
         v = r["validation"]
-        start = v["history"][0][1]
+        metric = v.get("metric", "rms_error")
+        start, best = v["history"][0][1], v[f"best_{metric}"]
+        gain = best / start - 1 if metric == "forward_speed" else 1 - best / start
         default = "0.1 (default)" if r["mode"] == "residual" else "1 (default)"
         scale = str(r["env_kwargs"].get("residual_scale", default))
-        rows.append([run.name, r["mode"], r["seed"], r["steps"], scale, f"{start:.3g}", f"{v['history'][-1][1]:.3g}",
-                     f"{v['best_rms_error']:.3g}", v["best_step"],
-                     f"{100 * (1 - v['best_rms_error'] / start):+.1f} %"])  # fmt: skip
-    header = ["run", "mode", "seed", "steps", "residual_scale", "step 0 [rad]", "final [rad]", "best [rad]",
+        kind = r["env_kwargs"].get("residual", "torque") if r["mode"] == "residual" else "—"
+        rows.append([run.name, r["env"].removeprefix("m2r_gym/"), r["mode"], kind, r["seed"], r["steps"], scale,
+                     f"{start:.3g}", f"{v['history'][-1][1]:.3g}", f"{best:.3g}", v["best_step"],
+                     f"{100 * gain:+.1f} %"])  # fmt: skip
+    header = ["run", "env", "mode", "residual", "seed", "steps", "residual_scale", "step 0", "final", "best",
               "best step", "gain over step 0"]  # fmt: skip
-    return markdown_table(header, rows, "llrrlrrrrr")
+    return markdown_table(header, rows, "llllrrlrrrrr")
 
 
 def test_table(outs: list[Path]) -> str:

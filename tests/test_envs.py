@@ -1,4 +1,5 @@
-"""Track-v0 and Reach-v0: Gymnasium and SB3 conformance, determinism, vector envs, reconfiguration."""
+"""Every env (Track-v0, Reach-v0, Locomotion-v0): Gymnasium and SB3 conformance, determinism, pickling, bad
+input; Track-v0 and Reach-v0: vector envs, reconfiguration."""
 
 import pickle
 
@@ -115,8 +116,9 @@ def test_friction_feedforward_switches_with_the_reference_velocity_at_every_phys
     ("action", "pattern"),
     [([np.nan, 0, 0], "finite"), ([np.inf, 0, 0], "finite"), ([0.0], r"expected shape \(3,\)"), ("go", "expected")],
 )
-def test_bad_actions_raise(action, pattern):
-    env = TrackEnv(n_modules=(2, 4))
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_bad_actions_raise(env_id, action, pattern):
+    env = gym.make(env_id, n_modules=4, locked_terminal=True).unwrapped  # 3 joints
     env.reset(seed=0)
     with pytest.raises(ValueError, match=pattern):
         env.step(action)

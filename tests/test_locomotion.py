@@ -69,7 +69,7 @@ def test_progress_reward_integrates_to_mujocos_centre_of_mass_displacement(comma
         if terminated or truncated:
             break
     moved = com() - start
-    expected = np.linalg.norm(moved) if command == "distance" else moved @ env._heading[:2]
+    expected = np.linalg.norm(moved) if command == "distance" else moved @ env.heading
     # subtree_com is read after each step: at most one physics step behind the end state
     assert total == pytest.approx(expected, abs=2e-3)
     assert info["distance"] == pytest.approx(expected, abs=2e-3)

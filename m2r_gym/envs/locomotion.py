@@ -134,6 +134,11 @@ class LocomotionEnv(M2rEnv):
         self._com_prev = self._com_start.copy()
         self._up_start = self._base_rotation()[:, 2].copy()  # the base module's z axis in the world
 
+    @property
+    def heading(self) -> np.ndarray:
+        """The episode's commanded heading, a unit vector in the floor's plane (world frame; ``command="heading"``)."""
+        return self._heading[:2].copy()
+
     def _com(self) -> np.ndarray:
         """The robot's centre of mass in the plane (MuJoCo's ``subtree_com`` of the world)."""
         return self.sim.data.subtree_com[0, :2]

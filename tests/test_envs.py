@@ -359,3 +359,16 @@ def test_log_tracking_reward_is_minus_log10_of_the_step_error_and_keeps_the_env_
         _, raw_reward, *_, raw_info = raw.step(a)
         assert info["reward_env"] == raw_reward and info["mse_error"] == raw_info["mse_error"]
         assert reward == pytest.approx(-np.log10(raw_info["mse_error"] + 1e-12))
+
+
+@pytest.mark.parametrize("env_cls", [TrackEnv, ReachEnv, m2r_gym.envs.LocomotionEnv])
+def test_every_option_is_in_an_arguments_table(env_cls):
+    """Gymnasium v5's convention: each env documents its arguments in its class docstring (the shared ones
+    in M2rEnv's)."""
+    import dataclasses
+
+    from m2r_gym.envs import M2rEnv
+
+    documented = (env_cls.__doc__ or "") + (M2rEnv.__doc__ or "")
+    missing = [f.name for f in dataclasses.fields(env_cls.Config) if f"``{f.name}``" not in documented]
+    assert not missing, f"{env_cls.__name__}: options without a row in an Arguments table: {missing}"

@@ -128,11 +128,10 @@ class M2rEnv(gym.Env):
         if self.base_dim:
             parts["base"] = spaces.Box(-np.inf, np.inf, (self.base_dim,), np.float32)
         parts["task"] = spaces.Box(-np.inf, np.inf, (max(self.task_dim, 1),), np.float32)
-        self._dict_space = spaces.Dict(parts)
         self._keys = tuple(parts)
         flat = sum(int(np.prod(s.shape)) for s in parts.values())
         self.observation_space = (
-            self._dict_space if cfg.obs_mode == "dict" else spaces.Box(-np.inf, np.inf, (flat,), np.float32)
+            spaces.Dict(parts) if cfg.obs_mode == "dict" else spaces.Box(-np.inf, np.inf, (flat,), np.float32)
         )
         self._controller: Controller | None = (
             make_controller(cfg.base_controller, cfg.controller_gains) if cfg.base_controller else None
@@ -168,7 +167,7 @@ class M2rEnv(gym.Env):
                          self.max_modules, previous)  # fmt: skip
 
     def _use(self, sim: Sim) -> None:
-        """Make ``sim`` the loaded assembly: the controller follows its model, friction as drawn."""
+        """Make ``sim`` the loaded assembly, with the episode's friction (and a new renderer on the next frame)."""
         self.sim = sim
         set_friction(sim.model, self.params, self._coulomb, self._viscous)
         if self._renderer is not None:

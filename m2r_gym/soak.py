@@ -19,7 +19,7 @@ from m2r_gym.bench.timing import rss_mb
 
 def _worker(args: tuple[int, int]) -> dict[str, Any]:
     steps, seed = args
-    from m2r_gym.envs import ReachEnv, TrackEnv
+    from m2r_gym.envs import LocomotionEnv, ReachEnv, TrackEnv
 
     rng = np.random.default_rng(seed)
     stats = {"steps": 0, "episodes": 0, "crashes": 0, "nonfinite_obs": 0, "unstable": 0, "reconfigurations": 0,
@@ -28,6 +28,8 @@ def _worker(args: tuple[int, int]) -> dict[str, Any]:
         TrackEnv(n_modules=(1, 8), split=None, reconfigure_prob=0.02, obs_mode="flat"),
         ReachEnv(n_modules=(1, 8), split=None, base_controller="pd", obs_mode="flat"),
         TrackEnv(n_modules=(2, 6), split=None, base_controller=None, obs_mode="flat"),
+        LocomotionEnv(n_modules=(2, 8), split=None, obs_mode="flat"),
+        LocomotionEnv(n_modules=(3, 6), split=None, base_controller=None, obs_mode="flat"),
     ]
     env = envs[0]
     env.reset(seed=seed)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import m2r_gym  # noqa: F401  (registers the environments)
+import m2r_gym
 from m2r_gym import Assembly, ModuleParams
 from m2r_gym.envs import ENV_IDS, AnalyticBaseline, ReachEnv, TrackEnv
 

@@ -64,7 +64,7 @@ def test_progress_reward_integrates_to_mujocos_centre_of_mass_displacement(comma
     start, total = com(), 0.0
     for _ in range(150):
         obs, r, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
-        assert r == pytest.approx(info["reward_progress"] + info["reward_torque"])
+        assert r == pytest.approx(info["reward_progress"] + info["reward_torque"] + info["reward_flip"])
         total += info["reward_progress"] * env.dt
         if terminated or truncated:
             break
@@ -94,9 +94,12 @@ def test_base_observation_is_in_the_base_frame():
     assert obs["base"][9] == pytest.approx(d.xpos[1, 2], rel=1e-6)
 
 
-def test_a_flip_ends_the_episode_and_counts_no_progress():
+def test_a_flip_ends_the_episode_and_takes_back_its_progress():
     env = LocomotionEnv(n_modules=4, split=None)
     env.reset(seed=2)
+    progress = 0.0
+    for _ in range(40):
+        progress += env.step(np.zeros(env.action_space.shape))[4]["reward_progress"]
     d = env.sim.data
     turned = np.empty(4)
     mujoco.mju_mulQuat(turned, np.array([0.0, 1.0, 0.0, 0.0]), d.qpos[3:7].copy())  # half a turn about world x
@@ -104,6 +107,7 @@ def test_a_flip_ends_the_episode_and_counts_no_progress():
     mujoco.mj_forward(env.sim.model, d)
     _, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
     assert terminated and not truncated and info["flipped"] and not info["unstable"]
+    assert progress > 0 and info["reward_flip"] == pytest.approx(-(progress + info["reward_progress"]))
 
 
 def test_a_base_far_from_the_floor_is_a_blow_up_with_a_bounded_reward():

@@ -25,6 +25,7 @@ class LocomotionConfig(EnvConfig):
     command: str = "distance"
     progress_weight: float = 1.0
     torque_weight: float = 0.01
+    flip_weight: float = 1.0
     flip_degrees: float = 90.0
     gait: CPG | None = None
     residual: str = "torque"
@@ -34,7 +35,8 @@ class LocomotionConfig(EnvConfig):
         super().__post_init__()
         if self.command not in COMMANDS:
             raise ValueError(f"command: expected one of {COMMANDS}, got {self.command!r}")
-        check_weights(progress_weight=self.progress_weight, torque_weight=self.torque_weight)
+        check_weights(progress_weight=self.progress_weight, torque_weight=self.torque_weight,
+                      flip_weight=self.flip_weight)  # fmt: skip
         if not 0.0 < self.flip_degrees <= 180.0:
             raise ValueError(f"flip_degrees: expected an angle in (0, 180], got {self.flip_degrees}")
         if self.gait is not None and not isinstance(self.gait, CPG):
@@ -89,9 +91,12 @@ class LocomotionEnv(M2rEnv):
 
     **Reward** — ``w_progress · progress − w_torque · mean((τ/τ_max)²)`` per agent step; ``progress`` [m/s]
     is the growth of the CoM's horizontal distance from its start per second (``"distance"``) or the
-    CoM's velocity along the heading (``"heading"``). ``info`` has both terms (``reward_progress``,
-    ``reward_torque``), ``distance`` [m], ``forward_speed`` [m/s] (displacement ÷ time so far, along the
-    heading for ``"heading"``), ``energy`` [J] of the step (``Σ |τ q̇| Δt``) and ``flipped``.
+    CoM's velocity along the heading (``"heading"``). The step that flips adds
+    ``−w_flip · Σ (progress terms so far)``: with ``w_flip = 1`` a flip takes back the episode's progress,
+    so the return counts no flip as progress, as the evaluation does. ``info`` has the three terms
+    (``reward_progress``, ``reward_torque``, ``reward_flip``), ``distance`` [m], ``forward_speed`` [m/s]
+    (displacement ÷ time so far, along the heading for ``"heading"``), ``energy`` [J] of the step
+    (``Σ |τ q̇| Δt``) and ``flipped``.
 
     **Episode** — 10 s (500 agent steps at 50 Hz), truncated; terminated when the physics blows up
     (reward ``−unstable_penalty``) or the base module turns more than ``flip_degrees`` away from its
@@ -106,6 +111,7 @@ class LocomotionEnv(M2rEnv):
     ``command``         ``"distance"`` ``"distance"`` or ``"heading"``
     ``progress_weight`` ``1.0``     weight of the progress term [per m/s]
     ``torque_weight``   ``0.01``    weight of the torque term
+    ``flip_weight``     ``1.0``     share of the episode's progress reward a flip takes back
     ``flip_degrees``    ``90.0``    a base turned this far from its start has flipped
     ``gait``            ``None``    a :class:`~m2r_gym.control.cpg.CPG` (default ``configs/gait.yaml``)
     ``residual``        ``"torque"`` ``"torque"`` or ``"reference"``: what the action adds to
@@ -117,7 +123,7 @@ class LocomotionEnv(M2rEnv):
     base = "free"
     base_dim = 10
     task_dim = 4
-    reward_terms = ("progress", "torque")
+    reward_terms = ("progress", "torque", "flip")
 
     def __init__(self, config: LocomotionConfig | None = None, **kwargs) -> None:
         super().__init__(config, **kwargs)
@@ -131,6 +137,7 @@ class LocomotionEnv(M2rEnv):
         theta = self.np_random.uniform(0, 2 * np.pi) if self.config.command == "heading" else 0.0
         self._heading = np.array([np.cos(theta), np.sin(theta), 0.0])
         self._com_start = self._com().copy()
+        self._progress_sum = 0.0  # Σ of the progress terms so far: what a flip takes back
         self._com_prev = self._com_start.copy()
         self._up_start = self._base_rotation()[:, 2].copy()  # the base module's z axis in the world
 
@@ -184,10 +191,13 @@ class LocomotionEnv(M2rEnv):
         com = self._com().copy()
         distance, progress = self._progress(com)
         self._com_prev = com
+        flipped = self._flipped()
+        self._progress_sum += cfg.progress_weight * progress
         terms = {"reward_progress": cfg.progress_weight * progress,
-                 "reward_torque": -cfg.torque_weight * stats["mse_torque"]}  # fmt: skip
+                 "reward_torque": -cfg.torque_weight * stats["mse_torque"],
+                 "reward_flip": -cfg.flip_weight * self._progress_sum if flipped else 0.0}  # fmt: skip
         info = {"distance": distance, "forward_speed": distance / max(self.t, self.dt),
-                "energy": stats["power"] * self.dt, "flipped": self._flipped()}  # fmt: skip
+                "energy": stats["power"] * self.dt, "flipped": flipped}  # fmt: skip
         return sum(terms.values()), {**terms, **info}
 
     def _task_failed(self) -> bool:

@@ -234,7 +234,7 @@ def cmd_bench(args: argparse.Namespace) -> None:
     from m2r_gym.bench import run
 
     run(args.suite, quick=args.quick, json_path=args.json, plot=args.plot, sizes=args.sizes,
-        markdown_path=args.markdown, baseline=args.baseline)  # fmt: skip
+        markdown_path=args.markdown, baseline=args.baseline, update=args.update)  # fmt: skip
 
 
 def cmd_docs(args: argparse.Namespace) -> None:
@@ -384,6 +384,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--json", help="write the records (name, value, unit, reference, ratio, ...) to this JSON file")
     p.add_argument("--markdown", help="write the records as a markdown table to this file")
     p.add_argument("--baseline", help="a JSON file of an earlier run (docs/benchmarks.json): print its ratios beside")
+    p.add_argument("--update", help="a stored run (docs/benchmarks.json): replace its records of this suite")
     p.add_argument("--plot", help="scaling: write the cost-vs-modules plot to this PNG")
     p.add_argument("--sizes", nargs="+", type=int, help="scaling: module counts (default 2 4 6 8 12 16)")
     p.set_defaults(func=cmd_bench)

@@ -192,10 +192,17 @@ def test_video_records_an_episode(tmp_path, capsys):
 
 
 def test_bench_envs_vec_memory_quick(tmp_path):
-    js = tmp_path / "e.json"
-    assert main(["bench", "envs", "--quick", "--json", str(js)]) == 0
+    js, stored = tmp_path / "e.json", tmp_path / "stored.json"
+    stale = {"name": "old", "value": 1.0, "unit": "ms", "reference": "x", "ratio": 1.0, "spread": 0.0}
+    stored.write_text(json.dumps([{**stale, "suite": "memory"}, {**stale, "suite": "envs"}, {**stale, "suite": "build"}]))
+    assert main(["bench", "envs", "--quick", "--json", str(js), "--update", str(stored)]) == 0
     names = {r["name"]: r for r in json.loads(js.read_text())}
     assert any(n.startswith("Track-v0 residual") for n in names) and "Ant-v5 (reference)" in names
+    assert any(n.startswith("Locomotion-v0 residual") for n in names)
+    # --update replaced the stored envs records only, and keeps the suites' order
+    updated = json.loads(stored.read_text())
+    assert [r["suite"] for r in updated] == ["build"] + ["envs"] * len(names) + ["memory"]
+    assert [r["name"] for r in updated if r["suite"] == "envs"] == list(names)
     assert all(r["value"] > 0 for n, r in names.items() if "steps/s" in r["unit"])
     from m2r_gym.bench.memory import bench_memory
     from m2r_gym.bench.vec import bench_vec

@@ -49,13 +49,15 @@ def run(
     sizes: tuple[int, ...] | None = None,
     markdown_path: str | Path | None = None,
     baseline: str | Path | None = None,
+    update: str | Path | None = None,
 ) -> list[dict[str, Any]]:
     """Run one suite (or ``"all"``), print each figure with its ratio, optionally write the records as JSON
     and as a markdown table.
 
     ``plot`` is where the scaling suite draws its cost-vs-modules figure; ``sizes`` overrides its module counts.
     ``baseline``: a JSON file of an earlier run (e.g. ``docs/benchmarks.json``) whose ratios are printed
-    beside this run's, figure by figure.
+    beside this run's, figure by figure. ``update``: a JSON file of records whose records of the suites
+    run here are replaced by this run's (the others kept, in order): re-measuring one suite of a stored run.
     """
     if suite not in (*SUITES, "all"):
         raise ValueError(f"suite: expected one of {[*SUITES, 'all']}, got {suite!r}")
@@ -87,9 +89,18 @@ def run(
                   f"{r['reference']}")  # fmt: skip
     if json_path is not None:
         Path(json_path).write_text(json.dumps(records, indent=2))
+    if update is not None:
+        kept = [r for r in json.loads(Path(update).read_text()) if r["suite"] not in {r["suite"] for r in records}]
+        Path(update).write_text(json.dumps(_in_suite_order(kept + records), indent=2))
     if markdown_path is not None:
         Path(markdown_path).write_text(markdown_table(records))
     return records
+
+
+def _in_suite_order(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Records grouped by suite in :data:`SUITES` order, each suite's records in their own order."""
+    order = {name: i for i, name in enumerate(SUITES)}
+    return sorted(records, key=lambda r: order.get(r["suite"], len(order)))  # a stable sort
 
 
 UNITS = {"us": "µs", "-": ""}  # how a record's unit is printed

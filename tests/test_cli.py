@@ -194,7 +194,7 @@ def test_video_records_an_episode(tmp_path, capsys):
 def test_bench_envs_vec_memory_quick(tmp_path):
     js, stored = tmp_path / "e.json", tmp_path / "stored.json"
     stale = {"name": "old", "value": 1.0, "unit": "ms", "reference": "x", "ratio": 1.0, "spread": 0.0}
-    stored.write_text(json.dumps([{**stale, "suite": "memory"}, {**stale, "suite": "envs"}, {**stale, "suite": "build"}]))
+    stored.write_text(json.dumps([{**stale, "suite": s} for s in ("memory", "envs", "build")]))
     assert main(["bench", "envs", "--quick", "--json", str(js), "--update", str(stored)]) == 0
     names = {r["name"]: r for r in json.loads(js.read_text())}
     assert any(n.startswith("Track-v0 residual") for n in names) and "Ant-v5 (reference)" in names

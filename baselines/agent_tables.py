@@ -1,12 +1,13 @@
-"""Tables of many trained agents for docs/results.md: every seed, never only the best.
+"""Tables of many trained agents for docs/results.md and docs/locomotion.md: every seed, never only the best.
 
     python baselines/agent_tables.py validation runs/residual_s0 runs/residual_s1 ...  # from each run.json
     python baselines/agent_tables.py test out/seed_residual_s0 out/seed_residual_s1 ...  # from m2r compare outputs
 
 ``validation``: each run's validation history (its env's protocol's validation set, train split): the
 score of step 0 (for a residual agent: the base policy alone), the best score and its step, and the gain
-of the selected checkpoint over step 0 (a speed ratio − 1 on Locomotion-v0). ``test``: each ``m2r compare`` output folder's gains (``gains.csv``,
-paired bootstrap CIs over the test assemblies) for the agent it evaluated.
+of the selected checkpoint over step 0 (a speed ratio − 1 on Locomotion-v0). ``test``: each
+``m2r compare`` output folder's gains (``gains.csv``, paired bootstrap CIs over the test assemblies) for
+the agent it evaluated.
 """
 
 from __future__ import annotations
@@ -41,23 +42,31 @@ def validation_table(runs: list[Path]) -> str:
 
 
 def test_table(outs: list[Path]) -> str:
+    """Each ``m2r compare`` output's agents on the test set, with their gains (Track-v0: error reduction;
+    Locomotion-v0: speed ratio) and CIs."""
     rows = []
     for out in outs:
         meta = json.loads((out / "episodes.json").read_text())
         agents = meta["agents"]
         with open(out / "results.csv") as f:
-            errors = {r["method"]: r for r in csv.DictReader(f)}
+            results = {r["method"]: r for r in csv.DictReader(f)}
+        speed = "forward_speed_mean" in next(iter(results.values()))
+        score = "forward_speed_mean" if speed else "rms_error_mean"
         with open(out / "gains.csv") as f:
             for g in csv.DictReader(f):
                 if g["method"] in agents:
                     run = json.loads((Path(agents[g["method"]]) / "run.json").read_text())
-                    gain, ci = gain_text(float(g["gain_mean"]), float(g["ci_low"]), float(g["ci_high"]))
-                    r = errors[g["method"]]
+                    gain, low, high = (float(g[k]) for k in ("gain_mean", "ci_low", "ci_high"))
+                    if speed:
+                        shown, ci = f"{1 + gain:.2f}×", f"{1 + low:.2f}× … {1 + high:.2f}×"
+                    else:
+                        shown, ci = gain_text(gain, low, high)
+                    r = results[g["method"]]
                     rows.append([out.name, g["method"], run["seed"], run["steps"],
-                                 f"{float(r['rms_error_mean']):.3g} ({float(r['ci_low']):.3g} … "
-                                 f"{float(r['ci_high']):.3g})", g["reference"], gain, ci])  # fmt: skip
-    header = ["evaluation", "method", "seed", "checkpoint step", "mean RMS error [rad] (95 % CI)", "reference",
-              "gain", "95 % CI of the gain"]  # fmt: skip
+                                 f"{float(r[score]):.3g} ({float(r['ci_low']):.3g} … {float(r['ci_high']):.3g})",
+                                 g["reference"], shown, ci])  # fmt: skip
+    header = ["evaluation", "method", "seed", "checkpoint step", "score, mean (95 % CI)", "reference",
+              "gain (speed: ratio)", "95 % CI of the gain"]  # fmt: skip
     return markdown_table(header, rows, "llrrrlrr")
 
 

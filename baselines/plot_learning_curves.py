@@ -1,4 +1,5 @@
-"""Learning curves (return and RMS tracking error vs env steps) from the CSV logs of ``baselines/train.py``.
+"""Learning curves from the CSV logs of ``baselines/train.py``: return, RMS tracking error (Track-v0) or
+episode length (Locomotion-v0: flips end episodes early), and the validation score, vs env steps.
 
 python baselines/plot_learning_curves.py runs/ppo_residual_0 runs/ppo_pure_0 --out docs/figures/learning_curves.png
 """
@@ -17,17 +18,21 @@ import matplotlib.pyplot as plt
 
 
 def curves(run: Path) -> dict[str, list[float]]:
-    """Steps, mean episode return and RMS error of every logged rollout of a run; its validation scores."""
-    out: dict[str, list[float]] = {"steps": [], "return": [], "rms_error": [], "val_steps": [], "val": []}
+    """Steps, mean episode return and the second panel's figure (RMS error, else episode length) of every
+    logged rollout of a run; its validation scores (RMS error or forward speed)."""
+    out: dict[str, list[float]] = {"steps": [], "return": [], "second": [], "val_steps": [], "val": []}
     with open(run / "logs" / "progress.csv") as f:
-        for row in csv.DictReader(f):
-            if row.get("val/rms_error"):
-                out["val_steps"].append(float(row["time/total_timesteps"]))
-                out["val"].append(float(row["val/rms_error"]))
-            if row.get("rollout/rms_error"):
-                out["steps"].append(float(row["time/total_timesteps"]))
-                out["return"].append(float(row["rollout/ep_rew_mean"] or "nan"))
-                out["rms_error"].append(float(row["rollout/rms_error"]))
+        rows = list(csv.DictReader(f))
+    second = "rollout/rms_error" if any(r.get("rollout/rms_error") for r in rows) else "rollout/ep_len_mean"
+    for row in rows:
+        val = row.get("val/rms_error") or row.get("val/forward_speed")
+        if val:
+            out["val_steps"].append(float(row["time/total_timesteps"]))
+            out["val"].append(float(val))
+        if row.get(second):
+            out["steps"].append(float(row["time/total_timesteps"]))
+            out["return"].append(float(row["rollout/ep_rew_mean"] or "nan"))
+            out["second"].append(float(row[second]))
     return out
 
 
@@ -41,17 +46,24 @@ def main(argv: list[str] | None = None) -> None:
         meta = json.loads((run / "run.json").read_text())
         c = curves(run)
         reward = ", log reward" if "LogTrackingReward" in str(meta["config"].get("env_wrapper", "")) else ""
-        label = f"{meta['algo'].upper()} {meta['mode']}{reward}, {meta['steps'] // 1000}k steps (seed {meta['seed']})"
+        kind = meta["env_kwargs"].get("residual")
+        mode = f"{meta['mode']} ({kind})" if kind and meta["mode"] == "residual" else meta["mode"]
+        label = f"{meta['algo'].upper()} {mode}{reward}, {meta['steps'] // 1000}k steps (seed {meta['seed']})"
         ax_r.plot(c["steps"], c["return"], label=label)
-        (line,) = ax_e.plot(c["steps"], c["rms_error"], label=label)
+        (line,) = ax_e.plot(c["steps"], c["second"], label=label)
         if c["val"]:
             ax_v.plot(c["val_steps"], c["val"], "o-", color=line.get_color(), label=label)
+    locomotion = meta["env"] == "m2r_gym/Locomotion-v0"
     ax_r.set_ylabel("mean episode return")
-    ax_r.set_yscale("symlog")  # pure RL starts six orders of magnitude below residual RL
-    ax_e.set_ylabel("RMS tracking error [rad] (train split)")
-    ax_e.set_yscale("log")
-    ax_v.set_ylabel("validation: mean RMS error [rad]")
-    ax_v.set_yscale("log")
+    if locomotion:
+        ax_e.set_ylabel("mean episode length [steps] (train split)")
+        ax_v.set_ylabel("validation: mean forward speed [m/s]")
+    else:
+        ax_r.set_yscale("symlog")  # pure RL starts six orders of magnitude below residual RL
+        ax_e.set_ylabel("RMS tracking error [rad] (train split)")
+        ax_e.set_yscale("log")
+        ax_v.set_ylabel("validation: mean RMS error [rad]")
+        ax_v.set_yscale("log")
     for ax in (ax_r, ax_e, ax_v):
         ax.set_xlabel("env steps")
         ax.grid(alpha=0.3)

@@ -193,6 +193,18 @@ def cmd_tune(args: argparse.Namespace) -> None:
     from m2r_gym.control.config import GAIN_SETS
     from m2r_gym.tune import score, tune_controllers, tuning_table, with_gains
 
+    if args.controller == "cpg":
+        from m2r_gym.control.cpg import GAIT_CONFIG
+        from m2r_gym.tune import tune_gait, write_gait
+
+        if args.evaluate is not None:
+            raise ValueError("--evaluate: scores controller gains; for a gait use m2r gait ASM.json")
+        gait, study = tune_gait(args.trials, args.seed)
+        out = write_gait(gait, study, GAIT_CONFIG if args.out is None else args.out)
+        print(f"gait {gait}: mean forward speed {study['forward_speed']:.4f} m/s on the tuning set (the default start: "
+              f"{study['start_forward_speed']:.4f}), success rate {study['success_rate']:.2f}")  # fmt: skip
+        print(f"wrote {out}")
+        return
     if args.evaluate is not None:
         if args.controller == "all":
             raise ValueError("--evaluate: name one controller, not 'all'")
@@ -210,18 +222,6 @@ def cmd_tune(args: argparse.Namespace) -> None:
         gains = dataclasses.asdict(config.gains(args.controller))
         print(f"- {args.controller} {gains}: mean RMS error {s.rms_error:.6f} rad on the tuning set, worst RMS torque "
               f"rate {s.max_torque_rate:.1f} N·m/s, {s.unstable} unstable episodes")  # fmt: skip
-        return
-    if args.controller == "cpg":
-        from m2r_gym.control.cpg import GAIT_CONFIG
-        from m2r_gym.tune import tune_gait, write_gait
-
-        if args.evaluate is not None:
-            raise ValueError("--evaluate: scores controller gains; for a gait use m2r gait ASM.json")
-        gait, study = tune_gait(args.trials, args.seed)
-        out = write_gait(gait, study, GAIT_CONFIG if args.out is None else args.out)
-        print(f"gait {gait}: mean forward speed {study['forward_speed']:.4f} m/s on the tuning set (shipped start: "
-              f"{study['start_forward_speed']:.4f}), success rate {study['success_rate']:.2f}")  # fmt: skip
-        print(f"wrote {out}")
         return
     names = CONTROLLERS if args.controller == "all" else (args.controller,)
     args.out = GAIN_SETS["tuned"] if args.out is None else args.out

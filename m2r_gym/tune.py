@@ -12,7 +12,7 @@ at 1 kHz, ``sqrt(mean((Δτ/Δt)²))``, above ``max_torque_rate`` in any episode
 measurements behind the 50 N·m/s default). The best feasible trial is the tuned gain set.
 
 Locomotion-v0's gait (:class:`~m2r_gym.control.cpg.CPG`) is tuned the same way (:func:`run_study`: the
-same sampler, trials, seed and start-up trials, the shipped parameters as trial 0) on the locomotion
+same sampler, trials, seed and start-up trials, the CPG's default parameters as trial 0) on the locomotion
 protocol's tuning set: the objective is the mean forward speed (flips count as no progress), and a trial
 with a blow-up is infeasible.
 """
@@ -173,7 +173,7 @@ def tune(
     return with_gains(paper, controller, best.params), summary
 
 
-# Locomotion-v0's gait: the searched CPG parameters (ramp_seconds keeps its shipped value)
+# Locomotion-v0's gait: the searched CPG parameters (ramp_seconds keeps its default)
 GAIT_SPACE: Space = {"amplitude": (0.1, 1.4, False), "frequency": (0.2, 3.0, True), "phase_lag": (-np.pi, np.pi, False),
                      "phase_by": PHASE_BY}  # fmt: skip
 
@@ -205,15 +205,15 @@ def tune_gait(
     trials: int = TRIALS, seed: int = 0, protocol: Protocol | None = None, progress: bool = True
 ) -> tuple[CPG, dict[str, Any]]:
     """Tune the one-for-all gait on the locomotion protocol's tuning set; the gait and the study's summary."""
-    shipped = CPG.from_yaml()
+    default = CPG()  # trial 0, whatever configs/gait.yaml holds: a rerun reproduces the study
     scores: list[GaitScore] = []
 
     def evaluate(values: dict[str, Any]) -> tuple[float, dict[str, float]]:
-        s = score_gait(dataclasses.replace(shipped, **values), protocol)
+        s = score_gait(dataclasses.replace(default, **values), protocol)
         scores.append(s)
         return -s.forward_speed, {"unstable": float(s.unstable)}
 
-    start = {k: getattr(shipped, k) for k in GAIT_SPACE}
+    start = {k: getattr(default, k) for k in GAIT_SPACE}
     began = time.time()
     feasible = run_study("cpg", GAIT_SPACE, evaluate, start, trials, seed, progress)
     best = min(feasible, key=lambda t: t.value)
@@ -227,7 +227,7 @@ def tune_gait(
                      for k, box in GAIT_SPACE.items()},
         "wall_time_s": round(time.time() - began, 1),
     }  # fmt: skip
-    return dataclasses.replace(shipped, **best.params), summary
+    return dataclasses.replace(default, **best.params), summary
 
 
 def write_gait(gait: CPG, study: dict[str, Any], path: str | Path = GAIT_CONFIG) -> Path:

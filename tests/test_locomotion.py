@@ -214,3 +214,19 @@ def test_reference_residual_moves_the_gait_and_zero_is_the_gait():
     assert np.abs(obs["joints"][:n, 0] - 0.2 * a[:n]).max() < 0.02  # and the controller tracks it
     with pytest.raises(ValueError, match="needs a base controller"):
         LocomotionEnv(residual="reference", base_controller=None)
+
+
+def test_gait_tuning_starts_from_the_default_gait_and_is_reproducible():
+    from m2r_gym.tune import score_gait, tune_gait
+
+    p = default_protocol("m2r_gym/Locomotion-v0")
+    tiny = dataclasses.replace(
+        p, module_counts=(3, 4), episode_seconds=1.0,
+        sets={**p.sets, "tuning": dataclasses.replace(p.sets["tuning"], assemblies_per_count=1)},
+    )  # fmt: skip
+    g1, s1 = tune_gait(trials=3, protocol=tiny, progress=False)
+    g2, s2 = tune_gait(trials=3, protocol=tiny, progress=False)
+    assert g1 == g2 and s1["forward_speed"] == s2["forward_speed"]
+    assert s1["start_forward_speed"] == pytest.approx(score_gait(CPG(), tiny).forward_speed)  # trial 0
+    assert s1["forward_speed"] >= s1["start_forward_speed"]
+    assert s1["forward_speed"] == pytest.approx(score_gait(g1, tiny).forward_speed)  # the best trial's gait

@@ -33,10 +33,12 @@ def validation_table(runs: list[Path]) -> str:
         default = "0.1 (default)" if r["mode"] == "residual" else "1 (default)"
         scale = str(r["env_kwargs"].get("residual_scale", default))
         kind = r["env_kwargs"].get("residual", "torque") if r["mode"] == "residual" else "—"
+        if kind == "reference":  # the action scale is reference_scale [rad], not residual_scale
+            scale = f"{r['env_kwargs'].get('reference_scale', 0.3)} rad"
         rows.append([run.name, r["env"].removeprefix("m2r_gym/"), r["mode"], kind, r["seed"], r["steps"], scale,
                      f"{start:.3g}", f"{v['history'][-1][1]:.3g}", f"{best:.3g}", v["best_step"],
                      f"{100 * gain:+.1f} %"])  # fmt: skip
-    header = ["run", "env", "mode", "residual", "seed", "steps", "residual_scale", "step 0", "final", "best",
+    header = ["run", "env", "mode", "residual", "seed", "steps", "action scale", "step 0", "final", "best",
               "best step", "gain over step 0"]  # fmt: skip
     return markdown_table(header, rows, "llllrrlrrrrr")
 

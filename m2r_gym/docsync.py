@@ -336,6 +336,7 @@ TRACK_RESET = "Track-v0 reset (6 modules: sample, build, compile, generate)"
 LOCO = "Locomotion-v0 residual (adaptive base)"
 LOCO_RATE = f"{LOCO} (6 modules, *), env steps/s"
 LOCO_SIM = f"{LOCO} (6 modules), simulated s per wall-clock s"
+LOCO_PHYS = f"{LOCO} (6 modules), wall time per physics step"
 LOCO_RESET = "Locomotion-v0 reset (6 modules: sample, build, compile, generate, rest on the floor)"
 RSS_GROWTH = "RSS growth over * Track-v0 resets"
 
@@ -373,6 +374,13 @@ def _bench_headline(argument: str, recs: Records) -> str:
         f"step ÷ physics steps per env step) Track-v0 costs {_x(phys)} Ant-v5's (ratio < 1: ours cheaper), "
         f"controller and env overhead included.",
     ]
+    loco = [recs.get("envs", n) for n in (LOCO_RATE, LOCO_SIM, LOCO_PHYS)]
+    lines.append(
+        f"- **Locomotion-v0 vs Ant-v5** (the like-for-like pair: both floating with floor contacts; residual "
+        f"mode, 6 modules): env steps/s {_x(loco[0])} Ant-v5's, simulated seconds per wall-clock second "
+        f"{_x(loco[1])}, wall time per physics step {_x(loco[2])} (ratio < 1: ours cheaper); a Locomotion-v0 "
+        f"step simulates {_steps(loco[0]['details'])}."
+    )
     return "\n".join(lines) + "\n"
 
 

@@ -105,12 +105,17 @@ def results_markdown(
                 "over the same assemblies):", ""]
         out += [f"- {_gain_sentence(g)}" for g in gain_rows]
         out.append("")
+    out += ["Mean RMS error [rad] by module count (95 % CI):", "", _strata_table(strata, _err)]
+    return "\n".join(out)
+
+
+def _strata_table(strata: dict[str, dict[int, Estimate]], fmt) -> str:
+    """Methods × module counts: each stratum's estimate with its CI, numbers written by ``fmt``."""
     counts = sorted(next(iter(strata.values())))
     header = ["method", *[f"{n} modules" for n in counts]]
-    table = [[m, *[f"{_err(per[n].value)} ({_err(per[n].ci_low)} … {_err(per[n].ci_high)})" for n in counts]]
+    table = [[m, *[f"{fmt(per[n].value)} ({fmt(per[n].ci_low)} … {fmt(per[n].ci_high)})" for n in counts]]
              for m, per in strata.items()]  # fmt: skip
-    out += ["Mean RMS error [rad] by module count (95 % CI):", "", markdown_table(header, table)]
-    return "\n".join(out)
+    return markdown_table(header, table)
 
 
 LOCOMOTION_COLUMNS = ("method", "env", "n_episodes", "forward_speed_mean", "forward_speed_ci95", "ci_low", "ci_high",
@@ -157,11 +162,7 @@ def locomotion_markdown(rows: list[dict], gain_rows: list[dict], strata: dict[st
         out += ["Speed ratios (mean forward speed ÷ the reference's; paired bootstrap over the same assemblies):", ""]
         out += [f"- {_ratio_sentence(g)}" for g in gain_rows]
         out.append("")
-    counts = sorted(next(iter(strata.values())))
-    header = ["method", *[f"{n} modules" for n in counts]]
-    table = [[m, *[f"{per[n].value:.4f} ({per[n].ci_low:.4f} … {per[n].ci_high:.4f})" for n in counts]]
-             for m, per in strata.items()]  # fmt: skip
-    out += ["Mean forward speed [m/s] by module count (95 % CI):", "", markdown_table(header, table)]
+    out += ["Mean forward speed [m/s] by module count (95 % CI):", "", _strata_table(strata, lambda x: f"{x:.4f}")]
     return "\n".join(out)
 
 

@@ -110,7 +110,8 @@ def rest_on_floor(model: mujoco.MjModel, data: mujoco.MjData) -> float:
     that the centre of mass projects onto, take the one where it projects deepest inside (the most stable
     rest), turn the robot so that face points down, and lower it until its lowest collision geometry
     touches the floor (``z = 0``): no fall at the start, no penetration. (Spheres enter the hull as 26
-    points on their surface; the lowering uses the exact shapes.)
+    points on their surface; the lowering uses the exact shapes.) Only the free joint's ``qpos`` changes:
+    run ``mj_forward`` after (``build_sim`` does).
     """
     from scipy.spatial import ConvexHull
 
@@ -127,7 +128,6 @@ def rest_on_floor(model: mujoco.MjModel, data: mujoco.MjData) -> float:
     data.qpos[3:7] = quat
     mujoco.mj_kinematics(model, data)
     data.qpos[2] -= _collision_points(model, data)[:, 2].min()
-    mujoco.mj_forward(model, data)
     return best_margin
 
 

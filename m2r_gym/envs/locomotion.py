@@ -137,9 +137,9 @@ class LocomotionEnv(M2rEnv):
         theta = self.np_random.uniform(0, 2 * np.pi) if self.config.command == "heading" else 0.0
         self._heading = np.array([np.cos(theta), np.sin(theta), 0.0])
         self._com_start = self._com().copy()
-        self._progress_sum = 0.0  # Σ of the progress terms so far: what a flip takes back
-        self._com_prev = self._com_start.copy()
+        self._credited = 0.0  # the distance (or displacement along the heading) credited so far [m]
         self._up_start = self._base_rotation()[:, 2].copy()  # the base module's z axis in the world
+        self._flip = False
 
     @property
     def heading(self) -> np.ndarray:
@@ -168,13 +168,10 @@ class LocomotionEnv(M2rEnv):
             qd = qd + step / self.dt
         return q, qd, qdd
 
-    def _progress(self, com: np.ndarray) -> tuple[float, float]:
-        """``(distance or displacement along the heading, speed of it over the last step)``."""
-        if self.config.command == "heading":
-            along = float((com - self._com_start) @ self._heading[:2])
-            return along, float((com - self._com_prev) @ self._heading[:2]) / self.dt
-        d = float(np.linalg.norm(com - self._com_start))
-        return d, (d - float(np.linalg.norm(self._com_prev - self._com_start))) / self.dt
+    def _displacement(self, com: np.ndarray) -> float:
+        """How far the CoM got from its start [m]: its distance, or its displacement along the heading."""
+        moved = com - self._com_start
+        return float(moved @ self._heading[:2]) if self.config.command == "heading" else float(np.linalg.norm(moved))
 
     def _base_rotation(self) -> np.ndarray:
         """The base module's orientation now, from the free joint's quaternion (``xmat`` lags a physics step)."""
@@ -188,20 +185,20 @@ class LocomotionEnv(M2rEnv):
 
     def _reward(self, stats: dict[str, float]) -> tuple[float, dict[str, float]]:
         cfg = self.config
-        com = self._com().copy()
-        distance, progress = self._progress(com)
-        self._com_prev = com
-        flipped = self._flipped()
-        self._progress_sum += cfg.progress_weight * progress
+        distance = self._displacement(self._com())
+        progress = (distance - self._credited) / self.dt
+        self._credited = distance
+        self._flip = self._flipped()
+        taken_back = cfg.progress_weight * distance / self.dt  # what the progress terms so far sum to
         terms = {"reward_progress": cfg.progress_weight * progress,
                  "reward_torque": -cfg.torque_weight * stats["mse_torque"],
-                 "reward_flip": -cfg.flip_weight * self._progress_sum if flipped else 0.0}  # fmt: skip
+                 "reward_flip": -cfg.flip_weight * taken_back if self._flip else 0.0}  # fmt: skip
         info = {"distance": distance, "forward_speed": distance / max(self.t, self.dt),
-                "energy": stats["power"] * self.dt, "flipped": flipped}  # fmt: skip
+                "energy": stats["power"] * self.dt, "flipped": self._flip}  # fmt: skip
         return sum(terms.values()), {**terms, **info}
 
     def _task_failed(self) -> bool:
-        return self._flipped()
+        return self._flip  # decided once per step, by _reward
 
     def _base_observation(self) -> np.ndarray:
         d = self.sim.data

@@ -92,13 +92,16 @@ def run_study(
     space: Space,
     evaluate: Callable[[dict[str, Any]], tuple[float, dict[str, float]]],
     start: dict[str, Any],
+    infeasible: str,
     trials: int = TRIALS,
     seed: int = 0,
     progress: bool = True,
-) -> list[Any]:
+) -> tuple[Any, dict[str, Any]]:
     """Minimise ``evaluate(values) → (objective, constraints)`` over ``space`` with Optuna's TPE sampler:
     ``trials`` trials, ``seed``, :data:`STARTUP_TRIALS` random ones, ``start`` as trial 0. A trial is
-    feasible when every constraint is ≤ 0. Returns the feasible trials (Optuna ``FrozenTrial``s)."""
+    feasible when every constraint is ≤ 0 (``infeasible`` says what it means when none is). Returns the
+    best feasible trial (an Optuna ``FrozenTrial``) and the summary every study shares: budget, sampler,
+    feasible trials, best trial, searched space, wall time."""
     try:
         import optuna
     except ImportError:
@@ -121,6 +124,7 @@ def run_study(
         trial.set_user_attr("constraints", constraints)
         return value
 
+    began = time.time()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=STARTUP_TRIALS)
     study = optuna.create_study(direction="minimize", sampler=sampler)
@@ -129,8 +133,14 @@ def run_study(
         study.optimize(objective, n_trials=trials, callbacks=[lambda *_: bar.update()])
     feasible = [t for t in study.trials if all(c <= 0 for c in t.user_attrs["constraints"].values())]
     if not feasible:
-        raise RuntimeError(f"tune {name}: no feasible trial in {trials}")
-    return feasible
+        raise RuntimeError(f"tune {name}: no feasible trial in {trials} ({infeasible})")
+    best = min(feasible, key=lambda t: t.value)
+    searched = {k: list(box) if isinstance(box[0], str) else [box[0], box[1], "log" if box[2] else "linear"]
+                for k, box in space.items()}  # fmt: skip
+    summary = {"trials": trials, "feasible": len(feasible), "sampler": "optuna TPESampler", "seed": seed,
+               "startup_trials": STARTUP_TRIALS, "best_trial": best.number, "searched": searched,
+               "wall_time_s": round(time.time() - began, 1)}  # fmt: skip
+    return best, summary
 
 
 def tune(
@@ -155,21 +165,11 @@ def tune(
 
     start_gains = paper.gains(controller)
     start = {k: float(np.clip(getattr(start_gains, k), lo, hi)) for k, (lo, hi, _) in space.items()}
-    began = time.time()
-    try:
-        feasible = run_study(controller, space, evaluate, start, trials, seed, progress)
-    except RuntimeError:
-        raise RuntimeError(f"tune {controller}: no feasible trial in {trials} (all chattered or blew up)") from None
-    best = min(feasible, key=lambda t: t.value)
-    first = scores[0]
-    summary = {
-        "trials": trials, "feasible": len(feasible), "sampler": "optuna TPESampler", "seed": seed,
-        "startup_trials": STARTUP_TRIALS, "max_torque_rate": max_torque_rate, "best_trial": best.number,
-        "rms_error": scores[best.number].rms_error, "torque_rate": scores[best.number].max_torque_rate,
-        "paper_rms_error": first.rms_error, "paper_torque_rate": first.max_torque_rate,
-        "searched": {k: [lo, hi, "log" if log else "linear"] for k, (lo, hi, log) in space.items()},
-        "wall_time_s": round(time.time() - began, 1),
-    }  # fmt: skip
+    best, summary = run_study(controller, space, evaluate, start, "all chattered or blew up", trials, seed,
+                              progress)  # fmt: skip
+    b, first = scores[best.number], scores[0]
+    summary |= {"max_torque_rate": max_torque_rate, "rms_error": b.rms_error, "torque_rate": b.max_torque_rate,
+                "paper_rms_error": first.rms_error, "paper_torque_rate": first.max_torque_rate}  # fmt: skip
     return with_gains(paper, controller, best.params), summary
 
 
@@ -214,19 +214,11 @@ def tune_gait(
         return -s.forward_speed, {"unstable": float(s.unstable)}
 
     start = {k: getattr(default, k) for k in GAIT_SPACE}
-    began = time.time()
-    feasible = run_study("cpg", GAIT_SPACE, evaluate, start, trials, seed, progress)
-    best = min(feasible, key=lambda t: t.value)
+    best, summary = run_study("cpg", GAIT_SPACE, evaluate, start, "all blew up", trials, seed, progress)
     b, first = scores[best.number], scores[0]
-    summary = {
-        "trials": trials, "feasible": len(feasible), "sampler": "optuna TPESampler", "seed": seed,
-        "startup_trials": STARTUP_TRIALS, "best_trial": best.number, "forward_speed": b.forward_speed,
-        "success_rate": b.success_rate, "flips": b.flips, "start_forward_speed": first.forward_speed,
-        "start_success_rate": first.success_rate, "start": start,
-        "searched": {k: list(box) if isinstance(box[0], str) else [box[0], box[1], "log" if box[2] else "linear"]
-                     for k, box in GAIT_SPACE.items()},
-        "wall_time_s": round(time.time() - began, 1),
-    }  # fmt: skip
+    summary |= {"forward_speed": b.forward_speed, "success_rate": b.success_rate, "flips": b.flips,
+                "start_forward_speed": first.forward_speed, "start_success_rate": first.success_rate,
+                "start": start}  # fmt: skip
     return dataclasses.replace(default, **best.params), summary
 
 

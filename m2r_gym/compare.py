@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -86,6 +87,19 @@ def _load_agents(methods, learned, agents, p: Protocol) -> dict[str, Agent]:
     return loaded
 
 
+def _run_methods(methods: tuple[str, ...], episodes: int, run: Callable[[str, Callable[[], None]], list],
+                 progress: bool) -> dict[str, list]:  # fmt: skip
+    """``run(method, on_episode)`` for every method (``episodes`` each), under one progress bar."""
+    from tqdm import tqdm
+
+    results = {}
+    with tqdm(total=len(methods) * episodes, desc="compare", disable=not progress) as bar:
+        for method in methods:
+            bar.set_postfix_str(method)
+            results[method] = run(method, bar.update)
+    return results
+
+
 def compare_locomotion(
     out: str | Path,
     agents: dict[str, str | Path] | None = None,
@@ -120,13 +134,13 @@ def compare_locomotion(
         gaits = [search_gait(asm, budget, episode_seconds=p.episode_seconds, n_modules=p.n_modules)[0]
                  for asm in tqdm(assemblies, desc=f"CMA-ES gait search ({budget} evaluations each)",
                                  disable=not progress)]  # fmt: skip
-    results: dict[str, list] = {}
-    with tqdm(total=len(methods) * len(assemblies) * n_eps, desc="compare", disable=not progress) as bar:
-        for method in methods:
-            bar.set_postfix_str(method)
-            searched = gaits if method == "cpg_cmaes" else None  # every other method runs the shipped gait
-            results[method] = run_locomotion_method(method, assemblies, seeds, p.episode_seconds, p.n_modules,
-                                                    loaded.get(method), searched, bar.update)  # fmt: skip
+
+    def run(method: str, on_episode: Callable[[], None]) -> list:
+        searched = gaits if method == "cpg_cmaes" else None  # every other method runs the shipped gait
+        return run_locomotion_method(method, assemblies, seeds, p.episode_seconds, p.n_modules, loaded.get(method),
+                                     searched, on_episode)  # fmt: skip
+
+    results = _run_methods(methods, len(assemblies) * n_eps, run, progress)
     speeds = {m: np.array([[ep.forward_speed for ep in row] for row in eps]) for m, eps in results.items()}
     boot = p.bootstrap
     summary = statistics.summarize(speeds, strata, **boot)
@@ -157,7 +171,6 @@ def compare(
     progress: bool = True,
 ) -> list[dict]:
     """Evaluate ``methods`` on the protocol's test set; write the results into ``out``; return the rows."""
-    from tqdm import tqdm
 
     from m2r_gym.evaluation import statistics
 
@@ -173,12 +186,11 @@ def compare(
         print(f"drawing protocol v{p.version}'s test assemblies ...", flush=True)
     assemblies, strata = p.assemblies("test"), p.strata("test")
     n_eps, seeds = p.episode_set("test").episodes, p.seeds("test")
-    results: dict[str, list[list[Episode]]] = {}
-    with tqdm(total=len(methods) * len(assemblies) * n_eps, desc="compare", disable=not progress) as bar:
-        for method in methods:
-            bar.set_postfix_str(method)
-            results[method] = run_method(method, assemblies, seeds, p.episode_seconds, p.n_modules,
-                                         loaded.get(method), bar.update)  # fmt: skip
+
+    def run(method: str, on_episode: Callable[[], None]) -> list[list[Episode]]:
+        return run_method(method, assemblies, seeds, p.episode_seconds, p.n_modules, loaded.get(method), on_episode)
+
+    results = _run_methods(methods, len(assemblies) * n_eps, run, progress)
     errors = {m: np.array([[ep.rms_error for ep in row] for row in eps]) for m, eps in results.items()}
     boot = p.bootstrap
     summary = statistics.summarize(errors, strata, **boot)

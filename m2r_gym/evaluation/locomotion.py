@@ -18,6 +18,7 @@ import numpy as np
 
 from m2r_gym.assembly import Assembly
 from m2r_gym.control.cpg import CPG
+from m2r_gym.evaluation.episodes import action_kwargs
 
 GRAVITY = 9.81  # [m/s²], for the cost of transport
 LOCOMOTION_ANALYTIC = ("cpg", "cpg_cmaes")
@@ -107,11 +108,7 @@ def run_locomotion_method(
     if method == "cpg_cmaes" and (gaits is None or len(gaits) != len(assemblies)):
         raise ValueError("method 'cpg_cmaes' needs one searched gait per assembly")
     controller = None if method == "pure_rl" else "adaptive"
-    env_kwargs = {}
-    if agent is not None:
-        from m2r_gym.evaluation.episodes import action_kwargs
-
-        env_kwargs = action_kwargs(agent)
+    env_kwargs = action_kwargs(agent)
     out = []
     for a, (asm, asm_seeds) in enumerate(zip(assemblies, seeds, strict=True)):
         gait = gaits[a] if gaits is not None else None

@@ -44,7 +44,6 @@ def test_assemblies_start_resting_on_the_floor_without_penetration_or_a_fall():
         drops.append(z0 - d.qpos[2])
         tilts.append(np.degrees(np.arccos(np.clip(d.xmat[1].reshape(3, 3)[:, 2] @ up0, -1, 1))))
     # resting on the most stable face of the hull: the robot settles by millimetres, it does not topple
-    # (without the hull search half of these assemblies tipped over, by up to 55°)
     assert max(drops) < 0.005 and np.median(tilts) < 1.0 and max(tilts) < 15.0
 
 

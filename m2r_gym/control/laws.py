@@ -34,7 +34,7 @@ def _offsets(q, qd, n):
 
 
 @njit(cache=True, error_model="numpy")
-def _reference_motion(qd, n, nvb, qd_r, qdd_r):
+def _reference_motion(qd, nvb, qd_r, qdd_r):
     """The base's part of the reference motion: its measured velocity, zero acceleration."""
     for c in range(nvb):
         qd_r[c] = qd[c]
@@ -66,7 +66,7 @@ def _adaptive(g, topo, links, out, ws, theta, scratch, q, qd, q_d, qd_d, qdd_d, 
     nqb, nvb = _offsets(q, qd, n)
     s, qd_r, qdd_r = scratch[:n], scratch[nv : 2 * nv], scratch[2 * nv : 3 * nv]
     xi, mu = scratch[3 * nv : 3 * nv + rules], scratch[3 * nv + rules : 3 * nv + rules + 2 * n_sets]
-    _reference_motion(qd, n, nvb, qd_r, qdd_r)
+    _reference_motion(qd, nvb, qd_r, qdd_r)
     for i in range(n):
         e, ed = q_d[i] - q[nqb + i], qd_d[i] - qd[nvb + i]
         s[i] = ed + lam * e

@@ -131,7 +131,8 @@ class Validation(BaseCallback):
     """The deterministic policy on the env's protocol's validation set; keeps the best checkpoint.
 
     The validation set has train-split assemblies of every module count with their own seeds and the
-    settings of ``m2r compare``, so selecting on it never looks at the test split. Step 0 (the zero
+    settings of ``m2r compare`` (and, on Track-v0, the reconfiguration events of the training env's
+    ``reconfigure_prob``), so selecting on it never looks at the test split. Step 0 (the zero
     residual, i.e. the analytic baseline alone) is scored too. The score is the mean RMS tracking error
     (Track-v0, lower is better) or the mean forward speed (Locomotion-v0, higher is better).
     """
@@ -157,9 +158,12 @@ class Validation(BaseCallback):
         from m2r_gym.evaluation.locomotion import run_locomotion_method
 
         method = "residual_rl" if self.run["mode"] == "residual" else "pure_rl"
-        p = self.protocol
-        runner = run_locomotion_method if self.locomotion else run_method
-        episodes = runner(method, self.assemblies, self.seeds, p.episode_seconds, p.n_modules, self.agent)
+        p, args = self.protocol, (self.assemblies, self.seeds, self.protocol.episode_seconds)
+        if self.locomotion:
+            episodes = run_locomotion_method(method, *args, p.n_modules, self.agent)
+        else:  # with the reconfiguration events the agent trains with
+            events = self.run["env_kwargs"].get("reconfigure_prob", 0.0)
+            episodes = run_method(method, *args, p.n_modules, self.agent, reconfigure_prob=events)
         return float(np.mean([getattr(ep, self.metric) for row in episodes for ep in row]))
 
     def better(self, value: float) -> bool:
@@ -224,6 +228,9 @@ def main(argv: list[str] | None = None) -> Path:
     steps = int(args.steps or hp.pop("n_timesteps"))
     hp.pop("n_timesteps", None)
     policy = hp.pop("policy")
+    if "." in policy:  # a policy class by its import path, e.g. m2r_gym.policies.ModularPolicy
+        module, _, name = policy.rpartition(".")
+        policy = getattr(importlib.import_module(module), name)
     normalize = hp.pop("normalize", False)
     norm_kwargs = literal(normalize) if isinstance(normalize, str) else ({} if normalize else None)
     n_envs = int(hp.pop("n_envs", 1))

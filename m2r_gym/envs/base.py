@@ -123,6 +123,7 @@ class M2rEnv(gym.Env):
         parts = {
             "joints": spaces.Box(-np.inf, np.inf, (self.max_dof, JOINT_FEATURES), np.float32),
             "mask": spaces.Box(0.0, 1.0, (self.max_dof,), np.float32),
+            "joint_module": spaces.Box(-1.0, self.max_modules - 1, (self.max_dof,), np.float32),
             "morphology": spaces.Box(-1.0, 1.0, (self.max_modules, MORPHOLOGY_FEATURES), np.float32),
         }
         if self.base_dim:
@@ -160,11 +161,13 @@ class M2rEnv(gym.Env):
                 return asm
         raise RuntimeError(f"no assembly of {cfg.n_range} modules in the {cfg.split!r} split after 10000 draws")
 
-    def _build(self, asm: Assembly, previous: Sim | None = None) -> Sim:
-        """The Sim of ``asm`` with this episode's mismatch (masses of known blocks kept)."""
+    def _build(self, asm: Assembly, previous: Sim | None = None, rng: np.random.Generator | None = None) -> Sim:
+        """The Sim of ``asm`` with this episode's mismatch (masses of known blocks kept; new ones drawn by
+        ``rng``, by default the env's)."""
         factors = {} if previous is None else previous.mass_factors
-        return build_sim(asm, self.params, self.base, self._mismatch, self.np_random, factors, self.max_dof,
-                         self.max_modules, previous)  # fmt: skip
+        rng = self.np_random if rng is None else rng
+        return build_sim(asm, self.params, self.base, self._mismatch, rng, factors, self.max_dof, self.max_modules,
+                         previous)  # fmt: skip
 
     def _use(self, sim: Sim) -> None:
         """Make ``sim`` the loaded assembly, with the episode's friction (and a new renderer on the next frame)."""
@@ -188,6 +191,8 @@ class M2rEnv(gym.Env):
         if self._controller is not None:
             self._controller.reset(self.sim.dynamics, self.dt_physics)
         self._start_task()
+        if self.config.reconfigure_prob > 0:  # drawn last: the rest of the episode does not depend on it
+            self._event_seed = int(self.np_random.integers(2**32))
         return self._observation(), self._info({})
 
     def step(self, action):
@@ -202,8 +207,10 @@ class M2rEnv(gym.Env):
         else:
             reward, terms = self._reward(stats)
         reconfigured = None
-        if not unstable and cfg.reconfigure_prob > 0 and self.np_random.random() < cfg.reconfigure_prob:
-            reconfigured = self._reconfigure()
+        if not unstable and cfg.reconfigure_prob > 0:
+            events = self._event_rng()
+            if events.random() < cfg.reconfigure_prob:
+                reconfigured = self._reconfigure(events)
         terminated = bool(unstable) or self._task_failed()
         truncated = bool(not terminated and self.t >= cfg.episode_seconds - 1e-9)
         info = self._info({**terms, **stats, "unstable": unstable, "reconfigured": reconfigured})
@@ -256,7 +263,12 @@ class M2rEnv(gym.Env):
         sim = self.sim
         joints = np.zeros((self.max_dof, JOINT_FEATURES), np.float32)
         _joint_features(joints, sim.q, sim.qd, self._q_d, self._qd_d, self._tau_base, self.tau_max)
-        obs = {"joints": joints, "mask": sim.mask.copy(), "morphology": sim.morphology.copy()}
+        obs = {
+            "joints": joints,
+            "mask": sim.mask.copy(),
+            "joint_module": sim.joint_module.copy(),
+            "morphology": sim.morphology.copy(),
+        }
         if self.base_dim:
             obs["base"] = finite(self._base_observation())
         obs["task"] = finite(self._task_observation()) if self.task_dim else np.zeros(1, np.float32)
@@ -268,23 +280,29 @@ class M2rEnv(gym.Env):
         return {"assembly": self.sim.assembly_json, "n_dof": self.n_dof, "time": self.t, **extra}
 
     # ------------------------------------------------------------------ reconfiguration
-    def _reconfigure(self) -> str | None:
+    def _event_rng(self) -> np.random.Generator:
+        """The random numbers of this step's reconfiguration event, from the episode seed and the step alone:
+        every policy run on an episode seed meets the same event schedule (times, attach or detach, host and
+        way), whatever it did before."""
+        return np.random.default_rng([self._event_seed, self.steps])
+
+    def _reconfigure(self, rng: np.random.Generator) -> str | None:
         """Attach a locked payload module to a free connector, or detach the last one attached."""
         cfg, old = self.config, self.sim
         asm = old.assembly
-        if self._attached and (len(self._attached) >= cfg.max_attached or self.np_random.random() < 0.5):
+        if self._attached and (len(self._attached) >= cfg.max_attached or rng.random() < 0.5):
             m = self._attached.pop()
             edges = [e for e in asm.edges if m not in (e.src, e.dst)]
             new = Assembly(asm.n_modules - 1, edges, asm.base, [x for x in asm.locked if x != m])
-            self._after_reconfiguration(self._build(new, old))
+            self._after_reconfiguration(self._build(new, old, rng))
             return f"detached module {m}"
         if asm.n_modules >= self.max_modules:
             return None
         for _ in range(20):
-            new = self._try_attach(asm)
+            new = self._try_attach(asm, rng)
             if new is None:
                 continue
-            sim = self._build(new, old)
+            sim = self._build(new, old, rng)
             if sim.data.ncon > old.data.ncon:  # the new module would appear inside another one (or the floor)
                 continue  # the loaded Sim stays as it was
             self._attached.append(new.n_modules - 1)
@@ -292,8 +310,7 @@ class M2rEnv(gym.Env):
             return f"attached module {new.n_modules - 1}"
         return None
 
-    def _try_attach(self, asm: Assembly) -> Assembly | None:
-        rng = self.np_random
+    def _try_attach(self, asm: Assembly, rng: np.random.Generator) -> Assembly | None:
         host = int(rng.integers(asm.n_modules))
         way = int(rng.integers(N_WAYS))
         new = asm.n_modules

@@ -78,7 +78,8 @@ class LocomotionEnv(M2rEnv):
     the references stay continuous; clipped to 95 % of the joint limits), and the base controller tracks
     them — the agent modulates the pattern generator rather than fighting its controller.
 
-    **Observation** — Track-v0's ``joints``, ``mask``, ``morphology`` (references from the CPG), and
+    **Observation** — Track-v0's ``joints``, ``mask``, ``joint_module``, ``morphology`` (references from the
+    CPG), and
 
     ========== ========= =================================================================================
     key        shape     content

@@ -47,8 +47,8 @@ class ReachEnv(M2rEnv):
     **Action** — as Track-v0: ``Box(-1, 1, (max_dof,))``, ``τ = τ_base + residual_scale · τ_max · a``;
     out-of-range values clipped, NaN/inf/wrong shape a ``ValueError``.
 
-    **Observation** — as Track-v0 (``joints``, ``mask``, ``morphology``), with ``task`` of shape ``(9,)``:
-    target position, tip position and their difference, in metres, in the base frame.
+    **Observation** — as Track-v0 (``joints``, ``mask``, ``joint_module``, ``morphology``), with ``task`` of
+    shape ``(9,)``: target position, tip position and their difference, in metres, in the base frame.
 
     **Reward** — ``−(w_dist · ‖x − x*‖ / 0.1 m + w_torque · mean((τ/τ_max)²))`` at the end of the agent step;
     the terms are in ``info`` with ``distance`` and ``success`` (``distance < success_radius``).

@@ -35,6 +35,7 @@ class Sim:
     dynamics: GeneratedDynamics  #: the nominal equations the controller is given
     ctrl_of: np.ndarray  #: ``ctrl`` index of each joint, in the dynamics' joint order
     mask: np.ndarray  #: ``(max_dof,)``: 1 for the assembly's joints, 0 for padding
+    joint_module: np.ndarray  #: ``(max_dof,)``: the module slot of each joint, −1 for padding
     morphology: np.ndarray  #: ``(max_modules, MORPHOLOGY_FEATURES)``, see :func:`encode_morphology`
     assembly_json: str
     mass_factors: Mapping[str, float]  #: block name → mass factor of the plant
@@ -90,7 +91,9 @@ def build_sim(
     mujoco.mj_forward(model, data)
     mask = np.zeros(max_dof, np.float32)
     mask[: dyn.n_joints] = 1.0
-    return Sim(asm, base, model, data, dyn, actuator_order(model, dyn.dof_modules), mask,
+    joint_module = np.full(max_dof, -1.0, np.float32)
+    joint_module[: dyn.n_joints] = dyn.dof_modules
+    return Sim(asm, base, model, data, dyn, actuator_order(model, dyn.dof_modules), mask, joint_module,
                encode_morphology(asm, max_modules), asm.to_json(), factors)  # fmt: skip
 
 

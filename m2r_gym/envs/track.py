@@ -53,15 +53,17 @@ class TrackEnv(M2rEnv):
 
     **Observation** (``obs_mode="dict"``; ``"flat"`` concatenates the same arrays in this order):
 
-    ============== ============================ ==========================================================
-    key            shape                        content
-    ============== ============================ ==========================================================
-    ``joints``     ``(max_dof, 6)``             q, q̇, q_d, q̇_d, q_d − q, τ_base/τ_max per joint slot
-    ``mask``       ``(max_dof,)``               1 for the assembly's joints, 0 for padding
-    ``morphology`` ``(max_modules, 17)``        per module: parent-edge way one-hot (12), reversed, parent
-                                                slot, depth (both / (max_modules − 1)), locked, present
-    ``task``       ``(3,)``                     episode time / duration, sin and cos of 2π·0.25·t
-    ============== ============================ ==========================================================
+    ================ ============================ ==========================================================
+    key              shape                        content
+    ================ ============================ ==========================================================
+    ``joints``       ``(max_dof, 6)``             q, q̇, q_d, q̇_d, q_d − q, τ_base/τ_max per joint slot
+    ``mask``         ``(max_dof,)``               1 for the assembly's joints, 0 for padding
+    ``joint_module`` ``(max_dof,)``               the module slot of each joint (−1 for padding): which
+                                                  ``morphology`` row a ``joints`` row belongs to
+    ``morphology``   ``(max_modules, 17)``        per module: parent-edge way one-hot (12), reversed, parent
+                                                  slot, depth (both / (max_modules − 1)), locked, present
+    ``task``         ``(3,)``                     episode time / duration, sin and cos of 2π·0.25·t
+    ================ ============================ ==========================================================
 
     **Reward** — ``−(w_track·c_track + w_vel·c_vel + w_torque·c_torque)``, costs averaged over the
     physics steps of the agent step: ``c_track = mean(e²)/(0.01 rad)²``, ``c_vel = mean(ė²)/(0.1 rad/s)²``,

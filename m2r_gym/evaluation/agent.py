@@ -25,12 +25,13 @@ class Agent:
 
     def __init__(self, model, run: dict, norm=None) -> None:
         self.model, self.run, self.norm = model, run, norm
+        self.keys = _keys(model.observation_space)
         self.stack = None
         n_stack = run["config"].get("frame_stack")
         if n_stack:  # the model saw the last n_stack (normalised) observations, as VecFrameStack gave them
             from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
 
-            space = norm.observation_space if norm is not None else _spaces_env(run).observation_space
+            space = norm.observation_space if norm is not None else _spaces_env(run, self.keys).observation_space
             self.stack = StackedObservations(1, int(n_stack), space)
         self.reset()
 
@@ -62,7 +63,7 @@ class Agent:
         model = algos[run["algo"]].load(path / "model.zip", device="cpu")
         norm = None
         if (path / "vecnormalize.pkl").exists():
-            env = _spaces_env(run)
+            env = _spaces_env(run, _keys(model.observation_space))
             norm = VecNormalize.load(str(path / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
             norm.training = False
         return cls(model, run, norm)
@@ -75,7 +76,20 @@ class Agent:
     def residual(self) -> bool:
         return self.run["mode"] == "residual"
 
+    @property
+    def any_size(self) -> bool:
+        """Whether the policy acts on any number of joint and module slots (a morphology-aware policy)."""
+        return bool(getattr(self.model.policy, "any_size", False))
+
+    @property
+    def slots(self) -> tuple[int, int]:
+        """``(joint slots, module slots)`` of the spaces the agent was trained on."""
+        space = self.norm.observation_space if self.norm is not None else self.model.observation_space
+        return space["mask"].shape[0], space["morphology"].shape[0]
+
     def predict(self, obs):
+        if self.keys is not None and isinstance(obs, dict):  # keys added to the envs since it was trained
+            obs = {k: obs[k] for k in self.keys}
         if self.norm is not None:
             obs = self.norm.normalize_obs(obs)
         if self.stack is not None:
@@ -91,11 +105,23 @@ class Agent:
         return action
 
 
-def _spaces_env(run: dict):
-    """An env of the agent's env id with the observation space of the agent of ``run`` (single frame)."""
+def _keys(space) -> tuple[str, ...] | None:
+    """The keys of a Dict observation space (``None`` for a flat one): what a model reads."""
+    return tuple(space.spaces) if hasattr(space, "spaces") else None
+
+
+# env options that shape the observation space
+SPACE_KWARGS = ("n_modules", "max_dof", "max_modules", "reconfigure_prob", "max_attached")
+
+
+def _spaces_env(run: dict, keys: tuple[str, ...] | None = None):
+    """An env of the agent's env id with the observation space of the agent of ``run`` (single frame), with
+    only the observation ``keys`` the agent reads (all by default)."""
     import gymnasium as gym
 
     import m2r_gym  # noqa: F401  (registers the environments)
 
-    n_modules = tuple(run["env_kwargs"].get("n_modules", (2, 6)))
-    return gym.make(run.get("env", "m2r_gym/Track-v0"), n_modules=n_modules, split=None).unwrapped
+    kwargs = {k: run["env_kwargs"][k] for k in SPACE_KWARGS if k in run["env_kwargs"]}
+    kwargs["n_modules"] = tuple(kwargs.get("n_modules", (2, 6)))
+    env = gym.make(run.get("env", "m2r_gym/Track-v0"), split=None, **kwargs)
+    return gym.wrappers.FilterObservation(env, list(keys)) if keys is not None else env.unwrapped

@@ -14,6 +14,7 @@ import numpy as np
 
 from m2r_gym.assembly import Assembly
 from m2r_gym.control import CONTROLLERS, ControllerConfig
+from m2r_gym.envs.config import EnvConfig
 
 PAPER_SUFFIX = "_paper"
 ANALYTIC = ("pd", "computed_torque", "adaptive_model_free", "adaptive")
@@ -53,6 +54,27 @@ class Episode:
     rms_torque_rate: float  #: [N·m/s] RMS of (τ_k − τ_{k−1}) / Δt at 1 kHz: the chattering criterion of ``m2r tune``
     unstable: bool
     errors: np.ndarray  #: (steps, n_dof): q_d − q at the agent steps
+    events: int = 0  #: reconfiguration events (attach or detach) that happened
+    post_event_rms: float = float("nan")  #: [rad] RMS error over the 1 s after each event (NaN without events)
+
+
+def padding(
+    n_modules: tuple[int, int], reconfigure_prob: float = 0.0, agent=None, locked_terminal: bool = True
+) -> tuple[int, int]:
+    """``(max_dof, max_modules)`` of an evaluation's spaces: room for the largest assembly of ``n_modules``
+    (with a locked leaf, one joint fewer than modules) and its attached payload modules; an agent that is
+    not size-agnostic gets the slots it was trained with, which must be enough."""
+    hi = n_modules[1]
+    need = (hi - 1 if locked_terminal else hi, hi + (EnvConfig.max_attached if reconfigure_prob > 0 else 0))
+    if agent is None or agent.any_size:
+        return need
+    have = agent.slots
+    if have[0] < need[0] or have[1] < need[1]:
+        raise ValueError(f"agent: trained with {have[0]} joint and {have[1]} module slots; {n_modules[0]}–{hi} "
+                         f"modules{' with reconfiguration' if reconfigure_prob > 0 else ''} need {need[0]} and "
+                         f"{need[1]} (train with --env-kwargs max_dof:{need[0]} max_modules:{need[1]}, or a "
+                         "ModularPolicy)")  # fmt: skip
+    return have
 
 
 def run_episode(
@@ -63,21 +85,26 @@ def run_episode(
     controller: str | None = "adaptive",
     gains: str | ControllerConfig = "tuned",
     agent=None,
+    reconfigure_prob: float = 0.0,
 ) -> Episode:
     """One Track-v0 episode on ``asm``: ``controller`` (with ``gains``) as the base, plus ``agent``'s
-    actions if given (an :class:`~m2r_gym.evaluation.agent.Agent`); spaces padded for ``n_modules``."""
+    actions if given (an :class:`~m2r_gym.evaluation.agent.Agent`); spaces padded by :func:`padding`.
+
+    With ``reconfigure_prob > 0`` payload modules are attached and detached mid-episode on the schedule
+    of the episode seed (the same for every method), and the error over the 1 s after each event is kept.
+    """
     from m2r_gym.envs import TrackEnv
 
-    hi = n_modules[1]
+    max_dof, max_modules = padding(n_modules, reconfigure_prob, agent)
     env = TrackEnv(assembly=asm, base_controller=controller, controller_gains=gains, split=None,
-                   episode_seconds=episode_seconds, max_dof=hi - 1, max_modules=hi,
-                   **action_kwargs(agent))  # fmt: skip
+                   episode_seconds=episode_seconds, max_dof=max_dof, max_modules=max_modules,
+                   reconfigure_prob=reconfigure_prob, **action_kwargs(agent))  # fmt: skip
     obs, _ = env.reset(seed=seed)
     if agent is not None:
         agent.reset()
     n = env.n_dof
     zero = np.zeros(env.action_space.shape, np.float32)
-    mse, mse_tau, mse_step, errors, unstable = [], [], [], [], False
+    mse, mse_tau, mse_step, errors, events, unstable = [], [], [], [], [], False
     while True:
         action = zero if agent is None else agent.predict(obs)
         obs, _, terminated, truncated, info = env.step(action)
@@ -86,21 +113,28 @@ def run_episode(
         mse_tau.append(info["mse_torque"])
         mse_step.append(info["mse_torque_step"])
         errors.append(obs["joints"][:n, 4].copy())
+        if info["reconfigured"]:
+            events.append(len(mse))  # the first step after the event
         if terminated or truncated:
             break
     err = np.array(errors)
     rms_torque = float(np.sqrt(np.mean(mse_tau)) * env.tau_max)
     rate = float(np.sqrt(np.mean(mse_step)) / env.dt_physics)
-    return Episode(float(np.sqrt(np.mean(mse))), float(np.abs(err).max()), rms_torque, rate, bool(unstable), err)
+    window = round(1.0 / env.dt)  # agent steps in 1 s
+    after = [m for k in events for m in mse[k : k + window]]
+    post = float(np.sqrt(np.mean(after))) if after else float("nan")
+    return Episode(float(np.sqrt(np.mean(mse))), float(np.abs(err).max()), rms_torque, rate, bool(unstable), err,
+                   len(events), post)  # fmt: skip
 
 
 def run_method(
     method: str, assemblies: list[Assembly], seeds: list[list[int]], episode_seconds: float,
-    n_modules: tuple[int, int], agent=None, progress=None,
+    n_modules: tuple[int, int], agent=None, progress=None, reconfigure_prob: float = 0.0,
 ) -> list[list[Episode]]:  # fmt: skip
     """``method`` on every assembly with its seeds (``seeds[a]``): episodes as ``[assembly][episode]``.
 
-    ``agent`` is required for the learned methods; ``progress`` is called after each episode.
+    ``agent`` is required for the learned methods; ``progress`` is called after each episode;
+    ``reconfigure_prob`` is the chance of a reconfiguration event per agent step (:func:`run_episode`).
     """
     if method in LEARNED:
         if agent is None:
@@ -113,7 +147,7 @@ def run_method(
     for asm, asm_seeds in zip(assemblies, seeds, strict=True):
         row = []
         for seed in asm_seeds:
-            row.append(run_episode(asm, seed, episode_seconds, n_modules, controller, gains, agent))
+            row.append(run_episode(asm, seed, episode_seconds, n_modules, controller, gains, agent, reconfigure_prob))
             if progress is not None:
                 progress()
         out.append(row)

@@ -18,7 +18,7 @@ import numpy as np
 
 from m2r_gym.assembly import Assembly
 from m2r_gym.control.cpg import CPG
-from m2r_gym.evaluation.episodes import action_kwargs
+from m2r_gym.evaluation.episodes import action_kwargs, padding
 
 GRAVITY = 9.81  # [m/s²], for the cost of transport
 LOCOMOTION_ANALYTIC = ("cpg", "cpg_cmaes")
@@ -58,12 +58,13 @@ def run_locomotion_episode(
     env_kwargs: dict | None = None,
 ) -> LocomotionEpisode:
     """One Locomotion-v0 episode on ``asm``: ``gait`` (default ``configs/gait.yaml``) tracked by
-    ``controller`` (``None``: pure RL), plus ``agent``'s actions if given; spaces padded for ``n_modules``."""
+    ``controller`` (``None``: pure RL), plus ``agent``'s actions if given; spaces padded by
+    :func:`~m2r_gym.evaluation.episodes.padding`."""
     from m2r_gym.envs import LocomotionEnv
 
-    hi = n_modules[1]
+    max_dof, max_modules = padding(n_modules, agent=agent, locked_terminal=False)
     env = LocomotionEnv(assembly=asm, base_controller=controller, split=None, episode_seconds=episode_seconds,
-                        max_dof=hi, max_modules=hi, gait=gait, **(env_kwargs or {}))  # fmt: skip
+                        max_dof=max_dof, max_modules=max_modules, gait=gait, **(env_kwargs or {}))  # fmt: skip
     obs, _ = env.reset(seed=seed)
     if agent is not None:
         agent.reset()

@@ -148,7 +148,15 @@ def cmd_soak(args: argparse.Namespace) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
-    from m2r_gym.compare import DEFAULT_METHODS, LOCOMOTION, LOCOMOTION_OUTPUTS, OUTPUTS, compare, compare_locomotion
+    from m2r_gym.compare import (
+        DEFAULT_METHODS,
+        LOCOMOTION,
+        LOCOMOTION_OUTPUTS,
+        OUTPUTS,
+        compare,
+        compare_locomotion,
+        with_module_counts,
+    )
     from m2r_gym.evaluation.agent import DEFAULT_AGENTS, LOCOMOTION_AGENTS
     from m2r_gym.evaluation.episodes import METHODS
     from m2r_gym.evaluation.locomotion import LOCOMOTION_METHODS
@@ -160,6 +168,9 @@ def cmd_compare(args: argparse.Namespace) -> None:
     shipped = LOCOMOTION_AGENTS if locomotion else DEFAULT_AGENTS
     agents = {"residual_rl": args.agent or shipped["residual_rl"], "pure_rl": args.pure_agent or shipped["pure_rl"]}
     protocol = default_protocol(args.env) if args.protocol is None else Protocol.from_yaml(args.protocol)
+    protocol = with_module_counts(protocol, args.n_modules)
+    if locomotion and args.reconfigure_prob:
+        raise ValueError("--reconfigure-prob: Locomotion-v0's free-base assemblies are not reconfigured")
     valid = LOCOMOTION_METHODS if locomotion else DEFAULT_METHODS
     methods = tuple(args.methods) if args.methods else valid
     wrong = [m for m in methods if m not in (LOCOMOTION_METHODS if locomotion else METHODS)]
@@ -168,7 +179,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
     if locomotion:
         compare_locomotion(args.out, agents, methods, protocol, budget=args.cmaes_budget)
     else:
-        compare(args.out, agents, methods=methods, protocol=protocol)
+        compare(args.out, agents, methods=methods, protocol=protocol, reconfigure_prob=args.reconfigure_prob)
     print((Path(args.out) / "results.md").read_text())
     print(f"wrote {', '.join(str(Path(args.out) / n) for n in (LOCOMOTION_OUTPUTS if locomotion else OUTPUTS))}")
 
@@ -339,6 +350,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--methods", nargs="+", metavar="METHOD",
                    help=f"methods to evaluate (default: all; Track-v0: {', '.join(METHODS)}; Locomotion-v0: "
                    f"{', '.join(LOCOMOTION_METHODS)})")  # fmt: skip
+    p.add_argument("--n-modules", nargs=2, type=int, metavar=("LO", "HI"),
+                   help="test-split assemblies of LO to HI modules instead of the protocol's module counts (same "
+                   "seeds per count), e.g. 7 10: zero-shot on sizes no agent trained on")  # fmt: skip
+    p.add_argument("--reconfigure-prob", type=float, default=0.0, metavar="P",
+                   help="Track-v0: chance per agent step of attaching or detaching a payload module, on the "
+                   "episode seed's schedule (the same events for every method)")  # fmt: skip
     p.add_argument("--cmaes-budget", type=int, default=BUDGET,
                    help="Locomotion-v0: CMA-ES evaluations per test assembly for cpg_cmaes")  # fmt: skip
     p.set_defaults(func=cmd_compare)

@@ -30,11 +30,12 @@ import numpy as np
 
 from m2r_gym.control import CONTROLLERS, controller_config
 from m2r_gym.evaluation.agent import DEFAULT_AGENTS, LOCOMOTION_AGENTS, Agent
-from m2r_gym.evaluation.episodes import ANALYTIC, ANALYTIC_PAPER, LEARNED, METHODS, Episode, run_method
+from m2r_gym.evaluation.episodes import ANALYTIC, ANALYTIC_PAPER, LEARNED, METHODS, Episode, padding, run_method
 from m2r_gym.evaluation.locomotion import LOCOMOTION_LEARNED, LOCOMOTION_METHODS, run_locomotion_method
 from m2r_gym.evaluation.protocol import Protocol, default_protocol
 from m2r_gym.evaluation.report import (
     COLUMNS,
+    EVENT_COLUMNS,
     GAIN_COLUMNS,
     LOCOMOTION_COLUMNS,
     locomotion_markdown,
@@ -75,16 +76,26 @@ def gain_pairs(methods: tuple[str, ...], best: str) -> list[tuple[str, str]]:
     return pairs
 
 
-def _load_agents(methods, learned, agents, p: Protocol) -> dict[str, Agent]:
-    """The agents of the learned ``methods``, checked to have been trained on the protocol's sizes."""
+def _load_agents(methods, learned, agents, p: Protocol, reconfigure_prob: float = 0.0) -> dict[str, Agent]:
+    """The agents of the learned ``methods``, checked to have been trained on the protocol's env and to have
+    room for its assemblies (any size for a morphology-aware policy; an MLP needs the slots)."""
     loaded = {m: Agent.load(agents[m]) for m in methods if m in learned}
     for m, agent in loaded.items():
-        trained = tuple(agent.run["env_kwargs"].get("n_modules", (2, 6)))
-        if trained != p.n_modules:
-            raise ValueError(f"n_modules: the {m} agent was trained on {trained}, not the protocol's {p.n_modules}")
         if agent.run.get("env", "m2r_gym/Track-v0") != p.env:
             raise ValueError(f"agent: the {m} agent was trained on {agent.run.get('env')}, not {p.env}")
+        padding(p.n_modules, reconfigure_prob, agent, p.locked_terminal)  # a clear error before any episode
     return loaded
+
+
+def with_module_counts(p: Protocol, n_modules: tuple[int, int] | None) -> Protocol:
+    """``p`` on the assemblies of ``n_modules[0]`` to ``n_modules[1]`` modules (same seeds and split per
+    module count; ``None``: ``p`` itself)."""
+    if n_modules is None:
+        return p
+    lo, hi = n_modules
+    if not 2 <= lo <= hi:
+        raise ValueError(f"n_modules: expected 2 <= LO <= HI, got {lo} {hi}")
+    return dataclasses.replace(p, module_counts=tuple(range(lo, hi + 1)))
 
 
 def _run_methods(methods: tuple[str, ...], episodes: int, run: Callable[[str, Callable[[], None]], list],
@@ -169,8 +180,13 @@ def compare(
     methods: tuple[str, ...] = DEFAULT_METHODS,
     protocol: Protocol | None = None,
     progress: bool = True,
+    reconfigure_prob: float = 0.0,
 ) -> list[dict]:
-    """Evaluate ``methods`` on the protocol's test set; write the results into ``out``; return the rows."""
+    """Evaluate ``methods`` on the protocol's test set; write the results into ``out``; return the rows.
+
+    With ``reconfigure_prob > 0`` every method meets the same attach/detach events (the episode seed's
+    schedule), and the results add the events, the error in the 1 s after each and the unstable episodes.
+    """
 
     from m2r_gym.evaluation import statistics
 
@@ -181,14 +197,17 @@ def compare(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     agents = DEFAULT_AGENTS if agents is None else agents
-    loaded = _load_agents(methods, LEARNED, agents, p)
+    if not 0.0 <= reconfigure_prob <= 1.0:
+        raise ValueError(f"reconfigure_prob: expected a probability, got {reconfigure_prob}")
+    loaded = _load_agents(methods, LEARNED, agents, p, reconfigure_prob)
     if progress:
         print(f"drawing protocol v{p.version}'s test assemblies ...", flush=True)
     assemblies, strata = p.assemblies("test"), p.strata("test")
     n_eps, seeds = p.episode_set("test").episodes, p.seeds("test")
 
     def run(method: str, on_episode: Callable[[], None]) -> list[list[Episode]]:
-        return run_method(method, assemblies, seeds, p.episode_seconds, p.n_modules, loaded.get(method), on_episode)
+        return run_method(method, assemblies, seeds, p.episode_seconds, p.n_modules, loaded.get(method), on_episode,
+                          reconfigure_prob)  # fmt: skip
 
     results = _run_methods(methods, len(assemblies) * n_eps, run, progress)
     errors = {m: np.array([[ep.rms_error for ep in row] for row in eps]) for m, eps in results.items()}
@@ -197,14 +216,20 @@ def compare(
     best = best_analytic()
     gains = statistics.gains(errors, strata, gain_pairs(tuple(methods), best), **boot)
     rows = result_rows(results, summary, p.env, p.success_rms)
-    write_csv(out / "results.csv", rows, COLUMNS)
+    columns = (*COLUMNS, *EVENT_COLUMNS) if reconfigure_prob > 0 else COLUMNS
+    write_csv(out / "results.csv", rows, columns)
     write_csv(out / "gains.csv", [{k: g[k] for k in GAIN_COLUMNS} for g in gains], GAIN_COLUMNS)
     per = statistics.per_stratum(errors, strata, **boot)
-    (out / "results.md").write_text(results_markdown(rows, gains, per, len(assemblies), n_eps, p.success_rms, best))
+    text = results_markdown(rows, gains, per, len(assemblies), n_eps, p.success_rms, best, events=reconfigure_prob > 0)
+    (out / "results.md").write_text(text)
     meta = {"protocol": p.version, "set": "test", "assemblies": [a.to_dict() for a in assemblies],
             "seeds": seeds, "episode_seconds": p.episode_seconds, "best_analytic": best,
             "agents": {m: str(agents[m]) for m in loaded},
             "rms_error": {m: e.tolist() for m, e in errors.items()}}  # fmt: skip
+    if reconfigure_prob > 0 or p.module_counts != default_protocol().module_counts:  # what differs from the protocol
+        per_episode = {k: {m: [[getattr(ep, k) for ep in row] for row in eps] for m, eps in results.items()}
+                       for k in ("events", "post_event_rms", "unstable")}  # fmt: skip
+        meta |= {"module_counts": list(p.module_counts), "reconfigure_prob": reconfigure_prob, **per_episode}
     (out / "episodes.json").write_text(json.dumps(meta, indent=1))
     plot_bars(rows, out / "rms_error.png", f"Track-v0, protocol v{p.version} test set (mean, 95 % bootstrap CI)")
     taus = np.geomspace(max(min(e.min() for e in errors.values()) * 0.8, 1e-8), 1.0, 200)

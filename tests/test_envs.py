@@ -240,6 +240,20 @@ def test_reconfiguration_events_keep_the_episode_running():
     assert info["rms_error"] < 0.05  # tracking survives the payload changes
 
 
+def test_reconfiguration_events_follow_the_episode_seed_whatever_the_policy_does():
+    """Every method evaluated on a seed meets the same event schedule (m2r compare --reconfigure-prob)."""
+
+    def events(base_controller, actions) -> list:
+        env = TrackEnv(n_modules=(3, 5), reconfigure_prob=0.2, base_controller=base_controller)
+        env.reset(seed=11)
+        rng = np.random.default_rng(0)
+        return [(k, env.step(actions(rng, env))[4]["reconfigured"]) for k in range(60)]
+
+    zero = events("adaptive", lambda rng, env: np.zeros(env.max_dof))
+    noisy = events("pd", lambda rng, env: rng.uniform(-1, 1, env.max_dof))
+    assert zero == noisy and sum(e is not None for _, e in zero) >= 5
+
+
 def test_reconfiguration_keeps_the_hidden_masses_and_the_payload_in_place():
     """A rebuilt plant keeps each existing block's (randomly scaled) mass and the payload's module."""
     env = TrackEnv(n_modules=(3, 4), reconfigure_prob=1.0, max_attached=2, mass_spread=0.1, payload_range=(0.1, 0.1))

@@ -13,6 +13,7 @@ envs       the envs vs Ant-v5: steps/s, simulated s/s, per physics step; reset (
 scaling    cost per dynamics call and per env step for n = 2 … 16 modules, growth order (:mod:`.scaling`)
 vec        1 and 2 worker processes (SubprocVecEnv, AsyncVectorEnv) vs one in-process env (:mod:`.vec`)
 memory     RSS per env vs Ant-v5, RSS growth over 10 000 resets (:mod:`.memory`)
+policies   inference per agent step at 10 modules: Transformer, GNN and MLP policies vs 1 ms (:mod:`.policies`)
 ========== ==========================================================================================
 """
 
@@ -38,6 +39,7 @@ SUITES: dict[str, tuple[str, str, dict[str, Any], dict[str, Any]]] = {
     "scaling": ("scaling", "bench_scaling", {}, {"sizes": (2, 6, 16), "repeats": 3, "env_steps": 100}),
     "vec": ("vec", "bench_vec", {}, {"repeats": 1, "steps": 300}),
     "memory": ("memory", "bench_memory", {}, {"count": 3, "resets": 300}),
+    "policies": ("policies", "bench_policies", {}, {"repeats": 3, "inner": 10}),
 }
 
 

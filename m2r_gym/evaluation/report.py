@@ -13,6 +13,7 @@ from m2r_gym.evaluation.statistics import Estimate
 
 COLUMNS = ("method", "env", "n_episodes", "rms_error_mean", "rms_error_ci95", "max_error_mean", "rms_torque_mean",
            "success_rate", "iqm", "ci_low", "ci_high")  # fmt: skip
+EVENT_COLUMNS = ("events", "post_event_rms_mean", "unstable_episodes")  # evaluations with reconfiguration events
 GAIN_COLUMNS = ("method", "reference", "gain_mean", "ci_low", "ci_high")
 ANALYTIC_COLOR, LEARNED_COLORS = "#999999", {"pure_rl": "#000000", "residual_rl": "#2ca02c"}
 PROFILE_COLORS = {"pd": "C0", "computed_torque": "C1", "adaptive_model_free": "C4", "adaptive": "C3"}
@@ -28,7 +29,7 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]], alig
 
 def write_csv(path: Path, rows: list[dict], columns: Sequence[str]) -> None:
     with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(columns))
+        writer = csv.DictWriter(f, fieldnames=list(columns), extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)
 
@@ -46,8 +47,16 @@ def result_rows(
                      "max_error_mean": float(np.mean([ep.max_error for ep in eps])),
                      "rms_torque_mean": float(np.mean([ep.rms_torque for ep in eps])),
                      "success_rate": float(np.mean([not ep.unstable and ep.rms_error < success_rms for ep in eps])),
-                     "iqm": iqm.value, "ci_low": mean.ci_low, "ci_high": mean.ci_high})  # fmt: skip
+                     "iqm": iqm.value, "ci_low": mean.ci_low, "ci_high": mean.ci_high,
+                     "events": sum(ep.events for ep in eps), "post_event_rms_mean": _post_event_mean(eps),
+                     "unstable_episodes": sum(ep.unstable for ep in eps)})  # fmt: skip
     return rows
+
+
+def _post_event_mean(episodes: list[Episode]) -> float:
+    """The mean over the episodes with events of their RMS error in the 1 s after each (NaN without any)."""
+    values = [ep.post_event_rms for ep in episodes if ep.events]
+    return float(np.mean(values)) if values else float("nan")
 
 
 def gain_text(gain: float, ci_low: float, ci_high: float) -> tuple[str, str]:
@@ -88,13 +97,19 @@ def results_markdown(
     episodes: int,
     success_rms: float,
     best_analytic: str,
+    events: bool = False,
 ) -> str:
-    """``results.md``: methods with bootstrap CIs, the gains with theirs, and the table by module count."""
+    """``results.md``: methods with bootstrap CIs, the gains with theirs, and the table by module count;
+    with ``events`` (a reconfiguration evaluation) the events, the error after them and the unstable count."""
     header = ["method", "episodes", "RMS error [rad], mean (95 % CI)", "IQM", "max error [rad]", "RMS torque [N·m]",
               "success"]  # fmt: skip
     table = [[r["method"], r["n_episodes"], f"{_err(r['rms_error_mean'])} ({_err(r['ci_low'])} … {_err(r['ci_high'])})",
               _err(r["iqm"]), _err(r["max_error_mean"]), f"{r['rms_torque_mean']:.3f}", f"{r['success_rate']:.2f}"]
              for r in rows]  # fmt: skip
+    if events:
+        header += ["events", "RMS error 1 s after an event [rad]", "unstable episodes"]
+        for line, r in zip(table, rows, strict=True):
+            line += [r["events"], _err(r["post_event_rms_mean"]), r["unstable_episodes"]]
     out = [markdown_table(header, table), "",
            f"{n_assemblies} held-out assemblies × {episodes} episodes; CIs: stratified bootstrap over assemblies "
            f"(strata: module counts; episodes averaged per assembly first). Success: stable, RMS error below "

@@ -78,10 +78,12 @@ CONDITIONS = {
 }
 
 
-def agents(runs: Path) -> dict[str, Path]:
-    """``"<arch>_s<seed>"`` → the run's validation-selected agent, for every Track-v0 run of the study."""
-    return {f"{a}_s{s}": runs / f"{a}_s{s}" / "best" for a in ARCHITECTURES for s in SEEDS
-            if (runs / f"{a}_s{s}" / "best" / "run.json").exists()}  # fmt: skip
+def agents(runs: Path, final: bool = False) -> dict[str, Path]:
+    """``"<arch>_s<seed>"`` → the run's validation-selected agent (``final``: its last checkpoint), for every
+    finished Track-v0 run of the study."""
+    folders = {f"{a}_s{s}": runs / f"{a}_s{s}" for a in ARCHITECTURES for s in SEEDS}
+    finished = {name: run for name, run in folders.items() if (run / "best" / "run.json").exists()}
+    return {name: run if final else run / "best" for name, run in finished.items()}
 
 
 def evaluate(job: tuple[str, Path, Path]) -> Path:
@@ -128,14 +130,15 @@ def pooled_errors(evals: dict[str, Path]) -> tuple[dict[str, np.ndarray], np.nda
     return errors, strata, metas
 
 
-def study_tables(runs: Path, evaluations: Path) -> tuple[str, list[dict]]:
-    """The study's markdown (one table per condition, training throughput) and its gain rows."""
+def study_tables(runs: Path, evaluations: Path, final: bool = False) -> tuple[str, list[dict]]:
+    """The study's markdown (one table per condition, training throughput) and its gain rows (``final``:
+    of the runs' last checkpoints)."""
     from m2r_gym.evaluation import statistics
     from m2r_gym.evaluation.protocol import default_protocol
     from m2r_gym.evaluation.report import gain_text, markdown_table
 
     boot = default_protocol().bootstrap
-    found = agents(runs)
+    found = agents(runs, final)
     text, all_gains = [], []
     for condition, (_, events, title) in CONDITIONS.items():
         evals = {n: evaluations / condition / n for n in found}
@@ -220,28 +223,34 @@ def plot_gains(gains: list[dict], path: Path) -> None:
 def cmd_report(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
-    evaluations = args.runs / "evaluations"
-    jobs = [(c, agent, evaluations / c / name) for c in CONDITIONS for name, agent in agents(args.runs).items()]
-    locomotion = args.runs / "locomotion_transformer_s0" / "best"
-    loco_jobs = [(locomotion, evaluations / f"locomotion_{k}", n) for k, n in (("test", None), ("sizes", (7, 10)))]
-    loco_jobs = loco_jobs if (locomotion / "run.json").exists() else []
+    suffix = "_final" if args.final else ""
+    evaluations = args.runs / f"evaluations{suffix}"
+    found = agents(args.runs, args.final)
+    jobs = [(c, agent, evaluations / c / name) for c in CONDITIONS for name, agent in found.items()]
+    locomotion = args.runs / "locomotion_transformer_s0"
+    loco_jobs = []
+    if (locomotion / "best" / "run.json").exists():
+        agent = locomotion if args.final else locomotion / "best"
+        loco_jobs = [(agent, evaluations / f"locomotion_{k}", n) for k, n in (("test", None), ("sizes", (7, 10)))]
     with ProcessPoolExecutor(args.jobs) as pool:
         list(tqdm(pool.map(evaluate, jobs), total=len(jobs), desc="m2r compare per agent and condition"))
         list(tqdm(pool.map(evaluate_locomotion, loco_jobs), total=len(loco_jobs), desc="locomotion"))
-    text, gains = study_tables(args.runs, evaluations)
+    text, gains = study_tables(args.runs, evaluations, args.final)
     for _, out, _ in loco_jobs:
         text += f"\n### Locomotion-v0, Transformer residual agent (seed 0) over the CPG gait, {out.name}\n\n"
         text += (out / "results.md").read_text()
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "study.md").write_text(text)
-    with open(args.out / "gains.csv", "w", newline="") as f:
+    study, table, plot = (args.out / f"{name}{suffix}.{ext}" for name, ext in (("study", "md"), ("gains", "csv"),
+                                                                               ("gains", "png")))  # fmt: skip
+    study.write_text(text)
+    with open(table, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=["condition", "method", "reference", "gain_mean", "ci_low", "ci_high"],
                                 extrasaction="ignore")  # fmt: skip
         writer.writeheader()
         writer.writerows(gains)
-    plot_gains(gains, args.out / "gains.png")
+    plot_gains(gains, plot)
     print(text)
-    print(f"wrote {args.out / 'study.md'}, {args.out / 'gains.csv'}, {args.out / 'gains.png'}")
+    print(f"wrote {study}, {table}, {plot}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -257,6 +266,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--runs", type=Path, default=ROOT / "runs" / "arch", help="runs folder of `train`")
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "figures" / "architectures", help="output folder")
     p.add_argument("--jobs", type=int, default=2, help="evaluations at once")
+    p.add_argument("--final", action="store_true",
+                   help="the runs' last checkpoints, not the validation-selected ones (what training did)")  # fmt: skip
     p.set_defaults(func=cmd_report)
     args = ap.parse_args(argv)
     args.func(args)

@@ -339,6 +339,7 @@ LOCO_SIM = f"{LOCO} (6 modules), simulated s per wall-clock s"
 LOCO_PHYS = f"{LOCO} (6 modules), wall time per physics step"
 LOCO_RESET = "Locomotion-v0 reset (6 modules: sample, build, compile, generate, rest on the floor)"
 RSS_GROWTH = "RSS growth over * Track-v0 resets"
+INFERENCE10 = "inference per step (10 modules, batch 1)"
 
 
 def _x(r: dict[str, Any]) -> str:
@@ -447,6 +448,8 @@ def _bench_targets(argument: str, recs: Records) -> str:
             5.0,
         ),
         ("memory", RSS_GROWTH, lambda r: r["name"], "value", "<", 50.0),
+        ("policies", f"Transformer ModularPolicy {INFERENCE10}", lambda r: r["name"], "value", "≤", 1.0),
+        ("policies", f"GNN ModularPolicy {INFERENCE10}", lambda r: r["name"], "value", "≤", 1.0),
     ]
     out = ["| figure (work compared) | target | stored run | met? |", "|---|---|---:|---|"]
     for suite, name, label, field, op, target in rows:

@@ -242,6 +242,8 @@ def test_an_agent_is_evaluated_in_the_action_space_it_trained_with():
     from m2r_gym.evaluation.protocol import default_protocol
 
     class Ones:  # a stand-in agent: always the largest residual
+        any_size = True  # evaluated in the spaces of the protocol's sizes (5 joint slots)
+
         def __init__(self, env_kwargs):
             self.run, self.residual = {"env_kwargs": env_kwargs}, True
 

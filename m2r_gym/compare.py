@@ -231,7 +231,11 @@ def compare(
                        for k in ("events", "post_event_rms", "unstable")}  # fmt: skip
         meta |= {"module_counts": list(p.module_counts), "reconfigure_prob": reconfigure_prob, **per_episode}
     (out / "episodes.json").write_text(json.dumps(meta, indent=1))
-    plot_bars(rows, out / "rms_error.png", f"Track-v0, protocol v{p.version} test set (mean, 95 % bootstrap CI)")
+    lo, hi = p.n_modules
+    sizes = "" if p.module_counts == default_protocol().module_counts else f", {lo}–{hi} modules"
+    events = f", {reconfigure_prob:g} events/step" if reconfigure_prob > 0 else ""
+    title = f"Track-v0, protocol v{p.version} test set{sizes}{events} (mean, 95 % bootstrap CI)"
+    plot_bars(rows, out / "rms_error.png", title)
     taus = np.geomspace(max(min(e.min() for e in errors.values()) * 0.8, 1e-8), 1.0, 200)
     plot_profiles(statistics.performance_profiles(errors, strata, taus, **boot), taus, out / "performance_profile.png")
     dt = 1.0 / 50  # the agents' step: Track-v0 at control_hz = 50

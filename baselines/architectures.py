@@ -226,7 +226,7 @@ def cmd_report(args: argparse.Namespace) -> None:
     suffix = "_final" if args.final else ""
     evaluations = args.runs / f"evaluations{suffix}"
     found = agents(args.runs, args.final)
-    jobs = [(c, agent, evaluations / c / name) for c in CONDITIONS for name, agent in found.items()]
+    jobs = [(c, agent, evaluations / c / name) for c in args.conditions for name, agent in found.items()]
     locomotion = args.runs / "locomotion_transformer_s0"
     loco_jobs = []
     if (locomotion / "best" / "run.json").exists():
@@ -266,6 +266,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--runs", type=Path, default=ROOT / "runs" / "arch", help="runs folder of `train`")
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "figures" / "architectures", help="output folder")
     p.add_argument("--jobs", type=int, default=2, help="evaluations at once")
+    p.add_argument("--conditions", nargs="+", choices=tuple(CONDITIONS), default=list(CONDITIONS),
+                   help="which of (a) test, (b) sizes, (c) events to evaluate")  # fmt: skip
     p.add_argument("--final", action="store_true",
                    help="the runs' last checkpoints, not the validation-selected ones (what training did)")  # fmt: skip
     p.set_defaults(func=cmd_report)

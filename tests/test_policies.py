@@ -36,7 +36,7 @@ def _obs(asm: Assembly, **kwargs):
 
 def test_tokens_follow_the_tree():
     """Tree distances against the assembly's own base-to-module paths; each joint's token is its module's."""
-    from m2r_gym.policies.tokens import ModuleTokens
+    from m2r_gym.policies.tokens import ModuleTokens, tree_distance
 
     env = TrackEnv(assembly=TREE, split=None)
     obs = env.reset(seed=0)[0]
@@ -45,10 +45,11 @@ def test_tokens_follow_the_tree():
         return (m,) if TREE.parent(m) is None else (*path(TREE.parent(m)), m)
 
     paths = {m: path(m) for m in range(6)}
+    distance = tree_distance(tokens.children, tokens.present)[0]
     for i in range(6):
         for j in range(6):
             common = len([1 for a, b in zip(paths[i], paths[j], strict=False) if a == b])
-            assert tokens.distance[0, i, j] == len(paths[i]) + len(paths[j]) - 2 * common, (i, j)
+            assert distance[i, j] == len(paths[i]) + len(paths[j]) - 2 * common, (i, j)
     assert tokens.joint_module[0].tolist() == env.unwrapped.sim.dynamics.dof_modules.tolist()
     assert sorted(env.unwrapped.sim.dynamics.dof_modules.tolist()) == list(TREE.actuated)
     assert tokens.present[0].tolist() == [True] * 6 and tokens.depth[0].tolist() == TREE.depth().tolist()
@@ -167,3 +168,17 @@ def test_compare_on_other_sizes_with_reconfiguration_events(modular_agent, tmp_p
     shipped = ROOT / "m2r_gym" / "agents" / "track_residual_ppo"
     with pytest.raises(ValueError, match="max_dof:7 max_modules:10"):
         compare(tmp_path, {"residual_rl": shipped}, ("residual_rl",), p, progress=False, reconfigure_prob=0.1)
+
+
+def test_the_shipped_transformer_agent_acts_on_any_size():
+    import json
+
+    from m2r_gym.evaluation.agent import MODULAR_AGENT, Agent
+
+    agent = Agent.load(MODULAR_AGENT)
+    run = json.loads((MODULAR_AGENT / "run.json").read_text())
+    assert run["config"]["policy"] == "m2r_gym.policies.ModularPolicy" and run["seed"] == 0
+    assert run["env_kwargs"]["reconfigure_prob"] > 0 and len(run["git_commit"]) >= 7  # trained with events
+    for n in (2, 10):
+        obs = TrackEnv(n_modules=n, split=None).reset(seed=n)[0]
+        assert agent.predict(obs).shape == (n - 1,)

@@ -13,6 +13,7 @@ import numpy as np
 
 AGENTS = Path(__file__).resolve().parents[1] / "agents"
 DEFAULT_AGENTS = {"residual_rl": AGENTS / "track_residual_ppo", "pure_rl": AGENTS / "track_pure_ppo"}
+MODULAR_AGENT = AGENTS / "track_residual_transformer"  #: the architecture study's shipped agent (docs/policies.md)
 LOCOMOTION_AGENTS = {"residual_rl": AGENTS / "locomotion_residual_ppo", "pure_rl": AGENTS / "locomotion_pure_ppo"}
 
 

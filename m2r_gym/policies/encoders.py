@@ -13,7 +13,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from m2r_gym.policies.tokens import MAX_TREE_DISTANCE, Tokens
+from m2r_gym.policies.tokens import MAX_TREE_DISTANCE, Tokens, tree_distance
 
 
 class TreeTransformer(nn.Module):
@@ -31,7 +31,7 @@ class TreeTransformer(nn.Module):
 
     def forward(self, t: Tokens) -> torch.Tensor:
         h = self.embed(t.features) + self.depth(t.depth)
-        bias = self.bias(t.distance).permute(0, 3, 1, 2)  # (B, heads, M, M)
+        bias = self.bias(tree_distance(t.children, t.present)).permute(0, 3, 1, 2)  # (B, heads, M, M)
         bias = bias.masked_fill(~t.present[:, None, None, :], float("-inf"))  # padding is never attended to
         for layer in self.layers:
             h = layer(h, bias)

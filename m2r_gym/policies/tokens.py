@@ -2,9 +2,9 @@
 
 Each present module slot becomes a token of its parent-edge way (one-hot), reversed and locked flags,
 its joint's features (zeros for a locked module) and the robot's global features (``task``, ``base``),
-with its depth in the tree and its tree distance to every other module. Nothing in a token depends on
-the module's slot index or on how many slots the spaces have, so the same weights read any assembly
-size, and relabelling an assembly's modules relabels its tokens.
+with its depth in the tree and its parent (:func:`tree_distance` turns the parents into hop counts).
+Nothing in a token depends on the module's slot index or on how many slots the spaces have, so the same
+weights read any assembly size, and relabelling an assembly's modules relabels its tokens.
 
 Joint and global features are standardised by running statistics kept in the policy (per feature,
 shared by all tokens), not by ``VecNormalize``'s per-slot statistics, which do not exist for slots a
@@ -36,7 +36,6 @@ class Tokens(NamedTuple):
     features: torch.Tensor  #: ``(B, M, F)`` per-module inputs
     present: torch.Tensor  #: ``(B, M)`` bool: the slot holds a module
     depth: torch.Tensor  #: ``(B, M)`` long: depth in the tree (clipped)
-    distance: torch.Tensor  #: ``(B, M, M)`` long: tree distance (clipped; padding at the clip)
     children: torch.Tensor  #: ``(B, M, M)`` float: ``[b, p, c] = 1`` when module ``c``'s parent is ``p``
     joint_module: torch.Tensor  #: ``(B, D)`` long: the module slot of each joint slot (0 for padding)
     joint_mask: torch.Tensor  #: ``(B, D)`` float: 1 for the assembly's joints
@@ -103,7 +102,7 @@ class ModuleTokens(BaseFeaturesExtractor):
             g = self.global_norm(torch.cat([obs[k] for k in self.global_keys], -1))
             parts.append(g[:, None, :].expand(-1, m, -1))
         features = torch.cat(parts, -1) * present[..., None]
-        return Tokens(features, present, depth, tree_distance(children, present), children, joint_module, mask)
+        return Tokens(features, present, depth, children, joint_module, mask)
 
 
 def tree_distance(children: torch.Tensor, present: torch.Tensor) -> torch.Tensor:

@@ -201,8 +201,11 @@ def plot_gains(gains: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(CONDITIONS), figsize=(11, 3.6), sharey=False)
-    for ax, (condition, (_, _, title)) in zip(axes, CONDITIONS.items(), strict=True):
+    shown = [c for c in CONDITIONS if any(g["condition"] == c for g in gains)]
+    fig, axes = plt.subplots(1, len(shown), figsize=(3.8 * len(shown), 3.6), squeeze=False)
+    axes = axes[0]
+    for ax, condition in zip(axes, shown, strict=True):
+        title = CONDITIONS[condition][2]
         rows = {g["method"]: g for g in gains if g["condition"] == condition and g["reference"] == "adaptive"}
         for x, arch in enumerate(a for a in ARCHITECTURES if a in rows):
             g = rows[arch]
@@ -212,7 +215,7 @@ def plot_gains(gains: list[dict], path: Path) -> None:
             ax.scatter([x + 0.15] * len(seeds), seeds, marker="x", color=f"C{x}", alpha=0.6)
         ax.axhline(0, color="k", lw=0.8)
         ax.set_xticks(range(len([a for a in ARCHITECTURES if a in rows])), [a for a in ARCHITECTURES if a in rows])
-        ax.set_title(title, fontsize=9)
+        ax.set_title(title.replace(" (", "\n("), fontsize=9)
     axes[0].set_ylabel("gain over tuned adaptive [%]")
     fig.suptitle("Residual agents by architecture: seeds averaged (o, 95 % CI) and each seed (x)", fontsize=10)
     fig.tight_layout()

@@ -182,3 +182,12 @@ def test_the_shipped_transformer_agent_acts_on_any_size():
     for n in (2, 10):
         obs = TrackEnv(n_modules=n, split=None).reset(seed=n)[0]
         assert agent.predict(obs).shape == (n - 1,)
+
+
+def test_compare_cli_refuses_reconfiguring_free_base_assemblies_and_bad_sizes(capsys):
+    from m2r_gym.cli import main
+
+    assert main(["compare", "--env", "m2r_gym/Locomotion-v0", "--reconfigure-prob", "0.1"]) == 2
+    assert "not reconfigured" in capsys.readouterr().err
+    assert main(["compare", "--n-modules", "6", "3"]) == 2
+    assert "2 <= LO <= HI" in capsys.readouterr().err

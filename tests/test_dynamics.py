@@ -308,3 +308,33 @@ def test_data_workspace_returns_views_and_defaults_return_copies():
     dyn.inverse_dynamics(np.zeros(2), np.ones(2), np.ones(2), data)
     for before, after in zip((M, C, G), (data.M, data.C, data.G), strict=True):
         np.testing.assert_array_equal(before, after)
+
+
+@pytest.mark.parametrize("base", ["fixed", "free"])
+def test_batched_terms_inverse_dynamics_and_passivity_equal_the_per_state_calls(base):
+    """``terms_batch``, ``inverse_dynamics_batch``, ``passivity_torque_batch`` over (B, n) states equal the
+    per-state calls (themselves checked against MuJoCo and Pinocchio above); bad batches are ValueErrors."""
+    from m2r_gym.sampling import sample_assembly
+
+    rng = np.random.default_rng(3)
+    dyn = generate(sample_assembly(rng, (5, 5), True, True), base=base)
+    b = 7
+    q = rng.normal(size=(b, dyn.nq))
+    if base == "free":
+        q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
+    qd, qdd, qd_r = rng.normal(size=(3, b, dyn.nv))
+    M, C, G = dyn.terms_batch(q, qd)
+    tau = dyn.inverse_dynamics_batch(q, qd, qdd)
+    passive = dyn.passivity_torque_batch(q, qd, qd_r, qdd)
+    for k in range(b):
+        for batched, single in zip((M[k], C[k], G[k]), dyn.terms(q[k], qd[k]), strict=True):
+            np.testing.assert_allclose(batched, single, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(tau[k], dyn.inverse_dynamics(q[k], qd[k], qdd[k]), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(passive[k], dyn.passivity_torque(q[k], qd[k], qd_r[k], qdd[k]), rtol=1e-12,
+                                   atol=1e-12)  # fmt: skip
+    with pytest.raises(ValueError, match=r"qd: expected shape \(7,"):
+        dyn.terms_batch(q, qd[:3])
+    with pytest.raises(ValueError, match="finite"):
+        dyn.inverse_dynamics_batch(q, qd, np.full_like(qdd, np.nan))
+    with pytest.raises(ValueError, match="q: expected shape"):
+        dyn.terms_batch(q[0], qd[0])

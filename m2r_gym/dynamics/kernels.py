@@ -664,3 +664,55 @@ def passivity_torque_into(model, q, qd, qd_r, qdd_r, data):
     topo, links = _unpack(model)
     _, tau, ws, ok = _split(topo, data)
     return passivity_torque(topo, links, q, qd, qd_r, qdd_r, tau, ws) if ok else BAD_DATA
+
+
+_F2, _F3 = "float64[:, ::1]", "float64[:, :, ::1]"
+
+
+@_entry(f"int64({_F1}, {_F2}, {_F2}, {_F3}, {_F3}, {_F2}, {_F1})")
+def terms_batch_into(model, q, qd, M, C, G, data):
+    """:func:`terms` (``M | C | G``) of every row of ``q``, ``qd`` into ``M[b], C[b], G[b]``; ``data`` is the
+    workspace. Returns the first non-zero status."""
+    topo, links = _unpack(model)
+    out, _, ws, ok = _split(topo, data)
+    if not ok:
+        return BAD_DATA
+    nv = G.shape[1]
+    for b in range(q.shape[0]):
+        status = terms(topo, links, q[b], qd[b], WANT_M | WANT_C | WANT_G, out, ws)
+        if status != OK:
+            return status
+        for i in range(nv):
+            for j in range(nv):
+                M[b, i, j] = out[i * nv + j]
+                C[b, i, j] = out[nv * nv + i * nv + j]
+            G[b, i] = out[2 * nv * nv + i]
+    return OK
+
+
+@_entry(f"int64({_F1}, {_F2}, {_F2}, {_F2}, {_F2}, {_F1})")
+def rnea_batch_into(model, q, qd, qdd, tau, data):
+    """:func:`rnea` of every row of ``q``, ``qd``, ``qdd`` into ``tau[b]``."""
+    topo, links = _unpack(model)
+    _, _, ws, ok = _split(topo, data)
+    if not ok:
+        return BAD_DATA
+    for b in range(q.shape[0]):
+        status = rnea(topo, links, q[b], qd[b], qdd[b], tau[b], ws)
+        if status != OK:
+            return status
+    return OK
+
+
+@_entry(f"int64({_F1}, {_F2}, {_F2}, {_F2}, {_F2}, {_F2}, {_F1})")
+def passivity_torque_batch_into(model, q, qd, qd_r, qdd_r, tau, data):
+    """:func:`passivity_torque` of every row into ``tau[b]``."""
+    topo, links = _unpack(model)
+    _, _, ws, ok = _split(topo, data)
+    if not ok:
+        return BAD_DATA
+    for b in range(q.shape[0]):
+        status = passivity_torque(topo, links, q[b], qd[b], qd_r[b], qdd_r[b], tau[b], ws)
+        if status != OK:
+            return status
+    return OK

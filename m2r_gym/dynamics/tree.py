@@ -341,6 +341,56 @@ class RigidBodyTree:
             self._raise(status, q=q, qd=qd, qd_r=qd_r, qdd_r=qdd_r)
         return d.tau if data is not None else d.tau.copy()
 
+    # ---------------------------------------------------------------- batches of states
+    def _batch(self, arrays: dict[str, object]) -> list[np.ndarray]:
+        """The named ``(B, n)`` arrays as C-contiguous float64, checked: shapes (``q``: ``nq`` columns, the rest
+        ``nv``), one ``B`` for all, finite values."""
+        out, rows = [], None
+        for name, x in arrays.items():
+            try:
+                x = np.ascontiguousarray(x, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name}: expected a (B, n) float array, got {type(x).__name__}") from None
+            n = self.nq if name == "q" else self.nv
+            if x.ndim != 2 or x.shape[1] != n or (rows is not None and x.shape[0] != rows):
+                raise ValueError(f"{name}: expected shape ({rows if rows is not None else 'B'}, {n}), got {x.shape}")
+            if not np.isfinite(x).all():
+                raise ValueError(f"{name}: expected finite values, got NaN or inf")
+            rows = x.shape[0]
+            out.append(x)
+        return out
+
+    def terms_batch(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`terms` of ``B`` states in one compiled loop: ``q`` ``(B, nq)``, ``qd`` ``(B, nv)`` →
+        ``M, C`` ``(B, nv, nv)`` and ``G`` ``(B, nv)``."""
+        q, qd = self._batch({"q": q, "qd": qd})
+        b, nv = q.shape[0], self.nv
+        M, C, G = np.empty((b, nv, nv)), np.empty((b, nv, nv)), np.empty((b, nv))
+        self._check_status(K.terms_batch_into(self._model, q, qd, M, C, G, self.create_data().buffer))
+        return M, C, G
+
+    def inverse_dynamics_batch(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """:meth:`inverse_dynamics` of ``B`` states: ``(B, nq)``, ``(B, nv)``, ``(B, nv)`` → ``τ`` ``(B, nv)``."""
+        q, qd, qdd = self._batch({"q": q, "qd": qd, "qdd": qdd})
+        tau = np.empty((q.shape[0], self.nv))
+        self._check_status(K.rnea_batch_into(self._model, q, qd, qdd, tau, self.create_data().buffer))
+        return tau
+
+    def passivity_torque_batch(
+        self, q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray
+    ) -> np.ndarray:
+        """:meth:`passivity_torque` of ``B`` states → ``τ`` ``(B, nv)``."""
+        q, qd, qd_r, qdd_r = self._batch({"q": q, "qd": qd, "qd_r": qd_r, "qdd_r": qdd_r})
+        tau = np.empty((q.shape[0], self.nv))
+        data = self.create_data().buffer
+        self._check_status(K.passivity_torque_batch_into(self._model, q, qd, qd_r, qdd_r, tau, data))
+        return tau
+
+    @staticmethod
+    def _check_status(status: int) -> None:
+        if status:  # the inputs were checked: a kernel status here is a bug
+            raise AssertionError(f"kernel status {status}")
+
     def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """``q̈ = M⁻¹ (τ − C q̇ − G)`` (Cholesky solve)."""
         tau = _as_vector(tau, "tau")

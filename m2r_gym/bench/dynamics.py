@@ -75,7 +75,8 @@ def dynamics_case(n_modules: int, seed: int) -> dict[str, Any]:
     qp, vp, ap = np.zeros(pm.nq), np.zeros(pm.nv), np.zeros(pm.nv)
     qp[idx_q], vp[idx_q], ap[idx_q] = q, qd, qdd
     return {"asm": asm, "dyn": dyn, "data": dyn.create_data(), "pm": pm, "pd": pm.createData(), "model": model,
-            "mjdata": mujoco.MjData(model), "q": q, "qd": qd, "qdd": qdd, "qp": qp, "vp": vp, "ap": ap}  # fmt: skip
+            "mjdata": mujoco.MjData(model), "q": q, "qd": qd, "qdd": qdd, "qp": qp, "vp": vp, "ap": ap,
+            "idx_q": idx_q}  # fmt: skip
 
 
 def dynamics_timings(
@@ -127,6 +128,36 @@ def dynamics_timings(
     return {k: v * US for k, v in t.items()}
 
 
+BATCH = 1000  # states per batched call
+
+
+def batch_timings(c: dict[str, Any], repeats: int, batch: int = BATCH) -> dict[str, np.ndarray]:
+    """Microseconds per state: our batched ``terms_batch`` / ``inverse_dynamics_batch`` over ``batch`` random
+    states, and Pinocchio's 3 calls / ``rnea`` called state by state over the same states (interleaved)."""
+    import pinocchio as pin
+
+    dyn, pm, pd = c["dyn"], c["pm"], c["pd"]
+    rng = np.random.default_rng(0)
+    q, qd, qdd = rng.uniform(-1, 1, (batch, dyn.nq)), rng.normal(size=(batch, dyn.nv)), rng.normal(size=(batch, dyn.nv))
+    qp, vp, ap = (np.zeros((batch, pm.nq)) for _ in range(3))
+    qp[:, c["idx_q"]], vp[:, c["idx_q"]], ap[:, c["idx_q"]] = q, qd, qdd  # Pinocchio's joint order
+
+    def pin_mcg() -> None:
+        for k in range(batch):
+            pin.crba(pm, pd, qp[k])
+            pin.computeCoriolisMatrix(pm, pd, qp[k], vp[k])
+            pin.computeGeneralizedGravity(pm, pd, qp[k])
+
+    def pin_rnea() -> None:
+        for k in range(batch):
+            pin.rnea(pm, pd, qp[k], vp[k], ap[k])
+
+    fns = {"pin_mcg": pin_mcg, "ours_terms": lambda: dyn.terms_batch(q, qd), "pin_rnea": pin_rnea,
+           "ours_rnea": lambda: dyn.inverse_dynamics_batch(q, qd, qdd)}  # fmt: skip
+    t = timeit_interleaved(fns, repeats=repeats, warmup=1)
+    return {k: v * US / batch for k, v in t.items()}
+
+
 def bench_dynamics(n_modules: int = 6, repeats: int = 30, seed: int = 6) -> list[dict[str, Any]]:
     """The headline dynamics ratios on one ``n_modules`` assembly, and the cost of generating its equations."""
     from m2r_gym.dynamics import generate
@@ -141,6 +172,7 @@ def bench_dynamics(n_modules: int = 6, repeats: int = 30, seed: int = 6) -> list
     _rnea_loop(*args)
     t_kernel = timeit(lambda: _rnea_loop(*args), repeats=repeats, inner=20) * US / LOOP
     t_call = timeit(lambda: _empty(*args), repeats=repeats, inner=200) * US
+    tb = batch_timings(c, max(3, repeats // 6))
     pin_mcg = f"{PIN_MCG}; {LOWER_IS_FASTER}"
     rnea = f"Pinocchio rnea; {LOWER_IS_FASTER}"
     return [
@@ -176,4 +208,9 @@ def bench_dynamics(n_modules: int = 6, repeats: int = 30, seed: int = 6) -> list
         # where inverse dynamics' time goes: the kernel itself, and passing its arguments from Python
         median_record(f"inverse dynamics, kernel in a compiled loop {tag}", t_kernel, "us", rnea, t["pin_rnea"]),
         median_record("call into numba, 5 arrays, empty body", t_call, "us", rnea, t["pin_rnea"]),
+        # batches: one call for BATCH states against Pinocchio called state by state (per state)
+        median_record(f"M+C+G, terms_batch per state (B = {BATCH}) {tag}", tb["ours_terms"], "us",
+                      f"{PIN_MCG}, state by state; {LOWER_IS_FASTER}", tb["pin_mcg"]),
+        median_record(f"inverse dynamics, inverse_dynamics_batch per state (B = {BATCH}) {tag}", tb["ours_rnea"],
+                      "us", f"Pinocchio rnea, state by state; {LOWER_IS_FASTER}", tb["pin_rnea"]),
     ]

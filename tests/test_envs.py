@@ -241,17 +241,23 @@ def test_reconfiguration_events_keep_the_episode_running():
 
 
 def test_reconfiguration_events_follow_the_episode_seed_whatever_the_policy_does():
-    """Every method evaluated on a seed meets the same event schedule (m2r compare --reconfigure-prob)."""
+    """Every method evaluated on a seed meets the same event schedule (m2r compare --reconfigure-prob): other
+    draws from the env's generator during the episode (as rejected attachments make) do not shift it."""
 
-    def events(base_controller, actions) -> list:
+    def events(base_controller, actions, other_draws: bool) -> list:
         env = TrackEnv(n_modules=(3, 5), reconfigure_prob=0.2, base_controller=base_controller)
         env.reset(seed=11)
-        rng = np.random.default_rng(0)
-        return [(k, env.step(actions(rng, env))[4]["reconfigured"]) for k in range(60)]
+        rng, out = np.random.default_rng(0), []
+        for k in range(60):
+            out.append((k, env.step(actions(rng, env))[4]["reconfigured"]))
+            if other_draws:
+                env.np_random.random()
+        return out
 
-    zero = events("adaptive", lambda rng, env: np.zeros(env.max_dof))
-    noisy = events("pd", lambda rng, env: rng.uniform(-1, 1, env.max_dof))
-    assert zero == noisy and sum(e is not None for _, e in zero) >= 5
+    zero = events("adaptive", lambda rng, env: np.zeros(env.max_dof), False)
+    assert zero == events("adaptive", lambda rng, env: np.zeros(env.max_dof), True)
+    assert zero == events("pd", lambda rng, env: rng.uniform(-1, 1, env.max_dof), False)
+    assert sum(e is not None for _, e in zero) >= 5
 
 
 def test_reconfiguration_keeps_the_hidden_masses_and_the_payload_in_place():

@@ -133,8 +133,8 @@ class ModularPolicy(ActorCriticPolicy):
         if not isinstance(observation, dict):
             raise ValueError("observation: ModularPolicy needs m2r_gym's dict observation (obs_mode='dict')")
         vectorized = np.ndim(observation["mask"]) == 2
-        tensors = {k: torch.as_tensor(np.asarray(v, np.float32) if vectorized else np.asarray(v, np.float32)[None],
-                                      device=self.device)
+        batch = (lambda v: v) if vectorized else (lambda v: v[None])
+        tensors = {k: torch.as_tensor(batch(np.asarray(v, np.float32)), device=self.device)
                    for k, v in observation.items() if k in self.observation_space.spaces}  # fmt: skip
         return tensors, vectorized
 

@@ -34,7 +34,7 @@ def _load_mj_step():
 MJ_STEP = _load_mj_step()
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)  # nogil: a vector env steps its envs in threads
 def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, ws, theta, scratch,
                  qpos, qvel, qacc, ctrl, qfrc_applied, q_d, qd_d, qdd_d, disturbance, residual, feedforward,
                  tau_max, q_limit, ctrl_of, tau, tau_base, first, sums) -> bool:  # fmt: skip

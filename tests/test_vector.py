@@ -1,0 +1,129 @@
+"""The thread-stepped vector env against Gymnasium's SyncVectorEnv and SB3's DummyVecEnv: same trajectories,
+same infos, same autoreset conventions."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.env_util import make_vec_env
+
+import m2r_gym  # noqa: F401
+from m2r_gym.envs.sb3 import SB3VecEnv
+from m2r_gym.envs.vector import M2rVectorEnv, batch_infos
+
+SHORT = {"n_modules": (2, 4), "split": None, "episode_seconds": 0.2}  # episodes end every 10 steps
+
+
+def assert_same(a, b, where="") -> None:
+    """Equal values, types and dtypes, recursively (dicts, object arrays of observations)."""
+    if isinstance(b, dict):
+        assert isinstance(a, dict) and a.keys() == b.keys(), f"{where}: keys {set(a) ^ set(b)}"
+        for k in b:
+            assert_same(a[k], b[k], f"{where}/{k}")
+    elif isinstance(b, (tuple, list)):
+        assert type(a) is type(b) and len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_same(x, y, f"{where}[{i}]")
+    elif isinstance(b, np.ndarray) and b.dtype == object:
+        assert isinstance(a, np.ndarray) and a.dtype == object and a.shape == b.shape, where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_same(x, y, f"{where}[{i}]")
+    elif isinstance(b, np.ndarray):
+        assert isinstance(a, np.ndarray) and a.dtype == b.dtype, f"{where}: {type(a)} vs {b.dtype}"
+        np.testing.assert_array_equal(a, b, err_msg=where)
+    else:
+        assert type(a) is type(b) and a == b, f"{where}: {a!r} vs {b!r}"
+
+
+def make_pair(env_id: str, mode: AutoresetMode, n: int = 3, **kwargs):
+    ours = gym.make_vec(env_id, n, vectorization_mode="vector_entry_point", autoreset_mode=mode, num_threads=2,
+                        **kwargs)  # fmt: skip
+    sync = gym.make_vec(env_id, n, vectorization_mode="sync", vector_kwargs={"autoreset_mode": mode}, **kwargs)
+    return ours, sync
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+@pytest.mark.parametrize(
+    "env_id, kwargs",
+    [
+        ("m2r_gym/Track-v0", {"reconfigure_prob": 0.3}),  # model rebuilt inside steps, in the threads
+        ("m2r_gym/Reach-v0", {}),
+        ("m2r_gym/Locomotion-v0", {"residual_scale": 1.0}),  # large random actions: some episodes terminate
+    ],
+)
+def test_same_trajectories_as_sync_vector_env(env_id, kwargs, mode):
+    ours, sync = make_pair(env_id, mode, **SHORT, **kwargs)
+    assert isinstance(ours.unwrapped, M2rVectorEnv) and ours.metadata["autoreset_mode"] == mode
+    assert ours.observation_space == sync.observation_space and ours.action_space == sync.action_space
+    assert_same(ours.reset(seed=5), sync.reset(seed=5), "reset")
+    rng = np.random.default_rng(0)
+    ends = 0
+    for t in range(25):
+        action = rng.uniform(-1, 1, ours.action_space.shape).astype(np.float32)
+        got, want = ours.step(action), sync.step(action)
+        assert_same(got, want, f"step {t}")
+        ends += int(np.sum(want[2] | want[3]))
+    assert ends >= 3  # the autoreset path was taken
+    ours.close()
+    sync.close()
+
+
+def test_reset_mask_and_seed_list():
+    ours, sync = make_pair("m2r_gym/Track-v0", AutoresetMode.DISABLED, **SHORT)
+    assert_same(ours.reset(seed=[3, 1, 4]), sync.reset(seed=[3, 1, 4]))
+    zero = np.zeros(ours.action_space.shape, np.float32)
+    for _ in range(10):  # every episode ends at step 10
+        got, want = ours.step(zero), sync.step(zero)
+    assert_same(got, want)
+    assert want[3].all()
+    with pytest.raises(RuntimeError, match="autoreset disabled"):
+        ours.step(zero)
+    mask = np.array([True, False, True])
+    assert_same(ours.reset(seed=9, options={"reset_mask": mask}), sync.reset(seed=9, options={"reset_mask": mask}))
+
+
+def test_batch_infos_equals_gymnasium_add_info():
+    sync = gym.make_vec("m2r_gym/Track-v0", 4, vectorization_mode="sync", **SHORT)
+    infos = [{"a": 1, "b": np.ones(2, np.float32), "c": "x", "d": {"e": True}, "final_obs": {"o": np.zeros(1)}},
+             None, {"a": 2.5, "c": None}, {"d": {"e": False, "f": 1.0}}]  # fmt: skip
+    want: dict = {}
+    for i, info in enumerate(infos):
+        if info is not None:
+            want = sync._add_info(want, info, i)
+    assert_same(batch_infos(infos, 4), want)
+
+
+def test_sb3_adapter_equals_dummy_vec_env():
+    kwargs = {**SHORT, "reconfigure_prob": 0.2}
+    ours = SB3VecEnv.make("m2r_gym/Track-v0", n_envs=3, seed=7, env_kwargs=kwargs, monitor=False)
+    dummy = make_vec_env("m2r_gym/Track-v0", n_envs=3, seed=7, env_kwargs=kwargs)  # Monitor-wrapped envs
+    strip = ("episode",)  # Monitor's episode statistics carry wall-clock time
+    assert_same(ours.reset(), dummy.reset())
+    assert_same(ours.reset_infos, dummy.reset_infos)
+    rng = np.random.default_rng(1)
+    for t in range(22):
+        action = rng.uniform(-1, 1, (3, *ours.action_space.shape)).astype(np.float32)
+        got, want = ours.step(action), dummy.step(action)
+        assert_same(got[:3], want[:3], f"step {t}")
+        assert_same(got[3], [{k: v for k, v in info.items() if k not in strip} for info in want[3]], f"infos {t}")
+        assert_same(ours.reset_infos, dummy.reset_infos, f"reset infos {t}")
+    assert any("terminal_observation" in info for info in got[3]) or t > 20
+
+
+def test_bad_arguments_are_clear_errors():
+    with pytest.raises(ValueError, match="num_envs"):
+        gym.make_vec("m2r_gym/Track-v0", 0, vectorization_mode="vector_entry_point")
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        gym.make_vec("m2r_gym/Track-v0", 2, vectorization_mode="vector_entry_point", autoreset_mode="later")
+    with pytest.raises(ValueError, match="num_threads"):
+        gym.make_vec("m2r_gym/Track-v0", 2, vectorization_mode="vector_entry_point", num_threads=0)
+    venv = gym.make_vec("m2r_gym/Track-v0", 2, vectorization_mode="vector_entry_point", **SHORT)
+    with pytest.raises(gym.error.ResetNeeded):
+        venv.step(np.zeros(venv.action_space.shape))
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="actions: expected shape"):
+        venv.step(np.zeros(3))
+    with pytest.raises(ValueError, match="seed"):
+        venv.reset(seed=[1, 2, 3])
+    with pytest.raises(ValueError, match="SameStep"):
+        SB3VecEnv(venv.unwrapped)

@@ -1,4 +1,14 @@
-"""``m2r bench vec``: throughput of Track-v0 in 1 and 2 worker processes vs one in-process env.
+"""``m2r bench vec``: many Track-v0 envs in one process (threads) or in worker processes, vs one env.
+
+Every row steps the same kind of work: Track-v0 residual mode, 6-module assemblies, zero actions, resets
+outside the timed window. The thread-stepped :class:`~m2r_gym.envs.vector.M2rVectorEnv` with ``n_envs``
+envs (seeds ``r … r + n_envs − 1``) is timed against one in-process env stepping the same ``n_envs``
+assemblies in turn, the same number of steps each. The worker-process vector envs (SB3 ``SubprocVecEnv``,
+Gymnasium ``AsyncVectorEnv``: one process per env) step the first 1 or 2 of those assemblies.
+
+The physics limit of one env step is its compiled physics loop alone (the same 20 ``mj_step`` and 20
+control-law evaluations, :func:`~m2r_gym.envs.physics.run_substeps`) repeated in a compiled loop from the
+same states: what an env step would cost with no Python around it.
 
 CartPole-v1 in one worker process against CartPole in-process gives the pipe's round-trip cost on this
 machine, which a worker's env step must outweigh for multiprocessing to pay.
@@ -10,11 +20,20 @@ import time
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from m2r_gym.bench.envs import ENV_KWARGS
 from m2r_gym.bench.timing import env_steps_per_second, median_record
+from m2r_gym.envs.physics import run_substeps
 
-IN_PROCESS = "one in-process env steps/s; ratio > 1: the vector env faster"
+IN_PROCESS = "one in-process env steps/s (the same assemblies in turn); ratio > 1: the vector env faster"
+TRACK = "m2r_gym/Track-v0"
+
+
+@njit(nogil=True)
+def _repeat_physics(repeats: int, args) -> None:
+    for _ in range(repeats):
+        run_substeps(*args)
 
 
 def _make_track():
@@ -22,7 +41,7 @@ def _make_track():
 
     import m2r_gym  # noqa: F401  (registers the environments in the worker)
 
-    return gym.make("m2r_gym/Track-v0", **ENV_KWARGS)
+    return gym.make(TRACK, **ENV_KWARGS)
 
 
 def _make_cartpole():
@@ -31,54 +50,116 @@ def _make_cartpole():
     return gym.make("CartPole-v1")
 
 
-def _vec_steps_per_second(venv, n_envs: int, steps: int, sb3: bool) -> float:
-    """Total env steps per second (all workers) with zero actions; both APIs reset finished envs themselves."""
+def _single_steps_per_second(env, seeds: range, steps: int) -> float:
+    """One env through the assemblies of ``seeds``, ``steps`` steps each, resets untimed."""
+    action = np.zeros(env.action_space.shape, np.float32)
+    wall = 0.0
+    for seed in seeds:
+        env.reset(seed=seed)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            env.step(action)
+        wall += time.perf_counter() - t0
+    return len(seeds) * steps / wall
+
+
+def _physics_limit_steps_per_second(env, seeds: range, steps: int) -> float:
+    """The compiled physics loop of each assembly's first step, repeated ``steps`` times in compiled code."""
+    u = env.unwrapped
+    wall = 0.0
+    for seed in seeds:
+        env.reset(seed=seed)
+        args = u.physics_call(np.zeros(env.action_space.shape))
+        _repeat_physics(1, args)  # compiled on the first call
+        t0 = time.perf_counter()
+        _repeat_physics(steps, args)
+        wall += time.perf_counter() - t0
+    return len(seeds) * steps / wall
+
+
+def _vec_steps_per_second(venv, n_envs: int, steps: int, seed: int, sb3: bool) -> float:
+    """Total env steps per second (all envs) with zero actions; resets before the timed window."""
     shape = venv.action_space.shape
     action = np.zeros((n_envs, *shape[-1:]), np.float32) if shape else np.zeros(n_envs, np.int64)
     if sb3:
+        venv.seed(seed)
         venv.reset()
     else:
-        venv.reset(seed=0)
-    for _ in range(20):
-        venv.step(action)
+        venv.reset(seed=seed)
+    venv.step(action)  # first step out of the window (first allocations)
     t0 = time.perf_counter()
     for _ in range(steps):
         venv.step(action)
     return n_envs * steps / (time.perf_counter() - t0)
 
 
-def bench_vec(repeats: int = 3, steps: int = 1000, workers: tuple[int, ...] = (1, 2)) -> list[dict[str, Any]]:
-    """SB3 ``SubprocVecEnv`` and Gymnasium ``AsyncVectorEnv`` with 1 and 2 workers vs one in-process env."""
+def bench_vec(repeats: int = 5, steps: int = 160, n_envs: int = 8, workers: tuple[int, ...] = (1, 2)):
+    """The thread-stepped vector env (``n_envs`` envs; all cores, and 1 thread), SB3 ``SubprocVecEnv`` and
+    Gymnasium ``AsyncVectorEnv`` with 1 and 2 worker processes, and one env's physics limit, each against
+    one in-process env; all interleaved repeat by repeat, so load on the machine hits every row alike.
+    ``steps``: env steps per env (per assembly for the single env) in each repeat."""
     import gymnasium as gym
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from m2r_gym.envs.vector import default_threads
 
     single = _make_track()
-    ref = [env_steps_per_second(single, steps, seed=r) for r in range(repeats)]
-    records = []
+    threads = default_threads(n_envs)
+    ours = {k: gym.make_vec(TRACK, n_envs, vectorization_mode="vector_entry_point", num_threads=k, **ENV_KWARGS)
+            for k in sorted({threads, 1})}  # fmt: skip
+    procs = {}
     for k in workers:
-        for label, sb3 in (("SB3 SubprocVecEnv", True), ("Gymnasium AsyncVectorEnv", False)):
-            if sb3:
-                from stable_baselines3.common.vec_env import SubprocVecEnv
+        procs[f"SB3 SubprocVecEnv, {k} process{'es' if k > 1 else ''}"] = (SubprocVecEnv([_make_track] * k), k, True)
+        procs[f"Gymnasium AsyncVectorEnv, {k} process{'es' if k > 1 else ''}"] = (
+            gym.vector.AsyncVectorEnv([_make_track] * k), k, False)  # fmt: skip
+    rates: dict[str, list[float]] = {
+        "single": [],
+        "limit": [],
+        **{f"ours{k}": [] for k in ours},
+        **{p: [] for p in procs},
+    }
+    try:
+        for r in range(repeats):
+            seeds = range(r * n_envs, (r + 1) * n_envs)
+            rates["single"].append(_single_steps_per_second(single, seeds, steps))
+            rates["limit"].append(_physics_limit_steps_per_second(single, seeds, steps))
+            for k, venv in ours.items():
+                rates[f"ours{k}"].append(_vec_steps_per_second(venv, n_envs, steps, seeds[0], False))
+            for name, (venv, k, sb3) in procs.items():
+                rates[name].append(_vec_steps_per_second(venv, k, steps * n_envs // k, seeds[0], sb3))
+    finally:
+        for venv, _, _ in procs.values():
+            venv.close()
+        for venv in ours.values():
+            venv.close()
+    details = {"n_envs": n_envs, "threads": threads, "cores": default_threads(1 << 16), **ENV_KWARGS}
+    name = f"Track-v0 residual, M2rVectorEnv, {n_envs} envs"
+    records = [median_record(f"{name}, {k} thread{'s' if k > 1 else ''}", rates[f"ours{k}"], "steps/s", IN_PROCESS,
+                             rates["single"], details) for k in sorted(ours, reverse=True)]  # fmt: skip
+    for p in (f"SB3 SubprocVecEnv, {max(workers)} processes",):
+        records.append(median_record(f"{name}, {threads} threads vs {p}", rates[f"ours{threads}"], "steps/s",
+                                     f"{p} steps/s; ratio > 1: ours faster", rates[p], details))  # fmt: skip
+    for p in procs:
+        records.append(median_record(f"Track-v0 residual, {p}", rates[p], "steps/s", IN_PROCESS, rates["single"]))
+    records.append(median_record("Track-v0 residual, one env (reference)", rates["single"], "steps/s", IN_PROCESS,
+                                 rates["single"]))  # fmt: skip
+    records.append(median_record("Track-v0 residual, one env vs its physics limit", rates["single"], "steps/s",
+                                 "the physics limit steps/s (its compiled physics loop alone, repeated in compiled "
+                                 "code); ratio ≤ 1, 1: no Python overhead", rates["limit"], details))  # fmt: skip
+    records.append(_cartpole_pipe(repeats, steps * n_envs))
+    return records
 
-                venv = SubprocVecEnv([_make_track] * k)
-            else:
-                venv = gym.vector.AsyncVectorEnv([_make_track] * k)
-            try:
-                rates = [_vec_steps_per_second(venv, k, steps // k, sb3) for _ in range(repeats)]
-            finally:
-                venv.close()
-            name = f"Track-v0 residual, {label}, {k} process{'es' if k > 1 else ''}"
-            records.append(median_record(name, rates, "steps/s", IN_PROCESS, ref))
-    records.append(median_record("Track-v0 residual, in-process (reference)", ref, "steps/s", IN_PROCESS, ref))
-    # the per-message cost of the pipe, on an env that costs nothing: what a worker process must amortise
+
+def _cartpole_pipe(repeats: int, steps: int) -> dict[str, Any]:
+    """The per-message cost of the pipe, on an env that costs nothing: what a worker process must amortise."""
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     cartpole = _make_cartpole()
     ref = [env_steps_per_second(cartpole, steps, seed=r) for r in range(repeats)]
     venv = SubprocVecEnv([_make_cartpole])
     try:
-        rates = [_vec_steps_per_second(venv, 1, steps, True) for _ in range(repeats)]
+        rates = [_vec_steps_per_second(venv, 1, steps, r, True) for r in range(repeats)]
     finally:
         venv.close()
-    cartpole_ref = "CartPole-v1 in-process steps/s; ratio > 1: the worker process faster"
-    records.append(median_record("CartPole-v1, SB3 SubprocVecEnv, 1 process", rates, "steps/s", cartpole_ref, ref))
-    return records
+    label = "CartPole-v1 in-process steps/s; ratio > 1: the worker process faster"
+    return median_record("CartPole-v1, SB3 SubprocVecEnv, 1 process", rates, "steps/s", label, ref)

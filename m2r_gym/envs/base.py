@@ -47,8 +47,21 @@ def _joint_features(joints, q, qd, q_d, qd_d, tau_base, tau_max) -> None:
 
 
 def finite(x: np.ndarray) -> np.ndarray:
-    """``x`` as float32 with NaN → 0 and ±inf → ±1e6: observations stay finite after a blow-up."""
-    return np.nan_to_num(np.asarray(x, np.float32), nan=0.0, posinf=1e6, neginf=-1e6)
+    """``x`` as a new float32 array with NaN → 0 and ±inf → ±1e6: observations stay finite after a blow-up."""
+    x = np.array(x, np.float32)
+    return x if np.isfinite(x).all() else np.nan_to_num(x, nan=0.0, posinf=1e6, neginf=-1e6)
+
+
+@njit(cache=True)
+def _clipped(a):
+    """``(clip(a, −1, 1), True)``, or ``(a, False)`` if ``a`` holds NaN or ±inf."""
+    out = np.empty_like(a)
+    for i in range(a.shape[0]):
+        x = a[i]
+        if not np.isfinite(x):
+            return a, False
+        out[i] = min(max(x, -1.0), 1.0)
+    return out, True
 
 
 class M2rEnv(gym.Env):
@@ -116,6 +129,7 @@ class M2rEnv(gym.Env):
         self.dt_physics = TIMESTEP  # every model's physics step (m2r_gym.model)
         self.substeps = cfg.substeps
         self.dt = self.substeps * self.dt_physics
+        self._substep_offsets = np.arange(self.substeps) * self.dt_physics  # the physics steps' times in a step
         self.tau_max = self.params.torque_limit
 
         n_actions = self.max_dof * (2 if cfg.friction_feedforward else 1)
@@ -234,24 +248,36 @@ class M2rEnv(gym.Env):
             raise ValueError(f"action: expected {n} numbers, got {type(action).__name__}") from None
         if a.shape != (n,):
             raise ValueError(f"action: expected shape ({n},), got {a.shape}")
-        lo, hi = a.min(initial=0.0), a.max(initial=0.0)
-        if not (np.isfinite(lo) and np.isfinite(hi)):
+        a, ok = _clipped(a)
+        if not ok:
             raise ValueError("action: expected finite values, got NaN or inf")
-        return a if -1.0 <= lo and hi <= 1.0 else np.clip(a, -1.0, 1.0)
+        return a
 
-    def _simulate(self, residual: np.ndarray, feedforward: np.ndarray) -> dict[str, Any]:
-        """``substeps`` physics steps at 1 kHz with the base controller at each; tracking statistics."""
-        times = self.t + np.arange(self.substeps) * self.dt_physics
+    def physics_call(self, action) -> tuple:
+        """The arguments of the compiled physics loop (:func:`~m2r_gym.envs.physics.run_substeps`) that
+        ``step(action)`` would run from the current state, without running it (``m2r bench vec`` repeats
+        this call in a compiled loop: the physics limit of an env step)."""
+        return self._physics_args(*self._action_torques(self._check_action(action)))[0]
+
+    def _physics_args(self, residual: np.ndarray, feedforward: np.ndarray):
+        """``run_substeps``'s arguments for the coming ``substeps`` physics steps, with their times, references
+        and the statistics buffer it fills."""
+        times = self.t + self._substep_offsets
         q_d, qd_d, qdd_d = self._references(times)
         ctrl, sim = self._controller, self.sim
         d = sim.data
         law = ctrl.kernel_args() if ctrl is not None else _NO_LAW
         sums = np.zeros(5)  # Σ e², Σ ė², Σ τ², Σ Δτ², Σ |τ q̇| over the substeps
         tau = ctrl.tau if ctrl is not None else self._tau_base
-        unstable = run_substeps(MJ_STEP, sim.model._address, d._address, ctrl is not None, *law, d.qpos, d.qvel,
-                                d.qacc, d.ctrl, d.qfrc_applied, q_d, qd_d, qdd_d, self._disturbance(times), residual,
-                                feedforward, self.tau_max, self.params.q_limit, sim.ctrl_of, tau, self._tau_base,
-                                self.steps == 0, sums)  # fmt: skip
+        args = (MJ_STEP, sim.model._address, d._address, ctrl is not None, *law, d.qpos, d.qvel, d.qacc, d.ctrl,
+                d.qfrc_applied, q_d, qd_d, qdd_d, self._disturbance(times), residual, feedforward, self.tau_max,
+                self.params.q_limit, sim.ctrl_of, tau, self._tau_base, self.steps == 0, sums)  # fmt: skip
+        return args, times, q_d, qd_d, sums
+
+    def _simulate(self, residual: np.ndarray, feedforward: np.ndarray) -> dict[str, Any]:
+        """``substeps`` physics steps at 1 kHz with the base controller at each; tracking statistics."""
+        args, times, q_d, qd_d, sums = self._physics_args(residual, feedforward)
+        unstable = run_substeps(*args)
         self.t = float(times[-1] + self.dt_physics)
         self._q_d, self._qd_d = q_d[-1], qd_d[-1]
         n = max(self.n_dof, 1) * self.substeps

@@ -24,6 +24,7 @@ import platform
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -37,9 +38,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.noise import NormalActionNoise
-from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecFrameStack, VecNormalize
 
 import m2r_gym
+from m2r_gym.envs.sb3 import SB3VecEnv
 
 ALGOS = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3}
 LOCOMOTION = "m2r_gym/Locomotion-v0"
@@ -135,13 +137,15 @@ class Validation(BaseCallback):
     ``reconfigure_prob``), so selecting on it never looks at the test split. Step 0 (the zero
     residual, i.e. the analytic baseline alone) is scored too. The score is the mean RMS tracking error
     (Track-v0, lower is better) or the mean forward speed (Locomotion-v0, higher is better).
+    ``on_score(step, score)``, if given, receives every score as it is computed (``m2r sweep`` reports them).
     """
 
-    def __init__(self, out: Path, run: dict, freq: int, normalizer) -> None:
+    def __init__(self, out: Path, run: dict, freq: int, normalizer,
+                 on_score: Callable[[int, float], None] | None = None) -> None:  # fmt: skip
         super().__init__()
         from m2r_gym.evaluation.protocol import default_protocol
 
-        self.out, self.run, self.freq, self.normalizer = out, run, freq, normalizer
+        self.out, self.run, self.freq, self.normalizer, self.on_score = out, run, freq, normalizer, on_score
         self.protocol = p = default_protocol(run["env"])
         self.locomotion = run["env"] == LOCOMOTION
         self.metric = "forward_speed" if self.locomotion else "rms_error"
@@ -184,6 +188,8 @@ class Validation(BaseCallback):
                 self.model.save(best / "model.zip")
                 if self.normalizer is not None:
                     self.normalizer.save(str(best / "vecnormalize.pkl"))
+            if self.on_score is not None:  # after the checkpoint of a new best is saved
+                self.on_score(self.num_timesteps, value)
         return True
 
     def summary(self) -> dict:
@@ -202,7 +208,9 @@ def git_commit() -> str:
         return "unknown"
 
 
-def main(argv: list[str] | None = None) -> Path:
+def main(argv: list[str] | None = None, on_validation: Callable[[int, float], None] | None = None) -> Path:
+    """Train with the command-line arguments ``argv``; return the run folder. ``on_validation(step, score)``
+    receives each validation score as training goes (see :class:`Validation`)."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--algo", choices=sorted(ALGOS), default="ppo")
     ap.add_argument("--env", default="m2r_gym/Track-v0")
@@ -218,6 +226,9 @@ def main(argv: list[str] | None = None) -> Path:
                     help="env steps between validation scores (Track-v0, Locomotion-v0; 0: no validation)")  # fmt: skip
     ap.add_argument("--n-modules", nargs=2, type=int, metavar=("LO", "HI"),
                     help="assembly sizes (default: the env's protocol's module counts)")  # fmt: skip
+    ap.add_argument("--vec-env", choices=("threads", "dummy", "subproc"), default="threads",
+                    help="how the n_envs envs run: threads (m2r_gym's vector env; the same trajectories as dummy), "
+                    "dummy (SB3 DummyVecEnv, in turn) or subproc (SB3 SubprocVecEnv, one process each)")  # fmt: skip
     ap.add_argument("--out", type=Path, help="run folder (default runs/<algo>_<mode>_<seed>)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
@@ -257,7 +268,12 @@ def main(argv: list[str] | None = None) -> Path:
         env_kwargs["base_controller"] = None
     else:  # the base controller's gains, recorded so that evaluation runs the agent over the same ones
         env_kwargs.setdefault("controller_gains", "tuned")
-    env = make_vec_env(args.env, n_envs=n_envs, seed=args.seed, env_kwargs=env_kwargs, wrapper_class=wrapper)
+    if args.vec_env == "threads":  # the same trajectories as DummyVecEnv, the envs stepped in parallel threads
+        env = SB3VecEnv.make(args.env, n_envs, seed=args.seed, env_kwargs=env_kwargs, wrapper_class=wrapper)
+    else:
+        vec_env_cls = SubprocVecEnv if args.vec_env == "subproc" else DummyVecEnv
+        env = make_vec_env(args.env, n_envs=n_envs, seed=args.seed, env_kwargs=env_kwargs, wrapper_class=wrapper,
+                           vec_env_cls=vec_env_cls)  # fmt: skip
     normalizer = None
     if norm_kwargs is not None:
         env = normalizer = VecNormalize(env, gamma=hp.get("gamma", 0.99), **norm_kwargs)
@@ -275,10 +291,10 @@ def main(argv: list[str] | None = None) -> Path:
         zero_residual(model)
     model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
     run = {"algo": args.algo, "env": args.env, "mode": args.mode, "env_kwargs": env_kwargs, "seed": args.seed,
-           "steps": steps, "config": config}  # fmt: skip
+           "steps": steps, "config": config, "vec_env": args.vec_env}  # fmt: skip
     validation = None
     if args.val_freq > 0 and args.env in PROTOCOLS:
-        validation = Validation(out, run, args.val_freq, normalizer)
+        validation = Validation(out, run, args.val_freq, normalizer, on_validation)
     callbacks = [c for c in (TrackingLogger(), validation) if c is not None]
     commit = git_commit()  # before training: the checkout may move while a long run trains
     start = time.time()

@@ -56,6 +56,20 @@ def test_tiny_training_run_saves_a_loadable_agent(agents):
         assert (path / "logs" / "progress.csv").exists()
 
 
+def test_thread_vector_env_trains_the_same_agent_as_dummy_vec_env(agents, tmp_path):
+    import torch
+    from stable_baselines3 import PPO
+
+    dummy = _train(tmp_path / "dummy", "residual", "--vec-env", "dummy")  # the agents fixture: --vec-env threads
+    assert json.loads((agents["residual_rl"] / "run.json").read_text())["vec_env"] == "threads"
+    ours, theirs = (
+        PPO.load(run / "model.zip", device="cpu").policy.state_dict() for run in (agents["residual_rl"], dummy)
+    )
+    assert ours.keys() == theirs.keys()
+    assert all(torch.equal(ours[k], theirs[k]) for k in ours)
+    assert any(not torch.equal(ours[k], torch.zeros_like(ours[k])) for k in ours if "action_net" in k)  # it trained
+
+
 def test_validation_keeps_a_checkpoint_scored_on_train_split_assemblies_only(agents):
     from m2r_gym.evaluation.agent import Agent
     from m2r_gym.evaluation.episodes import run_episode

@@ -10,6 +10,7 @@ from stable_baselines3.common.env_util import make_vec_env
 import m2r_gym  # noqa: F401
 from m2r_gym.envs.sb3 import SB3VecEnv
 from m2r_gym.envs.vector import M2rVectorEnv, batch_infos
+from m2r_gym.envs.wrappers import LogTrackingReward
 
 SHORT = {"n_modules": (2, 4), "split": None, "episode_seconds": 0.2}  # episodes end every 10 steps
 
@@ -95,8 +96,10 @@ def test_batch_infos_equals_gymnasium_add_info():
 
 def test_sb3_adapter_equals_dummy_vec_env():
     kwargs = {**SHORT, "reconfigure_prob": 0.2}
-    ours = SB3VecEnv.make("m2r_gym/Track-v0", n_envs=3, seed=7, env_kwargs=kwargs, monitor=False)
-    dummy = make_vec_env("m2r_gym/Track-v0", n_envs=3, seed=7, env_kwargs=kwargs)  # Monitor-wrapped envs
+    wrap = LogTrackingReward  # the training configs' env wrapper
+    ours = SB3VecEnv.make("m2r_gym/Track-v0", n_envs=3, seed=7, env_kwargs=kwargs, wrapper_class=wrap, monitor=False)
+    dummy = make_vec_env("m2r_gym/Track-v0", n_envs=3, seed=7, env_kwargs=kwargs, wrapper_class=wrap)  # + Monitor
+    assert ours.env_is_wrapped(wrap) == [True] * 3 and ours.get_attr("max_dof") == dummy.get_attr("max_dof")
     strip = ("episode",)  # Monitor's episode statistics carry wall-clock time
     assert_same(ours.reset(), dummy.reset())
     assert_same(ours.reset_infos, dummy.reset_infos)

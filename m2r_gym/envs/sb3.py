@@ -6,12 +6,13 @@ stepped in threads, with the conventions of SB3's ``DummyVecEnv`` (tested: the s
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.env_util import is_wrapped
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvObs, VecEnvStepReturn
 
 from m2r_gym.envs.vector import M2rVectorEnv
@@ -43,16 +44,18 @@ class SB3VecEnv(VecEnv):
         n_envs: int,
         seed: int | None = None,
         env_kwargs: dict[str, Any] | None = None,
+        wrapper_class: Callable[[gym.Env], gym.Env] | None = None,
         num_threads: int | None = None,
         monitor: bool = True,
     ) -> VecEnv:
-        """``n_envs`` envs of ``env_id`` in one vector env, seeded as SB3's ``make_vec_env(..., seed=seed)``,
-        in a ``VecMonitor`` (episode return and length in the info at each episode's end) unless ``monitor=False``."""
+        """``n_envs`` envs of ``env_id`` in one vector env, seeded and wrapped as SB3's
+        ``make_vec_env(env_id, n_envs, seed, env_kwargs=env_kwargs, wrapper_class=wrapper_class)``, in a
+        ``VecMonitor`` (episode return and length in the info at each episode's end) unless ``monitor=False``."""
         from stable_baselines3.common.vec_env import VecMonitor
 
         venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
                             autoreset_mode=AutoresetMode.SAME_STEP, num_threads=num_threads,
-                            **(env_kwargs or {}))  # fmt: skip
+                            env_wrappers=[wrapper_class] if wrapper_class else [], **(env_kwargs or {}))  # fmt: skip
         out: VecEnv = cls(venv.unwrapped)
         out.seed(seed)
         return VecMonitor(out) if monitor else out
@@ -83,19 +86,18 @@ class SB3VecEnv(VecEnv):
         self.venv.close()
 
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        return [getattr(self.venv.envs[i], attr_name) for i in self._get_indices(indices)]
+        return [self.venv.envs[i].get_wrapper_attr(attr_name) for i in self._get_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         for i in self._get_indices(indices):
-            setattr(self.venv.envs[i], attr_name, value)
+            self.venv.envs[i].set_wrapper_attr(attr_name, value)
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
-        return [
-            getattr(self.venv.envs[i], method_name)(*method_args, **method_kwargs) for i in self._get_indices(indices)
-        ]
+        envs = [self.venv.envs[i] for i in self._get_indices(indices)]
+        return [env.get_wrapper_attr(method_name)(*method_args, **method_kwargs) for env in envs]
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices=None) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]  # the envs are unwrapped
+        return [is_wrapped(self.venv.envs[i], wrapper_class) for i in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         return list(self.venv.render())

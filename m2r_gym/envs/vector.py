@@ -52,6 +52,7 @@ class M2rVectorEnv(gym.vector.VectorEnv):
                                            default: the step after an episode's end resets that env),
                                            ``SAME_STEP`` (reset at once; the last observation and info in
                                            ``info["final_obs"]``, ``info["final_info"]``) or ``DISABLED``
+    ``env_wrappers``   ``()``              Gymnasium wrappers applied to each env, innermost first
     ``**kwargs``                           the env's own arguments (its class docstring), the same for all
     ================== =================== =================================================================
 
@@ -67,9 +68,10 @@ class M2rVectorEnv(gym.vector.VectorEnv):
         num_envs: int,
         num_threads: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        env_wrappers: Sequence[Callable[[gym.Env], gym.Env]] = (),
         **kwargs: Any,
     ) -> None:
-        self.envs: list[M2rEnv] = []
+        self.envs: list[gym.Env] = []
         self._pool: ThreadPoolExecutor | None = None  # both set before any check: close() must work on a failed init
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs: expected a positive integer, got {num_envs!r}")
@@ -81,7 +83,11 @@ class M2rVectorEnv(gym.vector.VectorEnv):
         except ValueError:
             modes = [m.value for m in AutoresetMode]
             raise ValueError(f"autoreset_mode: expected one of {modes}, got {autoreset_mode!r}") from None
-        self.envs = [self.env_class(**kwargs) for _ in range(num_envs)]
+        for _ in range(num_envs):
+            env: gym.Env = self.env_class(**kwargs)
+            for wrapper in env_wrappers:
+                env = wrapper(env)
+            self.envs.append(env)
         first = self.envs[0]
         self.num_envs = int(num_envs)
         self.num_threads = int(min(threads, num_envs))
@@ -97,7 +103,7 @@ class M2rVectorEnv(gym.vector.VectorEnv):
     @property
     def config(self):
         """The envs' shared options (one frozen config)."""
-        return self.envs[0].config
+        return self.envs[0].unwrapped.config
 
     # ------------------------------------------------------------------ the Gymnasium API
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
@@ -170,12 +176,12 @@ class M2rVectorEnv(gym.vector.VectorEnv):
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
         """Call (or read, if not callable) attribute ``name`` of every env."""
-        values = [getattr(env, name) for env in self.envs]
+        values = [env.get_wrapper_attr(name) for env in self.envs]
         return tuple(v(*args, **kwargs) if callable(v) else v for v in values)
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
         """Attribute ``name`` of every env."""
-        return tuple(getattr(env, name) for env in self.envs)
+        return tuple(env.get_wrapper_attr(name) for env in self.envs)
 
     def set_attr(self, name: str, values: Any) -> None:
         """Set attribute ``name`` of every env (one value for all, or a list of ``num_envs`` values)."""
@@ -184,7 +190,7 @@ class M2rVectorEnv(gym.vector.VectorEnv):
         if len(values) != self.num_envs:
             raise ValueError(f"set_attr: expected {self.num_envs} values, got {len(values)}")
         for env, v in zip(self.envs, values, strict=True):
-            setattr(env, name, v)
+            env.set_wrapper_attr(name, v)
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._pool is not None:
@@ -235,7 +241,7 @@ class M2rVectorEnv(gym.vector.VectorEnv):
         return np.stack(observations)
 
 
-def _step_and_reset(env: M2rEnv, action) -> Step:
+def _step_and_reset(env: gym.Env, action) -> Step:
     """SAME_STEP autoreset: step; at an episode's end reset at once, the last observation and info in the info."""
     obs, reward, terminated, truncated, info = env.step(action)
     if terminated or truncated:

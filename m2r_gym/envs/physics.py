@@ -1,8 +1,8 @@
 """The compiled physics loop: ``substeps`` MuJoCo steps at 1 kHz with the base controller at each.
 
 One call per agent step runs the control law (:func:`m2r_gym.control.laws.control_law`), saturation,
-the disturbance and ``mj_step`` — called through ``ctypes`` on the MjModel/MjData that the Python
-bindings own — without returning to Python between physics steps.
+the disturbance and ``mj_step`` — called through its address in MuJoCo's shared library on the MjModel/MjData
+that the Python bindings own — without returning to Python between physics steps.
 """
 
 from __future__ import annotations
@@ -13,25 +13,45 @@ import os
 
 import mujoco
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 from m2r_gym.control.laws import control_law
 from m2r_gym.stability import blown_up
 
 
-def _load_mj_step():
+def _load_mj_step() -> tuple[ctypes.CDLL, int]:
+    """MuJoCo's shared library (kept loaded) and the address of its ``mj_step``."""
     folder = os.path.dirname(mujoco.__file__)
     for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco*.dll"):
         found = sorted(glob.glob(os.path.join(folder, pattern)))
         if found:
-            fn = ctypes.CDLL(found[0]).mj_step
-            fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-            fn.restype = None
-            return fn
+            lib = ctypes.CDLL(found[0])
+            return lib, ctypes.cast(lib.mj_step, ctypes.c_void_p).value
     raise ImportError(f"m2r_gym: cannot find the MuJoCo shared library in {folder}")
 
 
-MJ_STEP = _load_mj_step()
+_LIBMUJOCO, MJ_STEP = _load_mj_step()  # MJ_STEP: an address, passed at every call (never cached in compiled code)
+
+
+@intrinsic
+def _call_mj_step(typingctx, fn, m, d):
+    """``mj_step(m, d)`` through the function address ``fn`` (all three plain integers).
+
+    An integer is cheap for numba's dispatcher to type at every call, unlike a ctypes function object, and
+    unlike a global function pointer it is not frozen into the on-disk cache, where it would outlive the
+    process that loaded the library.
+    """
+    sig = types.void(types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        ptr = ir.IntType(8).as_pointer()
+        step = builder.inttoptr(args[0], ir.FunctionType(ir.VoidType(), [ptr, ptr]).as_pointer())
+        builder.call(step, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
+        return context.get_dummy_value()
+
+    return sig, codegen
 
 
 @njit(cache=True, error_model="numpy", nogil=True)  # nogil: a vector env steps its envs in threads
@@ -72,5 +92,5 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
             sums[4] += abs(u * qvel[nvb + j])
         for j in range(nvb, qfrc_applied.shape[0]):
             qfrc_applied[j] = disturbance[i]
-        mj_step(m_ptr, d_ptr)
+        _call_mj_step(mj_step, m_ptr, d_ptr)
     return blown_up(qpos, qvel, qacc, n, q_limit)

@@ -176,12 +176,26 @@ def cmd_compare(args: argparse.Namespace) -> None:
     wrong = [m for m in methods if m not in (LOCOMOTION_METHODS if locomotion else METHODS)]
     if wrong:
         raise ValueError(f"--methods: {', '.join(wrong)} not a method of {args.env} (expected some of {valid})")
+    workers = {"use_ray": args.ray, "address": args.address}
     if locomotion:
-        compare_locomotion(args.out, agents, methods, protocol, budget=args.cmaes_budget)
+        compare_locomotion(args.out, agents, methods, protocol, budget=args.cmaes_budget, **workers)
     else:
-        compare(args.out, agents, methods=methods, protocol=protocol, reconfigure_prob=args.reconfigure_prob)
+        compare(args.out, agents, methods=methods, protocol=protocol, reconfigure_prob=args.reconfigure_prob,
+                **workers)  # fmt: skip
     print((Path(args.out) / "results.md").read_text())
     print(f"wrote {', '.join(str(Path(args.out) / n) for n in (LOCOMOTION_OUTPUTS if locomotion else OUTPUTS))}")
+
+
+def cmd_sweep(args: argparse.Namespace) -> None:
+    from m2r_gym.sweep import run_sweep, sweep_markdown
+
+    rows = run_sweep(args.config, args.out, args.address, args.max_concurrent)
+    print(sweep_markdown(rows))
+    print(f"wrote {', '.join(str(Path(args.out) / n) for n in ('sweep.csv', 'sweep.md', 'sweep.json'))}")
+    failed = [r["trial"] for r in rows if r["status"] != "TERMINATED"]
+    if failed:
+        raise RuntimeError(f"{len(failed)} of {len(rows)} trials did not finish: {', '.join(failed)} (their errors: "
+                           f"{Path(args.out) / 'tune' / 'TRIAL' / 'error.txt'})")  # fmt: skip
 
 
 def cmd_gait(args: argparse.Namespace) -> None:
@@ -358,7 +372,21 @@ def parser() -> argparse.ArgumentParser:
                    "episode seed's schedule (the same events for every method)")  # fmt: skip
     p.add_argument("--cmaes-budget", type=int, default=BUDGET,
                    help="Locomotion-v0: CMA-ES evaluations per test assembly for cpg_cmaes")  # fmt: skip
+    p.add_argument("--ray", action="store_true",
+                   help="spread the episodes over Ray workers (a local Ray unless --address); the same results "
+                   "as without (docs/scaling.md; needs pip install \"m2r_gym[ray]\")")  # fmt: skip
+    p.add_argument("--address", metavar="ADDR", help="with --ray: a running Ray cluster's HEAD:PORT")
     p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("sweep", help="Ray Tune: baselines/train.py over seeds × variants, with validation scores",
+                       description="Run every (variant, seed) of a sweep config as a Ray Tune trial of "
+                       "baselines/train.py; each reports its validation scores as it trains; a table at the end "
+                       "(docs/scaling.md). Needs pip install \"m2r_gym[ray]\".")  # fmt: skip
+    p.add_argument("config", metavar="CONFIG.yaml", help="sweep config (e.g. configs/sweep.yaml)")
+    p.add_argument("--address", metavar="ADDR", help="a running Ray cluster's HEAD:PORT (default: a local Ray)")
+    p.add_argument("--max-concurrent", type=int, default=2, help="trials at a time (one CPU each)")
+    p.add_argument("--out", default="runs/sweep", help="folder of the trials' run folders and the table")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("gait", help="search a gait for one assembly with CMA-ES (Locomotion-v0's upper reference)")
     p.add_argument("assembly", help="assembly file (.json or .yaml)")

@@ -15,12 +15,17 @@ With ``--env m2r_gym/Locomotion-v0`` it runs the locomotion protocol's test set
 per test assembly with CMA-ES: an upper reference), ``pure_rl`` and ``residual_rl`` (over ``cpg``), and
 writes the same files with the forward speed as the score (higher is better) and speed ratios as gains.
 
+With ``use_ray=True`` (``m2r compare --ray [--address ADDR]``) the episodes run as Ray tasks, one per
+method and assembly (and the CMA-ES searches one per assembly), through the same function as the serial
+run; every episode is seeded by the protocol, so the results are bit-identical (docs/scaling.md).
+
 Loading an agent unpickles code: only load agent files you trust. By default the agents shipped in
 ``m2r_gym/agents/`` are loaded, and nothing else.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 from collections.abc import Callable
@@ -29,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from m2r_gym.control import CONTROLLERS, controller_config
+from m2r_gym.distributed import map_jobs, ray_session
 from m2r_gym.evaluation.agent import DEFAULT_AGENTS, LOCOMOTION_AGENTS, Agent
 from m2r_gym.evaluation.episodes import ANALYTIC, ANALYTIC_PAPER, LEARNED, METHODS, Episode, padding, run_method
 from m2r_gym.evaluation.locomotion import LOCOMOTION_LEARNED, LOCOMOTION_METHODS, run_locomotion_method
@@ -98,17 +104,25 @@ def with_module_counts(p: Protocol, n_modules: tuple[int, int] | None) -> Protoc
     return dataclasses.replace(p, module_counts=tuple(range(lo, hi + 1)))
 
 
-def _run_methods(methods: tuple[str, ...], episodes: int, run: Callable[[str, Callable[[], None]], list],
-                 progress: bool) -> dict[str, list]:  # fmt: skip
-    """``run(method, on_episode)`` for every method (``episodes`` each), under one progress bar."""
+def _sessions(use_ray: bool, address: str | None) -> contextlib.AbstractContextManager:
+    """The Ray session of a ``use_ray`` evaluation (:func:`~m2r_gym.distributed.ray_session`); nothing otherwise."""
+    if address is not None and not use_ray:
+        raise ValueError("address: a Ray cluster address needs Ray (m2r compare --ray --address ADDR)")
+    return ray_session(address) if use_ray else contextlib.nullcontext()
+
+
+def _run_methods(methods: tuple[str, ...], episodes: list[list[int]], run: Callable[[tuple[str, int]], list],
+                 progress: bool, remote: bool) -> dict[str, list]:  # fmt: skip
+    """``run((method, a))``, the episodes of ``method`` on assembly ``a`` (with seeds ``episodes[a]``), for every
+    method and assembly, here or as Ray tasks (:func:`~m2r_gym.distributed.map_jobs`), under one progress bar;
+    results as ``{method: [assembly][episode]}``."""
     from tqdm import tqdm
 
-    results = {}
-    with tqdm(total=len(methods) * episodes, desc="compare", disable=not progress) as bar:
-        for method in methods:
-            bar.set_postfix_str(method)
-            results[method] = run(method, bar.update)
-    return results
+    jobs = [(m, a) for m in methods for a in range(len(episodes))]
+    total = len(methods) * sum(map(len, episodes))
+    with tqdm(total=total, desc="compare", disable=not progress) as bar:
+        rows = iter(map_jobs(run, jobs, remote, on_result=lambda job, row: bar.update(len(row))))
+    return {m: [next(rows) for _ in episodes] for m in methods}
 
 
 def compare_locomotion(
@@ -118,11 +132,15 @@ def compare_locomotion(
     protocol: Protocol | None = None,
     budget: int | None = None,
     progress: bool = True,
+    use_ray: bool = False,
+    address: str | None = None,
 ) -> list[dict]:
     """Evaluate locomotion ``methods`` on the locomotion protocol's test set; write the results into ``out``.
 
     ``cpg_cmaes`` first searches a gait for each test assembly (``budget`` evaluations on its own search
     seeds, :mod:`m2r_gym.gait_search`), then runs it on the test episodes like every other method.
+    ``use_ray``: the searches and episodes as Ray tasks, on a local Ray or the cluster at ``address``, with
+    the same results.
     """
     from tqdm import tqdm
 
@@ -133,6 +151,7 @@ def compare_locomotion(
     unknown = [m for m in methods if m not in LOCOMOTION_METHODS]
     if unknown or not methods:
         raise ValueError(f"methods: unknown {unknown}; expected some of {LOCOMOTION_METHODS}")
+    session = _sessions(use_ray, address)  # entered once the inputs are checked
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     loaded = _load_agents(methods, LOCOMOTION_LEARNED, LOCOMOTION_AGENTS if agents is None else agents, p)
@@ -141,17 +160,22 @@ def compare_locomotion(
     assemblies, strata = p.assemblies("test"), p.strata("test")
     n_eps, seeds = p.episode_set("test").episodes, p.seeds("test")
     gaits, budget = None, BUDGET if budget is None else budget
-    if "cpg_cmaes" in methods:
-        gaits = [search_gait(asm, budget, episode_seconds=p.episode_seconds, n_modules=p.n_modules)[0]
-                 for asm in tqdm(assemblies, desc=f"CMA-ES gait search ({budget} evaluations each)",
-                                 disable=not progress)]  # fmt: skip
 
-    def run(method: str, on_episode: Callable[[], None]) -> list:
-        searched = gaits if method == "cpg_cmaes" else None  # every other method runs the shipped gait
-        return run_locomotion_method(method, assemblies, seeds, p.episode_seconds, p.n_modules, loaded.get(method),
-                                     searched, on_episode)  # fmt: skip
+    def search(asm):
+        return search_gait(asm, budget, episode_seconds=p.episode_seconds, n_modules=p.n_modules)[0]
 
-    results = _run_methods(methods, len(assemblies) * n_eps, run, progress)
+    def run(job: tuple[str, int]) -> list:
+        method, a = job
+        searched = [gaits[a]] if method == "cpg_cmaes" else None  # every other method runs the shipped gait
+        return run_locomotion_method(method, assemblies[a : a + 1], seeds[a : a + 1], p.episode_seconds,
+                                     p.n_modules, loaded.get(method), searched)[0]  # fmt: skip
+
+    with session:
+        if "cpg_cmaes" in methods:
+            with tqdm(total=len(assemblies), desc=f"CMA-ES gait search ({budget} evaluations each)",
+                      disable=not progress) as bar:  # fmt: skip
+                gaits = map_jobs(search, assemblies, use_ray, on_result=lambda job, gait: bar.update())
+        results = _run_methods(methods, seeds, run, progress, use_ray)
     speeds = {m: np.array([[ep.forward_speed for ep in row] for row in eps]) for m, eps in results.items()}
     boot = p.bootstrap
     summary = statistics.summarize(speeds, strata, **boot)
@@ -181,11 +205,14 @@ def compare(
     protocol: Protocol | None = None,
     progress: bool = True,
     reconfigure_prob: float = 0.0,
+    use_ray: bool = False,
+    address: str | None = None,
 ) -> list[dict]:
     """Evaluate ``methods`` on the protocol's test set; write the results into ``out``; return the rows.
 
     With ``reconfigure_prob > 0`` every method meets the same attach/detach events (the episode seed's
     schedule), and the results add the events, the error in the 1 s after each and the unstable episodes.
+    ``use_ray``: the episodes as Ray tasks, on a local Ray or the cluster at ``address``, with the same results.
     """
 
     from m2r_gym.evaluation import statistics
@@ -194,6 +221,7 @@ def compare(
     unknown = [m for m in methods if m not in METHODS]
     if unknown or not methods:
         raise ValueError(f"methods: unknown {unknown}; expected some of {METHODS}")
+    session = _sessions(use_ray, address)  # entered once the inputs are checked
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     agents = DEFAULT_AGENTS if agents is None else agents
@@ -205,11 +233,13 @@ def compare(
     assemblies, strata = p.assemblies("test"), p.strata("test")
     n_eps, seeds = p.episode_set("test").episodes, p.seeds("test")
 
-    def run(method: str, on_episode: Callable[[], None]) -> list[list[Episode]]:
-        return run_method(method, assemblies, seeds, p.episode_seconds, p.n_modules, loaded.get(method), on_episode,
-                          reconfigure_prob)  # fmt: skip
+    def run(job: tuple[str, int]) -> list[Episode]:
+        method, a = job
+        return run_method(method, assemblies[a : a + 1], seeds[a : a + 1], p.episode_seconds, p.n_modules,
+                          loaded.get(method), reconfigure_prob=reconfigure_prob)[0]  # fmt: skip
 
-    results = _run_methods(methods, len(assemblies) * n_eps, run, progress)
+    with session:
+        results = _run_methods(methods, seeds, run, progress, use_ray)
     errors = {m: np.array([[ep.rms_error for ep in row] for row in eps]) for m, eps in results.items()}
     boot = p.bootstrap
     summary = statistics.summarize(errors, strata, **boot)

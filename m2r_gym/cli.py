@@ -358,7 +358,8 @@ def parser() -> argparse.ArgumentParser:
 
     p.add_argument("--env", default="m2r_gym/Track-v0", help="m2r_gym/Track-v0 or m2r_gym/Locomotion-v0")
     p.add_argument("--out", default="out/compare", help="output folder")
-    p.add_argument("--agent", help="residual agent folder (model.zip, vecnormalize.pkl, run.json); runs pickled code")
+    p.add_argument("--agent", help="residual agent folder (model.zip, vecnormalize.pkl, run.json; or an RLlib run of "
+                   "baselines/train_rllib.py, docs/rllib.md); runs pickled code")  # fmt: skip
     p.add_argument("--pure-agent", help="pure-RL agent folder; runs pickled code")
     p.add_argument("--protocol", help="protocol YAML (default: configs/protocol.yaml)")
     p.add_argument("--methods", nargs="+", metavar="METHOD",

@@ -15,6 +15,7 @@ AGENTS = Path(__file__).resolve().parents[1] / "agents"
 DEFAULT_AGENTS = {"residual_rl": AGENTS / "track_residual_ppo", "pure_rl": AGENTS / "track_pure_ppo"}
 MODULAR_AGENT = AGENTS / "track_residual_transformer"  #: the architecture study's shipped agent (docs/policies.md)
 LOCOMOTION_AGENTS = {"residual_rl": AGENTS / "locomotion_residual_ppo", "pure_rl": AGENTS / "locomotion_pure_ppo"}
+RLLIB_ALGO = "rllib_ppo"  #: run.json's algo of an RLlib PPO agent (baselines/train_rllib.py, m2r_gym/rllib.py)
 
 
 class Agent:
@@ -32,16 +33,23 @@ class Agent:
         if n_stack:  # the model saw the last n_stack (normalised) observations, as VecFrameStack gave them
             from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
 
-            space = norm.observation_space if norm is not None else _spaces_env(run, self.keys).observation_space
+            space = norm.observation_space if norm is not None else spaces_env(run, self.keys).observation_space
             self.stack = StackedObservations(1, int(n_stack), space)
         self.reset()
 
     @classmethod
     def load(cls, path: str | Path) -> Agent:
-        """The agent saved in run folder ``path`` (``model.zip``, ``run.json``, ``vecnormalize.pkl``).
+        """The agent saved in run folder ``path`` (``model.zip``, ``run.json``, ``vecnormalize.pkl``), or the
+        :class:`~m2r_gym.rllib.RLlibAgent` of a ``baselines/train_rllib.py`` run (``run.json``'s algo
+        ``"rllib_ppo"``, docs/rllib.md).
 
         Sets torch to one intra-op thread for the process (the fastest for these small policies).
         """
+        path = Path(path)
+        if (path / "run.json").exists() and json.loads((path / "run.json").read_text()).get("algo") == RLLIB_ALGO:
+            from m2r_gym.rllib import RLlibAgent
+
+            return RLlibAgent.load(path)
         try:
             from sb3_contrib import RecurrentPPO
             from stable_baselines3 import PPO, SAC, TD3
@@ -51,7 +59,6 @@ class Agent:
                 "agent: loading agents needs stable-baselines3 and sb3-contrib: pip install 'm2r_gym[train]'"
             ) from None
 
-        path = Path(path)
         if not (path / "model.zip").exists() or not (path / "run.json").exists():
             raise ValueError(f"agent: {path} has no model.zip and run.json (train one with baselines/train.py)")
         run = json.loads((path / "run.json").read_text())
@@ -64,7 +71,7 @@ class Agent:
         model = algos[run["algo"]].load(path / "model.zip", device="cpu")
         norm = None
         if (path / "vecnormalize.pkl").exists():
-            env = _spaces_env(run, _keys(model.observation_space))
+            env = spaces_env(run, _keys(model.observation_space))
             norm = VecNormalize.load(str(path / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
             norm.training = False
         return cls(model, run, norm)
@@ -115,7 +122,7 @@ def _keys(space) -> tuple[str, ...] | None:
 SPACE_KWARGS = ("n_modules", "max_dof", "max_modules", "reconfigure_prob", "max_attached")
 
 
-def _spaces_env(run: dict, keys: tuple[str, ...] | None = None):
+def spaces_env(run: dict, keys: tuple[str, ...] | None = None):
     """An env of the agent's env id with the observation space of the agent of ``run`` (single frame), with
     only the observation ``keys`` the agent reads (all by default)."""
     import gymnasium as gym

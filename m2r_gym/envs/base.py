@@ -265,13 +265,13 @@ class M2rEnv(gym.Env):
         times = self.t + self._substep_offsets
         q_d, qd_d, qdd_d = self._references(times)
         ctrl, sim = self._controller, self.sim
-        d = sim.data
+        m, d, *plant = sim.physics_buffers
         law = ctrl.kernel_args() if ctrl is not None else _NO_LAW
         sums = np.zeros(5)  # Σ e², Σ ė², Σ τ², Σ Δτ², Σ |τ q̇| over the substeps
         tau = ctrl.tau if ctrl is not None else self._tau_base
-        args = (MJ_STEP, sim.model._address, d._address, ctrl is not None, *law, d.qpos, d.qvel, d.qacc, d.ctrl,
-                d.qfrc_applied, q_d, qd_d, qdd_d, self._disturbance(times), residual, feedforward, self.tau_max,
-                self.params.q_limit, sim.ctrl_of, tau, self._tau_base, self.steps == 0, sums)  # fmt: skip
+        args = (MJ_STEP, m, d, ctrl is not None, *law, *plant, q_d, qd_d, qdd_d, self._disturbance(times), residual,
+                feedforward, self.tau_max, self.params.q_limit, sim.ctrl_of, tau, self._tau_base, self.steps == 0,
+                sums)  # fmt: skip
         return args, times, q_d, qd_d, sums
 
     def _simulate(self, residual: np.ndarray, feedforward: np.ndarray) -> dict[str, Any]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 
 import mujoco
 import numpy as np
@@ -21,6 +22,7 @@ from m2r_gym.plant import Mismatch, actuator_order, build_plant, rest_on_floor
 from m2r_gym.ways import N_WAYS
 
 MORPHOLOGY_FEATURES = N_WAYS + 5  # way one-hot, reversed, parent slot, depth, locked, present
+_VIEWS = ("q", "qd", "physics_buffers")  # Sim's cached views of its MjData
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,15 +47,26 @@ class Sim:
         """Number of actuated joints."""
         return self.dynamics.n_joints
 
-    @property
+    @cached_property  # a view: MuJoCo's arrays stay where they are for the life of the MjData
     def q(self) -> np.ndarray:
         """The joint angles (a view of ``data.qpos`` past a free base's 7 coordinates)."""
         return self.data.qpos[self.model.nq - self.n_dof :]
 
-    @property
+    @cached_property
     def qd(self) -> np.ndarray:
         """The joint velocities (a view of ``data.qvel``)."""
         return self.data.qvel[self.model.nv - self.n_dof :]
+
+    @cached_property
+    def physics_buffers(self) -> tuple:
+        """``(model address, data address, qpos, qvel, qacc, ctrl, qfrc_applied)``: what the compiled physics
+        loop (:func:`m2r_gym.envs.physics.run_substeps`) reads and writes of the plant."""
+        d = self.data
+        return self.model._address, d._address, d.qpos, d.qvel, d.qacc, d.ctrl, d.qfrc_applied
+
+    def __getstate__(self) -> dict:
+        # the cached views belong to this MjData: a copy (pickle, deepcopy) makes its own from its own data
+        return {k: v for k, v in self.__dict__.items() if k not in _VIEWS}
 
     @property
     def timestep(self) -> float:

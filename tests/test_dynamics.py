@@ -311,9 +311,11 @@ def test_data_workspace_returns_views_and_defaults_return_copies():
 
 
 @pytest.mark.parametrize("base", ["fixed", "free"])
-def test_batched_terms_inverse_dynamics_and_passivity_equal_the_per_state_calls(base):
+@pytest.mark.parametrize("threads", [1, 3])
+def test_batched_terms_inverse_dynamics_and_passivity_equal_the_per_state_calls(base, threads):
     """``terms_batch``, ``inverse_dynamics_batch``, ``passivity_torque_batch`` over (B, n) states equal the
-    per-state calls (themselves checked against MuJoCo and Pinocchio above); bad batches are ValueErrors."""
+    per-state calls (themselves checked against MuJoCo and Pinocchio above), in one thread or shared between
+    threads; bad batches are ValueErrors."""
     from m2r_gym.sampling import sample_assembly
 
     rng = np.random.default_rng(3)
@@ -323,9 +325,9 @@ def test_batched_terms_inverse_dynamics_and_passivity_equal_the_per_state_calls(
     if base == "free":
         q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
     qd, qdd, qd_r = rng.normal(size=(3, b, dyn.nv))
-    M, C, G = dyn.terms_batch(q, qd)
-    tau = dyn.inverse_dynamics_batch(q, qd, qdd)
-    passive = dyn.passivity_torque_batch(q, qd, qd_r, qdd)
+    M, C, G = dyn.terms_batch(q, qd, threads=threads)
+    tau = dyn.inverse_dynamics_batch(q, qd, qdd, threads=threads)
+    passive = dyn.passivity_torque_batch(q, qd, qd_r, qdd, threads=threads)
     for k in range(b):
         for batched, single in zip((M[k], C[k], G[k]), dyn.terms(q[k], qd[k]), strict=True):
             np.testing.assert_allclose(batched, single, rtol=1e-12, atol=1e-12)
@@ -338,3 +340,5 @@ def test_batched_terms_inverse_dynamics_and_passivity_equal_the_per_state_calls(
         dyn.inverse_dynamics_batch(q, qd, np.full_like(qdd, np.nan))
     with pytest.raises(ValueError, match="q: expected shape"):
         dyn.terms_batch(q[0], qd[0])
+    with pytest.raises(ValueError, match="threads: expected an integer >= 1"):
+        dyn.terms_batch(q, qd, threads=0)

@@ -3,12 +3,17 @@
 ``M + C + G`` is compared two ways, both against Pinocchio's cheapest way to get the three terms, three
 calls ``crba`` + ``computeCoriolisMatrix`` + ``computeGeneralizedGravity`` (:data:`PIN_MCG`):
 
-* **3 calls vs 3 calls**: our ``mass_matrix`` + ``coriolis_matrix`` + ``gravity`` (like for like);
+* **3 calls vs 3 calls**: our ``mass_matrix`` + ``coriolis_matrix`` + ``gravity`` (like for like; each
+  call computes its term alone: three compiled kernels, one per term);
 * **fused**: our one call ``terms()``. Pinocchio has no single call that returns ``C``: its fused
   ``computeAllTerms`` gives ``M``, the nonlinear effects and ``g`` (plus Jacobians, centre-of-mass and
   centroidal terms) but not ``C``, so its closest fused route is ``computeAllTerms`` +
   ``computeCoriolisMatrix``; the suite times that route too (a record against the three calls) and it
   costs more than the three calls, so the three calls stay the reference of the fused figure.
+
+The batched figures (``terms_batch``, ``inverse_dynamics_batch`` over ``B`` states) are per state, against
+Pinocchio called state by state; ``terms_batch`` is timed in one thread (its default) and shared between
+two threads (``threads=2``, this machine's two cores).
 
 Every ratio is our time ÷ the reference's (ratio < 1: ours faster).
 """
@@ -33,7 +38,7 @@ from m2r_gym.bench.timing import (
     timeit,
     timeit_interleaved,
 )
-from m2r_gym.dynamics.kernels import rnea_into
+from m2r_gym.dynamics.kernels import coriolis_matrix_into, gravity_into, mass_matrix_into, rnea_into
 from m2r_gym.model import build_mjspec
 from m2r_gym.sampling import sample_assembly
 
@@ -47,6 +52,17 @@ def _rnea_loop(model, q, qd, qdd, data):
     status = 0
     for _ in range(LOOP):
         status |= rnea_into(model, q, qd, qdd, data)
+    return status
+
+
+@njit(cache=True)
+def _mcg_loop(model, q, qd, data):
+    """The three separate kernels (``M``, ``C``, ``G``) called ``LOOP`` times from compiled code."""
+    status = 0
+    for _ in range(LOOP):
+        status |= (
+            mass_matrix_into(model, q, data) | coriolis_matrix_into(model, q, qd, data) | gravity_into(model, q, data)
+        )
     return status
 
 
@@ -132,8 +148,9 @@ BATCH = 1000  # states per batched call
 
 
 def batch_timings(c: dict[str, Any], repeats: int, batch: int = BATCH) -> dict[str, np.ndarray]:
-    """Microseconds per state: our batched ``terms_batch`` / ``inverse_dynamics_batch`` over ``batch`` random
-    states, and Pinocchio's 3 calls / ``rnea`` called state by state over the same states (interleaved)."""
+    """Microseconds per state: our batched ``terms_batch`` (1 thread; ``ours_terms_2``: 2 threads) and
+    ``inverse_dynamics_batch`` over ``batch`` random states, and Pinocchio's 3 calls / ``rnea`` called state by
+    state over the same states (interleaved)."""
     import pinocchio as pin
 
     dyn, pm, pd = c["dyn"], c["pm"], c["pd"]
@@ -152,7 +169,8 @@ def batch_timings(c: dict[str, Any], repeats: int, batch: int = BATCH) -> dict[s
         for k in range(batch):
             pin.rnea(pm, pd, qp[k], vp[k], ap[k])
 
-    fns = {"pin_mcg": pin_mcg, "ours_terms": lambda: dyn.terms_batch(q, qd), "pin_rnea": pin_rnea,
+    fns = {"pin_mcg": pin_mcg, "ours_terms": lambda: dyn.terms_batch(q, qd),
+           "ours_terms_2": lambda: dyn.terms_batch(q, qd, threads=2), "pin_rnea": pin_rnea,
            "ours_rnea": lambda: dyn.inverse_dynamics_batch(q, qd, qdd)}  # fmt: skip
     t = timeit_interleaved(fns, repeats=repeats, warmup=1)
     return {k: v * US / batch for k, v in t.items()}
@@ -172,12 +190,16 @@ def bench_dynamics(n_modules: int = 6, repeats: int = 30, seed: int = 6) -> list
     _rnea_loop(*args)
     t_kernel = timeit(lambda: _rnea_loop(*args), repeats=repeats, inner=20) * US / LOOP
     t_call = timeit(lambda: _empty(*args), repeats=repeats, inner=200) * US
+    _mcg_loop(*args[:3], args[4])
+    t_mcg_kernels = timeit(lambda: _mcg_loop(*args[:3], args[4]), repeats=repeats, inner=20) * US / LOOP
     tb = batch_timings(c, max(3, repeats // 6))
     pin_mcg = f"{PIN_MCG}; {LOWER_IS_FASTER}"
     rnea = f"Pinocchio rnea; {LOWER_IS_FASTER}"
     return [
         median_record(f"{FUSED} {tag}", t["ours_terms"], "us", pin_mcg, t["pin_mcg"]),
         median_record(f"{THREE} {tag}", t["ours_mcg"], "us", pin_mcg, t["pin_mcg"]),
+        # where the 3 calls' time goes: the three kernels alone, called from compiled code
+        median_record(f"M+C+G, 3 calls' kernels in a compiled loop {tag}", t_mcg_kernels, "us", pin_mcg, t["pin_mcg"]),
         # why the 3 calls are Pinocchio's closest to a fused call: its fused computeAllTerms (+ C) costs more
         median_record(
             f"{PIN_ALL} {tag}",
@@ -209,8 +231,25 @@ def bench_dynamics(n_modules: int = 6, repeats: int = 30, seed: int = 6) -> list
         median_record(f"inverse dynamics, kernel in a compiled loop {tag}", t_kernel, "us", rnea, t["pin_rnea"]),
         median_record("call into numba, 5 arrays, empty body", t_call, "us", rnea, t["pin_rnea"]),
         # batches: one call for BATCH states against Pinocchio called state by state (per state)
-        median_record(f"M+C+G, terms_batch per state (B = {BATCH}) {tag}", tb["ours_terms"], "us",
-                      f"{PIN_MCG}, state by state; {LOWER_IS_FASTER}", tb["pin_mcg"]),
-        median_record(f"inverse dynamics, inverse_dynamics_batch per state (B = {BATCH}) {tag}", tb["ours_rnea"],
-                      "us", f"Pinocchio rnea, state by state; {LOWER_IS_FASTER}", tb["pin_rnea"]),
+        median_record(
+            f"M+C+G, terms_batch per state (B = {BATCH}, 1 thread) {tag}",
+            tb["ours_terms"],
+            "us",
+            f"{PIN_MCG}, state by state; {LOWER_IS_FASTER}",
+            tb["pin_mcg"],
+        ),
+        median_record(
+            f"M+C+G, terms_batch per state (B = {BATCH}, 2 threads) {tag}",
+            tb["ours_terms_2"],
+            "us",
+            f"{PIN_MCG}, state by state; {LOWER_IS_FASTER}",
+            tb["pin_mcg"],
+        ),
+        median_record(
+            f"inverse dynamics, inverse_dynamics_batch per state (B = {BATCH}) {tag}",
+            tb["ours_rnea"],
+            "us",
+            f"Pinocchio rnea, state by state; {LOWER_IS_FASTER}",
+            tb["pin_rnea"],
+        ),
     ]

@@ -24,7 +24,8 @@ class DynamicsData:
     """Reusable workspace for one tree (Pinocchio's *data*): the results of the last call live here.
 
     Pass one to the tree's methods (``data=``) to avoid copies in a control loop; the returned arrays are
-    then views into it, overwritten by the next call.
+    then views into it, overwritten by the next call. Without one, a method works in the tree's own
+    workspace and returns fresh copies.
     """
 
     __slots__ = ("C", "G", "M", "_n_links", "buffer", "out", "tau", "ws")
@@ -105,7 +106,7 @@ def _as_vector(x: object, name: str) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class RigidBodyTree:
-    """Immutable description of a tree of rigid links (Pinocchio's *model*; kernels allocate their own workspace).
+    """Immutable description of a tree of rigid links (Pinocchio's *model*; the workspace is a :class:`DynamicsData`).
 
     Attributes:
         parent: ``(nl,)`` parent link of each link, ``-1`` for the root, ``parent[i] < i``.
@@ -254,28 +255,26 @@ class RigidBodyTree:
         )
 
     # ---------------------------------------------------------------- equations of motion
-    # The hot methods call the typed kernels straight away and convert their inputs only when the kernel
-    # refuses them (TypeError): that saves the Python-side checks, a third of a call at 6 modules.
-    def _run(self, q, qd, mode: int, data: DynamicsData | None) -> DynamicsData:
-        qd = self._zeros if qd is None else qd
+    # Each method calls its typed entry point straight away (``*_into``: the term alone, compiled for exactly
+    # C-contiguous float64 vectors) and takes the slow path, :meth:`_call`, only when the kernel refuses the
+    # inputs (TypeError: not such vectors; AttributeError: no DynamicsData) or returns a non-zero status.
+    # The four lines of that fast path are written out in each method: a shared helper costs one more
+    # Python call, ≈ 0.1 µs, a seventh of a mass_matrix call at 6 modules.
+    def _call(self, kernel, data: DynamicsData | None, **vectors: object) -> DynamicsData:
+        """``kernel(model, *vectors, data.buffer)`` on inputs converted to float64 vectors and checked; a clear
+        ``ValueError`` for a wrong shape, a non-finite entry or a workspace that is not this tree's."""
         d = self._data if data is None else data
-        try:
-            status = K.terms_into(self._model, q, qd, mode, d.buffer)
-        except (TypeError, AttributeError):  # not float64 vectors, or no DynamicsData
-            q, qd, d = _as_vector(q, "q"), _as_vector(qd, "qd"), self._check_data(d)
-            status = K.terms_into(self._model, q, qd, mode, d.buffer)
-        if status:
-            self._raise(status, q=q, qd=qd)
-        return d
-
-    def _check_data(self, data: object) -> DynamicsData:
-        if not isinstance(data, DynamicsData):
-            raise ValueError(f"data: expected a DynamicsData from create_data(), got {type(data).__name__}")
-        return data
-
-    def _raise(self, status: int, **vectors: np.ndarray) -> None:
+        if not isinstance(d, DynamicsData):
+            raise ValueError(f"data: expected a DynamicsData from create_data(), got {type(d).__name__}")
+        arrays = {name: _as_vector(x, name) for name, x in vectors.items()}
+        status = kernel(self._model, *arrays.values(), d.buffer)
         if status == K.BAD_DATA:
             raise ValueError("data: this workspace belongs to another tree (use this tree's create_data())")
+        if status:
+            self._raise(status, **arrays)
+        return d
+
+    def _raise(self, status: int, **vectors: np.ndarray) -> None:
         sizes = {"q": self.nq, "tau": self.nv}
         for name, x in vectors.items():
             n = sizes.get(name, self.nv)
@@ -287,24 +286,48 @@ class RigidBodyTree:
 
     def mass_matrix(self, q: np.ndarray, data: DynamicsData | None = None) -> np.ndarray:
         """``M(q)``, ``(nv, nv)``, armature on the diagonal."""
-        d = self._run(q, None, K.WANT_M, data)
+        d = self._data if data is None else data
+        try:
+            if K.mass_matrix_into(self._model, q, d.buffer) == K.OK:
+                return d.M if data is not None else d.M.copy()
+        except (TypeError, AttributeError):
+            pass
+        d = self._call(K.mass_matrix_into, data, q=q)
         return d.M if data is not None else d.M.copy()
 
     def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray, data: DynamicsData | None = None) -> np.ndarray:
         """``C(q, q̇)`` with ``Ṁ − 2C`` skew-symmetric (Christoffel-consistent)."""
-        d = self._run(q, qd, K.WANT_C, data)
+        d = self._data if data is None else data
+        try:
+            if K.coriolis_matrix_into(self._model, q, qd, d.buffer) == K.OK:
+                return d.C if data is not None else d.C.copy()
+        except (TypeError, AttributeError):
+            pass
+        d = self._call(K.coriolis_matrix_into, data, q=q, qd=qd)
         return d.C if data is not None else d.C.copy()
 
     def gravity(self, q: np.ndarray, data: DynamicsData | None = None) -> np.ndarray:
         """``G(q)``, the generalised gravity force."""
-        d = self._run(q, None, K.WANT_G, data)
+        d = self._data if data is None else data
+        try:
+            if K.gravity_into(self._model, q, d.buffer) == K.OK:
+                return d.G if data is not None else d.G.copy()
+        except (TypeError, AttributeError):
+            pass
+        d = self._call(K.gravity_into, data, q=q)
         return d.G if data is not None else d.G.copy()
 
     def terms(
         self, q: np.ndarray, qd: np.ndarray, data: DynamicsData | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(M, C, G)`` in one pass over the tree (what controllers call at every step)."""
-        d = self._run(q, qd, K.WANT_M | K.WANT_C | K.WANT_G, data)
+        d = self._data if data is None else data
+        try:
+            if K.terms_into(self._model, q, qd, d.buffer) == K.OK:
+                return (d.M, d.C, d.G) if data is not None else (d.M.copy(), d.C.copy(), d.G.copy())
+        except (TypeError, AttributeError):
+            pass
+        d = self._call(K.terms_into, data, q=q, qd=qd)
         return (d.M, d.C, d.G) if data is not None else (d.M.copy(), d.C.copy(), d.G.copy())
 
     def inverse_dynamics(
@@ -313,13 +336,11 @@ class RigidBodyTree:
         """``τ = M q̈ + C q̇ + G`` by recursive Newton–Euler."""
         d = self._data if data is None else data
         try:
-            status = K.rnea_into(self._model, q, qd, qdd, d.buffer)
-        except (TypeError, AttributeError):  # not float64 vectors, or no DynamicsData
-            q, qd, qdd = _as_vector(q, "q"), _as_vector(qd, "qd"), _as_vector(qdd, "qdd")
-            d = self._check_data(d)
-            status = K.rnea_into(self._model, q, qd, qdd, d.buffer)
-        if status:
-            self._raise(status, q=q, qd=qd, qdd=qdd)
+            if K.rnea_into(self._model, q, qd, qdd, d.buffer) == K.OK:
+                return d.tau if data is not None else d.tau.copy()
+        except (TypeError, AttributeError):
+            pass
+        d = self._call(K.rnea_into, data, q=q, qd=qd, qdd=qdd)
         return d.tau if data is not None else d.tau.copy()
 
     def passivity_torque(
@@ -332,13 +353,11 @@ class RigidBodyTree:
         """
         d = self._data if data is None else data
         try:
-            status = K.passivity_torque_into(self._model, q, qd, qd_r, qdd_r, d.buffer)
-        except (TypeError, AttributeError):  # not float64 vectors, or no DynamicsData
-            q, qd = _as_vector(q, "q"), _as_vector(qd, "qd")
-            qd_r, qdd_r, d = _as_vector(qd_r, "qd_r"), _as_vector(qdd_r, "qdd_r"), self._check_data(d)
-            status = K.passivity_torque_into(self._model, q, qd, qd_r, qdd_r, d.buffer)
-        if status:
-            self._raise(status, q=q, qd=qd, qd_r=qd_r, qdd_r=qdd_r)
+            if K.passivity_torque_into(self._model, q, qd, qd_r, qdd_r, d.buffer) == K.OK:
+                return d.tau if data is not None else d.tau.copy()
+        except (TypeError, AttributeError):
+            pass
+        d = self._call(K.passivity_torque_into, data, q=q, qd=qd, qd_r=qd_r, qdd_r=qdd_r)
         return d.tau if data is not None else d.tau.copy()
 
     # ---------------------------------------------------------------- batches of states
@@ -360,31 +379,42 @@ class RigidBodyTree:
             out.append(x)
         return out
 
-    def terms_batch(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    # ``threads``: how many chunks of rows the batch is split into, run in numba's threads (at most
+    # ``numba.get_num_threads()`` at once). 1, the default, runs it in the calling thread: on a machine whose
+    # cores are busy with other work, a parallel batch waits for its slowest thread, up to a scheduler time
+    # slice (milliseconds, against ≈ 1 µs a state).
+    def terms_batch(self, q: np.ndarray, qd: np.ndarray, threads: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`terms` of ``B`` states in one compiled loop: ``q`` ``(B, nq)``, ``qd`` ``(B, nv)`` →
-        ``M, C`` ``(B, nv, nv)`` and ``G`` ``(B, nv)``."""
+        ``M, C`` ``(B, nv, nv)`` and ``G`` ``(B, nv)``, new arrays; ``threads`` shares the batch between threads."""
         q, qd = self._batch({"q": q, "qd": qd})
         b, nv = q.shape[0], self.nv
         M, C, G = np.empty((b, nv, nv)), np.empty((b, nv, nv)), np.empty((b, nv))
-        self._check_status(K.terms_batch_into(self._model, q, qd, M, C, G, self.create_data().buffer))
+        self._check_status(K.terms_batch_into(self._model, q, qd, M, C, G, self._batch_data(b, threads)))
         return M, C, G
 
-    def inverse_dynamics_batch(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-        """:meth:`inverse_dynamics` of ``B`` states: ``(B, nq)``, ``(B, nv)``, ``(B, nv)`` → ``τ`` ``(B, nv)``."""
+    def inverse_dynamics_batch(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, threads: int = 1) -> np.ndarray:
+        """:meth:`inverse_dynamics` of ``B`` states: ``(B, nq)``, ``(B, nv)``, ``(B, nv)`` → ``τ`` ``(B, nv)``
+        (``threads`` as :meth:`terms_batch`)."""
         q, qd, qdd = self._batch({"q": q, "qd": qd, "qdd": qdd})
         tau = np.empty((q.shape[0], self.nv))
-        self._check_status(K.rnea_batch_into(self._model, q, qd, qdd, tau, self.create_data().buffer))
+        self._check_status(K.rnea_batch_into(self._model, q, qd, qdd, tau, self._batch_data(q.shape[0], threads)))
         return tau
 
     def passivity_torque_batch(
-        self, q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray
+        self, q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray, threads: int = 1
     ) -> np.ndarray:
-        """:meth:`passivity_torque` of ``B`` states → ``τ`` ``(B, nv)``."""
+        """:meth:`passivity_torque` of ``B`` states → ``τ`` ``(B, nv)`` (``threads`` as :meth:`terms_batch`)."""
         q, qd, qd_r, qdd_r = self._batch({"q": q, "qd": qd, "qd_r": qd_r, "qdd_r": qdd_r})
         tau = np.empty((q.shape[0], self.nv))
-        data = self.create_data().buffer
+        data = self._batch_data(q.shape[0], threads)
         self._check_status(K.passivity_torque_batch_into(self._model, q, qd, qd_r, qdd_r, tau, data))
         return tau
+
+    def _batch_data(self, rows: int, threads: object) -> np.ndarray:
+        """One workspace per chunk of a batch of ``rows``: ``threads`` chunks (fewer for fewer rows)."""
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+            raise ValueError(f"threads: expected an integer >= 1, got {threads!r}")
+        return np.zeros((max(1, min(threads, rows)), K.data_size(self.n_links, self.nv)))
 
     @staticmethod
     def _check_status(status: int) -> None:

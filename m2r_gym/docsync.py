@@ -328,6 +328,8 @@ def _bench_field(field: str) -> Callable[[str, Records], str]:
 DYN = "dynamics"
 FUSED6, THREE6, ALL6 = f"{FUSED} (6 modules)", f"{THREE} (6 modules)", f"{PIN_ALL} (6 modules)"
 RNEA6, GEN6 = "inverse dynamics (6 modules)", "generate() (6 modules)"
+BATCH6 = "M+C+G, terms_batch per state (B = 1000, 1 thread) (6 modules)"
+BATCH6_2 = "M+C+G, terms_batch per state (B = 1000, 2 threads) (6 modules)"
 TRACK = "Track-v0 residual (adaptive base)"
 TRACK_RATE = f"{TRACK} (6 modules, *), env steps/s"
 TRACK_SIM = f"{TRACK} (6 modules), simulated s per wall-clock s"
@@ -340,6 +342,9 @@ LOCO_PHYS = f"{LOCO} (6 modules), wall time per physics step"
 LOCO_RESET = "Locomotion-v0 reset (6 modules: sample, build, compile, generate, rest on the floor)"
 RSS_GROWTH = "RSS growth over * Track-v0 resets"
 INFERENCE10 = "inference per step (10 modules, batch 1)"
+VEC_CORES = "Track-v0 residual, M2rVectorEnv, 8 envs, one thread per core"
+VEC_SUBPROC = "Track-v0 residual, M2rVectorEnv, 8 envs (one thread per core) vs SB3 SubprocVecEnv, 2 processes"
+ONE_ENV_LIMIT = "Track-v0 residual, one env vs its physics limit"
 
 
 def _x(r: dict[str, Any]) -> str:
@@ -354,7 +359,7 @@ def _steps(d: dict[str, Any], prefix: str = "") -> str:
 
 def _bench_headline(argument: str, recs: Records) -> str:
     fused, three, alt = recs.get(DYN, FUSED6), recs.get(DYN, THREE6), recs.get(DYN, ALL6)
-    rnea = recs.get(DYN, RNEA6)
+    rnea, batch, batch2 = recs.get(DYN, RNEA6), recs.get(DYN, BATCH6), recs.get(DYN, BATCH6_2)
     rate, sim, phys = recs.get("envs", TRACK_RATE), recs.get("envs", TRACK_SIM), recs.get("envs", TRACK_PHYS)
     d = rate["details"]
     but = "but" if (rate["ratio"] - 1) * (sim["ratio"] - 1) < 0 else "and"
@@ -366,9 +371,11 @@ def _bench_headline(argument: str, recs: Records) -> str:
         f"effects, g, plus Jacobians and centroidal terms) + `computeCoriolisMatrix` takes {_x(alt)} its 3 calls.",
         f"- **M + C + G, 3 calls vs 3 calls** (6 modules): our `mass_matrix` + `coriolis_matrix` + `gravity` vs "
         f"the same 3 Pinocchio calls: {_x(three)} the time ({fmt_value(three['value'], 'us')} vs "
-        f"{fmt_value(three['reference_value'], 'us')}; ratio < 1: ours faster). Each of our three calls repeats "
-        "the forward pass that `terms()` does once.",
+        f"{fmt_value(three['reference_value'], 'us')}; ratio < 1: ours faster). Each of our calls computes its "
+        "own term alone, but each repeats the poses and screws that `terms()` computes once.",
         f"- **Inverse dynamics** (6 modules): `inverse_dynamics` vs `pin.rnea`, 1 call each: {_x(rnea)} the time.",
+        f"- **M + C + G, batched** (6 modules): `terms_batch` over 1000 states vs Pinocchio's 3 calls state by "
+        f"state, per state: {_x(batch)} the time in one thread, {_x(batch2)} shared between two threads.",
         f"- **Track-v0 vs Ant-v5** (residual mode, adaptive base, 6 modules): env steps/s {_x(rate)} Ant-v5's, "
         f"{but} simulated seconds per wall-clock second {_x(sim)} (ratio > 1: ours faster): a Track-v0 step "
         f"simulates {_steps(d)}, an Ant-v5 step {_steps(d, 'reference_')}. Per physics step (wall time per env "
@@ -406,6 +413,17 @@ def _bench_targets(argument: str, recs: Records) -> str:
         (DYN, THREE6, lambda r: "M + C + G: our 3 calls ÷ Pinocchio's 3 calls, 6 modules", "ratio", "≤", 1.0),
         (DYN, RNEA6, lambda r: "inverse dynamics ÷ `pin.rnea`, 6 modules", "ratio", "≤", 1.0),
         (DYN, GEN6, lambda r: "`generate()`, 6 modules", "value", "≤", 2.0),
+        (
+            DYN,
+            BATCH6,
+            lambda r: (
+                "M + C + G batched: `terms_batch` per state (B = 1000, 1 thread) ÷ Pinocchio's 3 calls state "
+                "by state, 6 modules (3× faster)"
+            ),
+            "ratio",
+            "≤",
+            1 / 3,
+        ),
         (
             "envs",
             TRACK_RATE,
@@ -450,6 +468,9 @@ def _bench_targets(argument: str, recs: Records) -> str:
         ("memory", RSS_GROWTH, lambda r: r["name"], "value", "<", 50.0),
         ("policies", f"Transformer ModularPolicy {INFERENCE10}", lambda r: r["name"], "value", "≤", 1.0),
         ("policies", f"GNN ModularPolicy {INFERENCE10}", lambda r: r["name"], "value", "≤", 1.0),
+        ("vec", VEC_CORES, lambda r: f"{VEC_CORES} ({r['details']['threads']} threads) ÷ one env", "ratio", "≥", 2.0),
+        ("vec", VEC_SUBPROC, lambda r: r["name"], "ratio", "≥", 3.0),
+        ("vec", ONE_ENV_LIMIT, lambda r: "Track-v0 residual, one env ÷ its physics limit", "ratio", "≥", 0.85),
     ]
     out = ["| figure (work compared) | target | stored run | met? |", "|---|---|---:|---|"]
     for suite, name, label, field, op, target in rows:
@@ -459,7 +480,8 @@ def _bench_targets(argument: str, recs: Records) -> str:
         if target is None:
             tgt, met = "none (the like-for-like figure)", "—"
         else:
-            tgt = f"{op} {target:.1f}" if field == "ratio" else f"{op} {fmt_value(target, r['unit'])}"
+            digits = 1 if round(target, 1) == target else 2  # 1.0, 0.85
+            tgt = f"{op} {target:.{digits}f}" if field == "ratio" else f"{op} {fmt_value(target, r['unit'])}"
             ok = {"≤": x <= target, "≥": x >= target, "<": x < target}[op]
             met = "yes" if ok else "no"
         out.append(f"| {label(r)} | {tgt} | {shown} | {met} |")

@@ -207,8 +207,11 @@ def test_bench_envs_vec_memory_quick(tmp_path):
     from m2r_gym.bench.memory import bench_memory
     from m2r_gym.bench.vec import bench_vec
 
-    vec = bench_vec(repeats=1, steps=40, workers=(1,))
-    assert [r["name"].split(", ")[1] for r in vec[:2]] == ["SB3 SubprocVecEnv", "Gymnasium AsyncVectorEnv"]
-    assert all(r["value"] > 0 for r in vec)
+    vec = {r["name"]: r for r in bench_vec(repeats=1, steps=20, n_envs=2, workers=(1,))}
+    threads = "Track-v0 residual, M2rVectorEnv, 2 envs, one thread per core"
+    assert vec[threads]["reference_value"] == vec["Track-v0 residual, one env (reference)"]["value"]
+    assert "Track-v0 residual, Gymnasium AsyncVectorEnv, 1 process" in vec
+    assert 0 < vec["Track-v0 residual, one env vs its physics limit"]["ratio"] < 1.5
+    assert all(r["value"] > 0 for r in vec.values())
     mem = bench_memory(count=2, resets=20)
     assert mem[0]["unit"] == "MB" and np.isfinite(mem[1]["value"])

@@ -11,7 +11,7 @@ build      sample + build + compile an assembly's MuJoCo model vs compiling Ant-
 dynamics   M + C + G (fused; 3 calls vs 3) and inverse dynamics vs Pinocchio and MuJoCo (:mod:`.dynamics`)
 envs       the envs vs Ant-v5: steps/s, simulated s/s, per physics step; reset (:mod:`.envs`)
 scaling    cost per dynamics call and per env step for n = 2 … 16 modules, growth order (:mod:`.scaling`)
-vec        1 and 2 worker processes (SubprocVecEnv, AsyncVectorEnv) vs one in-process env (:mod:`.vec`)
+vec        M2rVectorEnv (threads), 1 and 2 worker processes vs one in-process env; its physics limit (:mod:`.vec`)
 memory     RSS per env vs Ant-v5, RSS growth over 10 000 resets (:mod:`.memory`)
 policies   inference per agent step at 10 modules: Transformer, GNN and MLP policies vs 1 ms (:mod:`.policies`)
 ========== ==========================================================================================
@@ -37,7 +37,7 @@ SUITES: dict[str, tuple[str, str, dict[str, Any], dict[str, Any]]] = {
     "dynamics": ("dynamics", "bench_dynamics", {}, {"repeats": 5}),
     "envs": ("envs", "bench_envs", {}, {"repeats": 2, "steps": 300}),
     "scaling": ("scaling", "bench_scaling", {}, {"sizes": (2, 6, 16), "repeats": 3, "env_steps": 100}),
-    "vec": ("vec", "bench_vec", {}, {"repeats": 1, "steps": 300}),
+    "vec": ("vec", "bench_vec", {}, {"repeats": 1, "steps": 100}),
     "memory": ("memory", "bench_memory", {}, {"count": 3, "resets": 300}),
     "policies": ("policies", "bench_policies", {}, {"repeats": 3, "inner": 10}),
 }

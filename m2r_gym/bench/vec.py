@@ -44,6 +44,10 @@ def _make_track():
     return gym.make(TRACK, **ENV_KWARGS)
 
 
+def _processes(label: str, k: int) -> str:
+    return f"{label}, {k} process{'es' if k > 1 else ''}"
+
+
 def _make_cartpole():
     import gymnasium as gym
 
@@ -109,9 +113,8 @@ def bench_vec(repeats: int = 5, steps: int = 160, n_envs: int = 8, workers: tupl
             for k in sorted({threads, 1})}  # fmt: skip
     procs = {}
     for k in workers:
-        procs[f"SB3 SubprocVecEnv, {k} process{'es' if k > 1 else ''}"] = (SubprocVecEnv([_make_track] * k), k, True)
-        procs[f"Gymnasium AsyncVectorEnv, {k} process{'es' if k > 1 else ''}"] = (
-            gym.vector.AsyncVectorEnv([_make_track] * k), k, False)  # fmt: skip
+        procs[_processes("SB3 SubprocVecEnv", k)] = (SubprocVecEnv([_make_track] * k), k, True)
+        procs[_processes("Gymnasium AsyncVectorEnv", k)] = (gym.vector.AsyncVectorEnv([_make_track] * k), k, False)
     rates: dict[str, list[float]] = {
         "single": [],
         "limit": [],
@@ -134,11 +137,12 @@ def bench_vec(repeats: int = 5, steps: int = 160, n_envs: int = 8, workers: tupl
             venv.close()
     details = {"n_envs": n_envs, "threads": threads, "cores": default_threads(1 << 16), **ENV_KWARGS}
     name = f"Track-v0 residual, M2rVectorEnv, {n_envs} envs"
-    records = [median_record(f"{name}, {k} thread{'s' if k > 1 else ''}", rates[f"ours{k}"], "steps/s", IN_PROCESS,
-                             rates["single"], details) for k in sorted(ours, reverse=True)]  # fmt: skip
-    for p in (f"SB3 SubprocVecEnv, {max(workers)} processes",):
-        records.append(median_record(f"{name}, {threads} threads vs {p}", rates[f"ours{threads}"], "steps/s",
-                                     f"{p} steps/s; ratio > 1: ours faster", rates[p], details))  # fmt: skip
+    label = {1: "1 thread", threads: "one thread per core"}  # one row when there is one core
+    records = [median_record(f"{name}, {label[k]}", rates[f"ours{k}"], "steps/s", IN_PROCESS, rates["single"],
+                             {**details, "threads": k}) for k in sorted(ours, reverse=True)]  # fmt: skip
+    p = _processes("SB3 SubprocVecEnv", max(workers))
+    records.append(median_record(f"{name} (one thread per core) vs {p}", rates[f"ours{threads}"], "steps/s",
+                                 f"{p} steps/s; ratio > 1: ours faster", rates[p], details))  # fmt: skip
     for p in procs:
         records.append(median_record(f"Track-v0 residual, {p}", rates[p], "steps/s", IN_PROCESS, rates["single"]))
     records.append(median_record("Track-v0 residual, one env (reference)", rates["single"], "steps/s", IN_PROCESS,

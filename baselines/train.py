@@ -199,6 +199,23 @@ class Validation(BaseCallback):
                 f"best_{self.metric}": self.best, "history": self.history}  # fmt: skip
 
 
+def training_env_kwargs(env: str, mode: str, n_modules: list[int] | None, options: dict[str, Any]) -> dict[str, Any]:
+    """The training env's options: the train split, ``n_modules`` (default: the env's protocol's module counts),
+    the base controller of ``mode`` (none for pure RL), then ``options`` over them."""
+    from m2r_gym.evaluation.protocol import PROTOCOLS, default_protocol
+
+    if n_modules:
+        counts = tuple(n_modules)
+    else:
+        counts = default_protocol(env).n_modules if env in PROTOCOLS else (2, 6)
+    env_kwargs = {"n_modules": counts, "split": "train"} | options
+    if mode == "pure":
+        env_kwargs["base_controller"] = None
+    else:  # the base controller's gains, recorded so that evaluation runs the agent over the same ones
+        env_kwargs.setdefault("controller_gains", "tuned")
+    return env_kwargs
+
+
 def git_commit() -> str:
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=10)
@@ -257,17 +274,9 @@ def main(argv: list[str] | None = None, on_validation: Callable[[int, float], No
         if isinstance(hp.get(key), str) and hp[key].startswith("lin_"):
             hp[key] = linear_schedule(float(hp[key][4:]))
 
-    from m2r_gym.evaluation.protocol import PROTOCOLS, default_protocol
+    from m2r_gym.evaluation.protocol import PROTOCOLS
 
-    if args.n_modules:
-        n_modules = tuple(args.n_modules)
-    else:
-        n_modules = default_protocol(args.env).n_modules if args.env in PROTOCOLS else (2, 6)
-    env_kwargs = {"n_modules": n_modules, "split": "train"} | key_values(args.env_kwargs, "--env-kwargs")
-    if args.mode == "pure":
-        env_kwargs["base_controller"] = None
-    else:  # the base controller's gains, recorded so that evaluation runs the agent over the same ones
-        env_kwargs.setdefault("controller_gains", "tuned")
+    env_kwargs = training_env_kwargs(args.env, args.mode, args.n_modules, key_values(args.env_kwargs, "--env-kwargs"))
     if args.vec_env == "threads":  # the same trajectories as DummyVecEnv, the envs stepped in parallel threads
         env = SB3VecEnv.make(args.env, n_envs, seed=args.seed, env_kwargs=env_kwargs, wrapper_class=wrapper)
     else:

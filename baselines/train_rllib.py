@@ -36,13 +36,13 @@ from ray.rllib.algorithms.ppo import PPOConfig
 from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.core.learner import Learner
 from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
-from train import Validation, git_commit, key_values, literal, load_hyperparams
+from train import Validation, git_commit, key_values, literal, load_hyperparams, training_env_kwargs
 
 import m2r_gym
 from m2r_gym.distributed import ray_session
 from m2r_gym.envs import ENV_IDS
 from m2r_gym.evaluation.agent import RLLIB_ALGO
-from m2r_gym.evaluation.protocol import PROTOCOLS, default_protocol
+from m2r_gym.evaluation.protocol import PROTOCOLS
 from m2r_gym.rllib import CHECKPOINT, RLlibAgent, make_env, observation_connectors, register_envs
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -168,12 +168,7 @@ def train(args: argparse.Namespace, argv: list[str] | None = None) -> tuple[Algo
         rl = rllib_settings(hp)
     except ValueError as exc:
         raise SystemExit(f"{args.conf_file or 'configs/ppo.yml'}: {exc}") from None
-    n_modules = default_protocol(args.env).n_modules if args.env in PROTOCOLS else (2, 6)
-    env_kwargs = {"n_modules": n_modules, "split": "train"} | key_values(args.env_kwargs, "--env-kwargs")
-    if args.mode == "pure":
-        env_kwargs["base_controller"] = None
-    else:  # the base controller's gains, recorded so that evaluation runs the agent over the same ones
-        env_kwargs.setdefault("controller_gains", "tuned")
+    env_kwargs = training_env_kwargs(args.env, args.mode, None, key_values(args.env_kwargs, "--env-kwargs"))
     out = args.out or ROOT / "runs" / f"{RLLIB_ALGO}_{args.mode}_{args.seed}"
     (out / "logs").mkdir(parents=True, exist_ok=True)
     keys = list(make_env(args.env, env_kwargs).observation_space.spaces)  # what RLlibAgent flattens

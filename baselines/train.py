@@ -216,6 +216,14 @@ def training_env_kwargs(env: str, mode: str, n_modules: list[int] | None, option
     return env_kwargs
 
 
+def save_run(out: Path, run: dict[str, Any], validation: Validation | None) -> None:
+    """``run.json`` of the run, and of its validation-selected checkpoint in ``best/`` (its steps that checkpoint's)."""
+    if validation is not None:
+        run["validation"] = validation.summary()
+        (out / "best" / "run.json").write_text(json.dumps({**run, "steps": run["validation"]["best_step"]}, indent=2))
+    (out / "run.json").write_text(json.dumps(run, indent=2))
+
+
 def git_commit() -> str:
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=10)
@@ -319,10 +327,7 @@ def main(argv: list[str] | None = None, on_validation: Callable[[int, float], No
                      "numpy": np.__version__, "python": platform.python_version()},
         "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
     })  # fmt: skip
-    if validation is not None:  # the validation-selected checkpoint gets its own run.json
-        run["validation"] = validation.summary()
-        (out / "best" / "run.json").write_text(json.dumps({**run, "steps": run["validation"]["best_step"]}, indent=2))
-    (out / "run.json").write_text(json.dumps(run, indent=2))
+    save_run(out, run, validation)
     print(f"saved {out} ({steps} steps in {wall:.0f} s)")
     return out
 

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import platform
 import sys
 import time
@@ -36,7 +35,7 @@ from ray.rllib.algorithms.ppo import PPOConfig
 from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.core.learner import Learner
 from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
-from train import Validation, git_commit, key_values, literal, load_hyperparams, training_env_kwargs
+from train import Validation, git_commit, key_values, literal, load_hyperparams, save_run, training_env_kwargs
 
 import m2r_gym
 from m2r_gym.distributed import ray_session
@@ -223,10 +222,7 @@ def train(args: argparse.Namespace, argv: list[str] | None = None) -> tuple[Algo
                      "gymnasium": gymnasium.__version__, "numpy": np.__version__, "python": platform.python_version()},
         "command": " ".join([Path(__file__).name, *(argv if argv is not None else sys.argv[1:])]),
     })  # fmt: skip
-    if validation is not None:  # the validation-selected checkpoint gets its own run.json
-        run["validation"] = validation.summary()
-        (out / "best" / "run.json").write_text(json.dumps({**run, "steps": run["validation"]["best_step"]}, indent=2))
-    (out / "run.json").write_text(json.dumps(run, indent=2))
+    save_run(out, run, validation)
     print(f"saved {out} ({done} env steps in {wall:.0f} s; {done / train_wall:.0f} steps/s while training)")
     return algo, out
 

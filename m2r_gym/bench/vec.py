@@ -81,6 +81,29 @@ def _physics_limit_steps_per_second(env, seeds: range, steps: int) -> float:
     return len(seeds) * steps / wall
 
 
+def _physics_in_threads(envs: list, steps: int, seed: int) -> tuple[float, float]:
+    """Steps/s of the compiled physics loops of ``len(envs)`` envs (:func:`_physics_limit_steps_per_second`'s
+    loop), one after the other and in one thread each: how far the physics alone scales over threads."""
+    import threading
+
+    calls = []
+    for k, env in enumerate(envs):
+        env.reset(seed=seed + k)
+        calls.append(env.unwrapped.physics_call(np.zeros(env.action_space.shape)))
+        _repeat_physics(1, calls[-1])
+    t0 = time.perf_counter()
+    for args in calls:
+        _repeat_physics(steps, args)
+    serial = len(calls) * steps / (time.perf_counter() - t0)
+    threads = [threading.Thread(target=_repeat_physics, args=(steps, args)) for args in calls]
+    t0 = time.perf_counter()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return serial, len(calls) * steps / (time.perf_counter() - t0)
+
+
 def _vec_steps_per_second(venv, n_envs: int, steps: int, seed: int, sb3: bool) -> float:
     """Total env steps per second (all envs) with zero actions; resets before the timed window."""
     shape = venv.action_space.shape
@@ -115,9 +138,12 @@ def bench_vec(repeats: int = 5, steps: int = 160, n_envs: int = 8, workers: tupl
     for k in workers:
         procs[_processes("SB3 SubprocVecEnv", k)] = (SubprocVecEnv([_make_track] * k), k, True)
         procs[_processes("Gymnasium AsyncVectorEnv", k)] = (gym.vector.AsyncVectorEnv([_make_track] * k), k, False)
+    pair = [_make_track() for _ in range(threads)]
     rates: dict[str, list[float]] = {
         "single": [],
         "limit": [],
+        "physics serial": [],
+        "physics threads": [],
         **{f"ours{k}": [] for k in ours},
         **{p: [] for p in procs},
     }
@@ -126,6 +152,9 @@ def bench_vec(repeats: int = 5, steps: int = 160, n_envs: int = 8, workers: tupl
             seeds = range(r * n_envs, (r + 1) * n_envs)
             rates["single"].append(_single_steps_per_second(single, seeds, steps))
             rates["limit"].append(_physics_limit_steps_per_second(single, seeds, steps))
+            serial, parallel = _physics_in_threads(pair, steps * n_envs // threads, seeds[0])
+            rates["physics serial"].append(serial)
+            rates["physics threads"].append(parallel)
             for k, venv in ours.items():
                 rates[f"ours{k}"].append(_vec_steps_per_second(venv, n_envs, steps, seeds[0], False))
             for name, (venv, k, sb3) in procs.items():
@@ -150,6 +179,9 @@ def bench_vec(repeats: int = 5, steps: int = 160, n_envs: int = 8, workers: tupl
     records.append(median_record("Track-v0 residual, one env vs its physics limit", rates["single"], "steps/s",
                                  "the physics limit steps/s (its compiled physics loop alone, repeated in compiled "
                                  "code); ratio ≤ 1, 1: no Python overhead", rates["limit"], details))  # fmt: skip
+    records.append(median_record(f"Track-v0 residual, the compiled physics loop alone, {threads} envs in one thread "
+                                 "each", rates["physics threads"], "steps/s", "the same loops one after the other; "
+                                 "ratio > 1: the threads faster", rates["physics serial"], details))  # fmt: skip
     records.append(_cartpole_pipe(repeats, steps * n_envs))
     return records
 

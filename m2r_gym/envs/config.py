@@ -8,9 +8,10 @@ and a misspelled one is a ``ValueError`` that lists the valid names.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -19,8 +20,12 @@ from m2r_gym.control import CONTROLLERS, GAIN_SETS, ControllerConfig
 from m2r_gym.model import TIMESTEP
 from m2r_gym.params import ModuleParams, default_params
 
+if TYPE_CHECKING:
+    from gymnasium.envs.registration import EnvSpec
+
 BASE_CONTROLLERS = (*CONTROLLERS, None)
 PHYSICS_HZ = round(1.0 / TIMESTEP)  # the models' physics rate (m2r_gym.model.TIMESTEP)
+TIME_TOLERANCE = 1e-9  # [s] an episode ends at the first agent step with t >= episode_seconds - TIME_TOLERANCE
 
 C = TypeVar("C", bound="EnvConfig")
 
@@ -177,3 +182,38 @@ class EnvConfig:
     def substeps(self) -> int:
         """Physics steps per agent step."""
         return PHYSICS_HZ // self.control_hz
+
+    @property
+    def episode_steps(self) -> int | float:
+        """Agent steps per episode: ``step()`` truncates at the first step that reaches ``episode_seconds``
+        (``inf`` for an endless episode)."""
+        if math.isinf(self.episode_seconds):
+            return math.inf
+        return max(1, math.ceil((self.episode_seconds - TIME_TOLERANCE) * self.control_hz))
+
+
+def check_time_limit(config: EnvConfig, spec: EnvSpec | None = None, max_episode_steps: int | None = None) -> None:
+    """Refuse a ``TimeLimit`` that would end an episode before the env does (``ValueError``).
+
+    The env truncates its episodes itself, after ``config.episode_steps``; a TimeLimit of fewer steps
+    would cut them short, silently. ``max_episode_steps`` is the limit where the caller knows it
+    (``gym.make_vec`` passes it to a vector entry point). Otherwise ``spec`` is the env's own
+    (``env.unwrapped.spec``, ``None`` for an env built from its class): ``gym.make`` wraps the env in a
+    TimeLimit of the id's registered ``max_episode_steps`` and never tells the env about a
+    ``max_episode_steps`` argument of its own, so the registered value is the one checked, and episodes
+    longer than it need an id registered with them (or the class, which has no TimeLimit). Shorter
+    episodes are fine: the env ends them first, and ``max_episode_steps`` stays an upper bound.
+    """
+    from gymnasium.envs.registration import registry
+
+    limit, what, fix = max_episode_steps, f"max_episode_steps={max_episode_steps}", "pass max_episode_steps={n}"
+    if limit is None and spec is not None and spec.id in registry:
+        limit = registry[spec.id].max_episode_steps
+        what = (f"the {limit} of {spec.id}'s registered max_episode_steps, at which gym.make's TimeLimit would "
+                f"cut every episode short")  # fmt: skip
+        fix = ("for longer episodes register an id with these options and max_episode_steps={n} "
+               "(gymnasium.register), or build the env from its class, which has no TimeLimit")  # fmt: skip
+    n = config.episode_steps
+    if limit is not None and n > limit:
+        raise ValueError(f"episode_seconds: {config.episode_seconds} s at control_hz={config.control_hz} is "
+                         f"{n} agent steps, more than {what}; {fix.format(n=n)}")  # fmt: skip

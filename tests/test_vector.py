@@ -36,13 +36,14 @@ def assert_same(a, b, where="") -> None:
         assert type(a) is type(b) and a == b, f"{where}: {a!r} vs {b!r}"
 
 
-def make_pair(env_id: str, mode: AutoresetMode, n: int = 3, **kwargs):
-    ours = gym.make_vec(env_id, n, vectorization_mode="vector_entry_point", autoreset_mode=mode, num_threads=2,
-                        **kwargs)  # fmt: skip
+def make_pair(env_id: str, mode: AutoresetMode, n: int = 3, threads: int = 2, **kwargs):
+    ours = gym.make_vec(env_id, n, vectorization_mode="vector_entry_point", autoreset_mode=mode,
+                        num_threads=threads, **kwargs)  # fmt: skip
     sync = gym.make_vec(env_id, n, vectorization_mode="sync", vector_kwargs={"autoreset_mode": mode}, **kwargs)
     return ours, sync
 
 
+@pytest.mark.parametrize("threads", [1, 2])  # 2: shares of 2 envs and 1 env, stepped in one compiled call each
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
 @pytest.mark.parametrize(
     "env_id, kwargs",
@@ -52,8 +53,8 @@ def make_pair(env_id: str, mode: AutoresetMode, n: int = 3, **kwargs):
         ("m2r_gym/Locomotion-v0", {"residual_scale": 1.0}),  # large random actions: some episodes terminate
     ],
 )
-def test_same_trajectories_as_sync_vector_env(env_id, kwargs, mode):
-    ours, sync = make_pair(env_id, mode, **SHORT, **kwargs)
+def test_same_trajectories_as_sync_vector_env(env_id, kwargs, mode, threads):
+    ours, sync = make_pair(env_id, mode, threads=threads, **SHORT, **kwargs)
     assert isinstance(ours.unwrapped, M2rVectorEnv) and ours.metadata["autoreset_mode"] == mode
     assert ours.observation_space == sync.observation_space and ours.action_space == sync.action_space
     assert_same(ours.reset(seed=5), sync.reset(seed=5), "reset")
@@ -67,6 +68,29 @@ def test_same_trajectories_as_sync_vector_env(env_id, kwargs, mode):
     assert ends >= 3  # the autoreset path was taken
     ours.close()
     sync.close()
+
+
+def test_wrapped_envs_step_whole_and_match_sync():
+    """With env wrappers each env's step() runs (the wrapper's reward), not the compiled shares."""
+    ours = gym.make_vec("m2r_gym/Track-v0", 3, vectorization_mode="vector_entry_point",
+                        env_wrappers=[LogTrackingReward], **SHORT)  # fmt: skip
+    sync = gym.vector.SyncVectorEnv([lambda: LogTrackingReward(gym.make("m2r_gym/Track-v0", **SHORT))] * 3)
+    assert_same(ours.reset(seed=2), sync.reset(seed=2))
+    rng = np.random.default_rng(1)
+    for t in range(12):
+        action = rng.uniform(-1, 1, ours.action_space.shape).astype(np.float32)
+        assert_same(ours.step(action), sync.step(action), f"step {t}")
+
+
+def test_non_finite_action_leaves_no_env_half_stepped():
+    ours, sync = make_pair("m2r_gym/Track-v0", AutoresetMode.NEXT_STEP, **SHORT)
+    assert_same(ours.reset(seed=4), sync.reset(seed=4))
+    bad = np.zeros(ours.action_space.shape, np.float32)
+    bad[2, 0] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        ours.step(bad)
+    zero = np.zeros_like(bad)
+    assert_same(ours.step(zero), sync.step(zero))  # the failed step changed nothing
 
 
 def test_reset_mask_and_seed_list():

@@ -73,7 +73,7 @@ def _physics_limit_steps_per_second(env, seeds: range, steps: int) -> float:
     wall = 0.0
     for seed in seeds:
         env.reset(seed=seed)
-        args = u.physics_call(np.zeros(env.action_space.shape))
+        args = u.begin_step(np.zeros(env.action_space.shape))
         _repeat_physics(1, args)  # compiled on the first call
         t0 = time.perf_counter()
         _repeat_physics(steps, args)
@@ -89,7 +89,7 @@ def _physics_in_threads(envs: list, steps: int, seed: int) -> tuple[float, float
     calls = []
     for k, env in enumerate(envs):
         env.reset(seed=seed + k)
-        calls.append(env.unwrapped.physics_call(np.zeros(env.action_space.shape)))
+        calls.append(env.unwrapped.begin_step(np.zeros(env.action_space.shape)))
         _repeat_physics(1, calls[-1])
     t0 = time.perf_counter()
     for args in calls:

@@ -46,10 +46,15 @@ def _joint_features(joints, q, qd, q_d, qd_d, tau_base, tau_max) -> None:
                 joints[i, k] = 0.0 if np.isnan(x) else (1e6 if x > 0 else -1e6)
 
 
+@njit(cache=True)
 def finite(x: np.ndarray) -> np.ndarray:
-    """``x`` as a new float32 array with NaN → 0 and ±inf → ±1e6: observations stay finite after a blow-up."""
-    x = np.array(x, np.float32)
-    return x if np.isfinite(x).all() else np.nan_to_num(x, nan=0.0, posinf=1e6, neginf=-1e6)
+    """``x`` as a new float32 array with NaN → 0 and ±inf (or a float32 overflow) → ±1e6: observations stay
+    finite after a blow-up."""
+    out = x.astype(np.float32)
+    for i in range(out.shape[0]):
+        if not np.isfinite(out[i]):
+            out[i] = 0.0 if np.isnan(out[i]) else (1e6 if out[i] > 0 else -1e6)
+    return out
 
 
 @njit(cache=True)
@@ -62,6 +67,15 @@ def _clipped(a):
             return a, False
         out[i] = min(max(x, -1.0), 1.0)
     return out, True
+
+
+@njit(cache=True)
+def _sinusoid(amp, freq, phase, times):
+    """``amp · sin(2π · freq · t + phase)`` at each of ``times``."""
+    out = np.empty(times.shape[0])
+    for i in range(times.shape[0]):
+        out[i] = amp * np.sin(2 * np.pi * freq * times[i] + phase)
+    return out
 
 
 class M2rEnv(gym.Env):
@@ -153,6 +167,7 @@ class M2rEnv(gym.Env):
         )
         self._renderer = None
         self.sim: Sim | None = None
+        self._pending: tuple | None = None
 
     @property
     def controller(self) -> Controller | None:
@@ -202,6 +217,7 @@ class M2rEnv(gym.Env):
         self.t = 0.0
         self.steps = 0
         self._tau_base = np.zeros(self.n_dof)
+        self._pending = None  # begin_step's times, last references and statistics, until finish_step
         if self._controller is not None:
             self._controller.reset(self.sim.dynamics, self.dt_physics)
         self._start_task()
@@ -210,11 +226,44 @@ class M2rEnv(gym.Env):
         return self._observation(), self._info({})
 
     def step(self, action):
-        cfg = self.config
+        return self.finish_step(run_substeps(*self.begin_step(action)))
+
+    def begin_step(self, action) -> tuple:
+        """The first half of :meth:`step`: check the action and return the arguments of the compiled physics
+        loop (:func:`~m2r_gym.envs.physics.run_substeps`) of this step, without running it.
+
+        ``step(a)`` is ``finish_step(run_substeps(*begin_step(a)))``. The halves let a vector env run many
+        envs' physics loops in one compiled call (:func:`~m2r_gym.envs.physics.run_many`) and ``m2r bench vec``
+        time one loop alone; the physics buffers in the call belong to the loaded assembly, so run it before
+        anything else touches the env."""
         residual, feedforward = self._action_torques(self._check_action(action))
-        stats = self._simulate(residual, feedforward)
+        times = self.t + self._substep_offsets
+        q_d, qd_d, qdd_d = self._references(times)
+        ctrl, sim = self._controller, self.sim
+        m, d, *plant = sim.physics_buffers
+        law = ctrl.kernel_args() if ctrl is not None else _NO_LAW
+        sums = np.zeros(5)  # Σ e², Σ ė², Σ τ², Σ Δτ², Σ |τ q̇| over the substeps
+        tau = ctrl.tau if ctrl is not None else self._tau_base
+        self._pending = (times, q_d[-1], qd_d[-1], sums)
+        return (MJ_STEP, m, d, ctrl is not None, *law, *plant, q_d, qd_d, qdd_d, self._disturbance(times), residual,
+                feedforward, self.tau_max, self.params.q_limit, sim.ctrl_of, tau, self._tau_base, self.steps == 0,
+                sums)  # fmt: skip
+
+    def finish_step(self, unstable: bool) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """The second half of :meth:`step`, after the physics loop of :meth:`begin_step` ran (``unstable``: it
+        blew up): statistics, reward, reconfiguration event, observation; what ``step`` returns."""
+        if self._pending is None:
+            raise RuntimeError("finish_step() without begin_step(): run the physics loop of a begin_step() first")
+        cfg = self.config
+        times, self._q_d, self._qd_d, sums = self._pending
+        self._pending = None
+        self.t = float(times[-1] + self.dt_physics)
         self.steps += 1
-        unstable = stats.pop("unstable")
+        unstable = bool(unstable)
+        n = max(self.n_dof, 1) * self.substeps
+        stats = {"mse_error": sums[0] / n, "mse_velocity_error": sums[1] / n,
+                 "mse_torque": sums[2] / n / self.tau_max**2, "mse_torque_step": sums[3] / n,
+                 "power": sums[4] / self.substeps}  # fmt: skip
         if unstable:  # the state is garbage: no task term is computed from it
             reward = -cfg.unstable_penalty
             terms = {f"reward_{k}": 0.0 for k in self.reward_terms}
@@ -225,7 +274,7 @@ class M2rEnv(gym.Env):
             events = self._event_rng()
             if events.random() < cfg.reconfigure_prob:
                 reconfigured = self._reconfigure(events)
-        terminated = bool(unstable) or self._task_failed()
+        terminated = unstable or self._task_failed()
         truncated = bool(not terminated and self.t >= cfg.episode_seconds - 1e-9)
         info = self._info({**terms, **stats, "unstable": unstable, "reconfigured": reconfigured})
         return self._observation(), float(reward), terminated, truncated, info
@@ -252,38 +301,6 @@ class M2rEnv(gym.Env):
         if not ok:
             raise ValueError("action: expected finite values, got NaN or inf")
         return a
-
-    def physics_call(self, action) -> tuple:
-        """The arguments of the compiled physics loop (:func:`~m2r_gym.envs.physics.run_substeps`) that
-        ``step(action)`` would run from the current state, without running it (``m2r bench vec`` repeats
-        this call in a compiled loop: the physics limit of an env step)."""
-        return self._physics_args(*self._action_torques(self._check_action(action)))[0]
-
-    def _physics_args(self, residual: np.ndarray, feedforward: np.ndarray):
-        """``run_substeps``'s arguments for the coming ``substeps`` physics steps, with their times, references
-        and the statistics buffer it fills."""
-        times = self.t + self._substep_offsets
-        q_d, qd_d, qdd_d = self._references(times)
-        ctrl, sim = self._controller, self.sim
-        m, d, *plant = sim.physics_buffers
-        law = ctrl.kernel_args() if ctrl is not None else _NO_LAW
-        sums = np.zeros(5)  # Σ e², Σ ė², Σ τ², Σ Δτ², Σ |τ q̇| over the substeps
-        tau = ctrl.tau if ctrl is not None else self._tau_base
-        args = (MJ_STEP, m, d, ctrl is not None, *law, *plant, q_d, qd_d, qdd_d, self._disturbance(times), residual,
-                feedforward, self.tau_max, self.params.q_limit, sim.ctrl_of, tau, self._tau_base, self.steps == 0,
-                sums)  # fmt: skip
-        return args, times, q_d, qd_d, sums
-
-    def _simulate(self, residual: np.ndarray, feedforward: np.ndarray) -> dict[str, Any]:
-        """``substeps`` physics steps at 1 kHz with the base controller at each; tracking statistics."""
-        args, times, q_d, qd_d, sums = self._physics_args(residual, feedforward)
-        unstable = run_substeps(*args)
-        self.t = float(times[-1] + self.dt_physics)
-        self._q_d, self._qd_d = q_d[-1], qd_d[-1]
-        n = max(self.n_dof, 1) * self.substeps
-        return {"mse_error": sums[0] / n, "mse_velocity_error": sums[1] / n,
-                "mse_torque": sums[2] / n / self.tau_max**2, "mse_torque_step": sums[3] / n,
-                "power": sums[4] / self.substeps, "unstable": bool(unstable)}  # fmt: skip
 
     def _observation(self):
         sim = self.sim
@@ -403,8 +420,7 @@ class M2rEnv(gym.Env):
         raise NotImplementedError
 
     def _disturbance(self, times: np.ndarray) -> np.ndarray:
-        amp, freq, phase = self._dist
-        return amp * np.sin(2 * np.pi * freq * times + phase)
+        return _sinusoid(*self._dist, times)
 
     def _reward(self, stats: dict[str, float]) -> tuple[float, dict[str, float]]:
         raise NotImplementedError

@@ -94,3 +94,15 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
             qfrc_applied[j] = disturbance[i]
         _call_mj_step(mj_step, m_ptr, d_ptr)
     return blown_up(qpos, qvel, qacc, n, q_limit)
+
+
+@njit(cache=True, nogil=True)
+def run_many(calls, unstable) -> None:
+    """:func:`run_substeps` of each argument tuple in ``calls`` (a tuple of them, one per env, all of one
+    type), one after the other and without the GIL; ``unstable[i]``: whether call ``i`` blew up.
+
+    One thread of a vector env steps its share of the envs in one such call: no return to Python, no GIL
+    handoff between envs.
+    """
+    for i in range(len(calls)):
+        unstable[i] = run_substeps(*calls[i])

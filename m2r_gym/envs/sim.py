@@ -42,7 +42,7 @@ class Sim:
     assembly_json: str
     mass_factors: Mapping[str, float]  #: block name → mass factor of the plant
 
-    @property
+    @cached_property  # read several times per env step
     def n_dof(self) -> int:
         """Number of actuated joints."""
         return self.dynamics.n_joints

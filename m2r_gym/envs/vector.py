@@ -26,6 +26,7 @@ from gymnasium.vector.utils import batch_space
 
 from m2r_gym.envs.base import M2rEnv
 from m2r_gym.envs.locomotion import LocomotionEnv
+from m2r_gym.envs.physics import run_many
 from m2r_gym.envs.reach import ReachEnv
 from m2r_gym.envs.track import TrackEnv
 
@@ -97,6 +98,7 @@ class M2rVectorEnv(gym.vector.VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._pool = ThreadPoolExecutor(self.num_threads - 1) if self.num_threads > 1 else None
+        self._compiled_steps = not env_wrappers  # a wrapper's step() must run: then each env steps whole
         self._needs_reset = np.zeros(self.num_envs, bool)  # NEXT_STEP: these envs reset at the next step
         self._last_obs: list[Any] = [None] * self.num_envs  # None: never reset
 
@@ -148,15 +150,10 @@ class M2rVectorEnv(gym.vector.VectorEnv):
         resetting = self._needs_reset.copy() if mode == AutoresetMode.NEXT_STEP else np.zeros(self.num_envs, bool)
         same_step = mode == AutoresetMode.SAME_STEP
 
-        def task(i: int) -> Callable[[], Step]:
-            env = self.envs[i]
-            if resetting[i]:
-                return lambda: (*env.reset(), 0.0, False, False)
-            if same_step:
-                return lambda: _step_and_reset(env, actions[i])
-            return lambda: env.step(actions[i])
-
-        results = self._run([task(i) for i in range(self.num_envs)])
+        if self._compiled_steps:
+            results = self._step_compiled(actions, resetting, same_step)
+        else:
+            results = self._run([self._step_task(i, actions[i], resetting[i], same_step) for i in range(self.num_envs)])
         rewards = np.zeros(self.num_envs)
         terminated, truncated = np.zeros(self.num_envs, bool), np.zeros(self.num_envs, bool)
         infos = []
@@ -169,6 +166,49 @@ class M2rVectorEnv(gym.vector.VectorEnv):
             infos.append(info)
         self._needs_reset = terminated | truncated
         return self._batch_obs(self._last_obs), rewards, terminated, truncated, infos
+
+    def _step_task(self, i: int, action, reset: bool, same_step: bool) -> Callable[[], Any]:
+        """Env ``i``'s step (or NEXT_STEP reset) as one task for :meth:`_run`."""
+        env = self.envs[i]
+        if reset:
+            return lambda: (*env.reset(), 0.0, False, False)
+        if same_step:
+            return lambda: _autoreset(env, env.step(action))
+        return lambda: env.step(action)
+
+    def _step_compiled(self, actions: np.ndarray, resetting: np.ndarray, same_step: bool) -> list[Any]:
+        """:meth:`_step_task`'s results for unwrapped envs: each env's :meth:`~m2r_gym.envs.base.M2rEnv.begin_step`
+        in this thread, then its physics loop in one compiled call per thread over that thread's envs
+        (:func:`~m2r_gym.envs.physics.run_many`, the GIL released throughout), then each
+        :meth:`~m2r_gym.envs.base.M2rEnv.finish_step` here: no GIL handoff between the envs of a thread.
+
+        A thread's share is built and started before the next one's is built, so the pool simulates while this
+        thread prepares its own share.
+        """
+        stepping = np.flatnonzero(~resetting)
+        if not np.isfinite(actions[stepping]).all():  # checked before any physics runs: no env is left half-stepped
+            raise ValueError("actions: expected finite values, got NaN or inf")
+        shares = [stepping[k :: self.num_threads] for k in range(self.num_threads)]
+        unstable = [np.zeros(len(share), bool) for share in shares]
+        running = []
+        for k in reversed(range(self.num_threads)):
+            if not len(shares[k]):
+                continue
+            calls = tuple(self.envs[i].begin_step(actions[i]) for i in shares[k])
+            if k > 0:
+                running.append(self._pool.submit(run_many, calls, unstable[k]))
+            else:
+                run_many(calls, unstable[k])
+        for f in running:
+            f.result()
+        results: list[Any] = [None] * self.num_envs
+        for share, flags in zip(shares, unstable, strict=True):
+            for i, blew_up in zip(share, flags, strict=True):
+                step = self.envs[i].finish_step(blew_up)
+                results[i] = _autoreset(self.envs[i], step) if same_step else step
+        for i in np.flatnonzero(resetting):
+            results[i] = self._step_task(i, None, True, False)()
+        return results
 
     def render(self) -> tuple[Any, ...] | None:
         """Each env's frame (``render_mode="rgb_array"``), as ``SyncVectorEnv`` does."""
@@ -241,9 +281,10 @@ class M2rVectorEnv(gym.vector.VectorEnv):
         return np.stack(observations)
 
 
-def _step_and_reset(env: gym.Env, action) -> Step:
-    """SAME_STEP autoreset: step; at an episode's end reset at once, the last observation and info in the info."""
-    obs, reward, terminated, truncated, info = env.step(action)
+def _autoreset(env: gym.Env, step: Step) -> Step:
+    """SAME_STEP autoreset of an env's step: at an episode's end reset at once, the last observation and info
+    in the info."""
+    obs, reward, terminated, truncated, info = step
     if terminated or truncated:
         final = {"final_obs": obs, "final_info": info}
         obs, info = env.reset()

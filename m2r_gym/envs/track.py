@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -134,11 +135,10 @@ class TrackEnv(M2rEnv):
 
     def _reward(self, stats: dict[str, float]) -> tuple[float, dict[str, float]]:
         cfg = self.config
-        costs = {"tracking": stats["mse_error"] / 0.01**2, "velocity": stats["mse_velocity_error"] / 0.1**2,
-                 "torque": stats["mse_torque"]}  # fmt: skip
-        weights = {"tracking": cfg.tracking_weight, "velocity": cfg.velocity_weight, "torque": cfg.torque_weight}
-        terms = {f"reward_{k}": -weights[k] * v for k, v in costs.items()}
-        return sum(terms.values()), {**terms, "rms_error": float(np.sqrt(stats["mse_error"]))}
+        terms = {"reward_tracking": -cfg.tracking_weight * (stats["mse_error"] / 0.01**2),
+                 "reward_velocity": -cfg.velocity_weight * (stats["mse_velocity_error"] / 0.1**2),
+                 "reward_torque": -cfg.torque_weight * stats["mse_torque"]}  # fmt: skip
+        return sum(terms.values()), {**terms, "rms_error": math.sqrt(stats["mse_error"])}
 
     def _task_observation(self) -> np.ndarray:
         w = 2 * np.pi * 0.25 * self.t

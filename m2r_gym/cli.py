@@ -35,12 +35,18 @@ def cmd_sample(args: argparse.Namespace) -> None:
 
 
 def cmd_show(args: argparse.Namespace) -> None:
-    from m2r_gym.render import render_assembly, save_png
+    from m2r_gym.render import display_pose, save_figure
 
     asm = Assembly.load(args.assembly)
-    q = None if args.q is None else np.asarray(args.q, dtype=float)
-    image = render_assembly(asm, q=q, width=args.width, height=args.height, params=_load_params(args.params))
-    print(f"wrote {save_png(image, args.out)}")
+    params = _load_params(args.params)
+    if args.q is None:
+        q, pose = display_pose(asm, params)
+    else:
+        q = np.asarray(args.q, dtype=float)
+        pose = "q = [" + ", ".join(f"{v:g}" for v in q) + "] rad (--q)"
+    title = f"{Path(args.assembly).name}: {asm.n_modules} modules, hash {asm.canonical_hash()}"
+    path = save_figure(asm, q, pose, args.out, args.width, args.height, params, title)
+    print(f"wrote {path}")
 
 
 def cmd_export(args: argparse.Namespace) -> None:
@@ -73,7 +79,7 @@ def cmd_demo(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
     from m2r_gym.model import build_model
-    from m2r_gym.render import contact_sheet, render_assembly, save_png
+    from m2r_gym.render import contact_sheet, display_pose, render_assembly, save_figure, save_png
     from m2r_gym.sampling import sample_assembly
 
     rng = np.random.default_rng(args.seed)
@@ -85,10 +91,13 @@ def cmd_demo(args: argparse.Namespace) -> None:
         model = build_model(asm)
         mujoco.mj_step(model, mujoco.MjData(model))
         asm.save(out / f"assembly_{i}.json")
-        q = rng.uniform(-0.8, 0.8, asm.n_modules)
+        q, pose = display_pose(asm)
+        title = f"assembly_{i}.json: {asm.n_modules} modules, hash {asm.canonical_hash()}"
+        save_figure(asm, q, pose, out / f"assembly_{i}.png", title=title)
         images.append(render_assembly(asm, q=q, width=400, height=300))
         tqdm.write(f"assembly {i}: {asm.n_modules} modules, {model.nv} DOF, hash {asm.canonical_hash()}")
-    print(f"wrote {save_png(contact_sheet(images), out / 'assemblies.png')} and {args.count} assembly files")
+    sheet = save_png(contact_sheet(images), out / "assemblies.png")
+    print(f"wrote {sheet} (the {args.count} assemblies in order) and assembly_I.json, assembly_I.png (each explained)")
 
 
 def cmd_dynamics(args: argparse.Namespace) -> None:
@@ -289,12 +298,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="file to write (.json or .yaml); default: print JSON")
     p.set_defaults(func=cmd_sample)
 
-    p = sub.add_parser("show", help="save an offscreen PNG picture of an assembly")
+    p = sub.add_parser("show", help="save a PNG that explains an assembly: labelled picture, SCM, JSON")
     p.add_argument("assembly", help="assembly file (.json or .yaml)")
     p.add_argument("--out", default="assembly.png", help="PNG file to write")
-    p.add_argument("--q", nargs="+", type=float, help="one joint angle per module [rad]")
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--q", nargs="+", type=float,
+                   help="one joint angle per module [rad] (default: every joint at 0.5 rad, or the first "
+                        "collision-free pose of m2r_gym.render.display_pose)")  # fmt: skip
+    p.add_argument("--width", type=int, default=640, help="width of the picture [px] (the figure is twice as wide)")
+    p.add_argument("--height", type=int, default=480, help="height of the picture and the figure [px]")
     p.add_argument("--params", help="module parameter YAML (default: configs/module.yaml)")
     p.set_defaults(func=cmd_show)
 
@@ -311,7 +322,7 @@ def parser() -> argparse.ArgumentParser:
                    help="count dynamics classes (same M, G up to joint order and sign), test ones")  # fmt: skip
     p.set_defaults(func=cmd_enumerate)
 
-    p = sub.add_parser("demo", help="sample assemblies, build and step their models, save a picture")
+    p = sub.add_parser("demo", help="sample assemblies, build and step their models, save explained pictures")
     p.add_argument("--out", default="out/demo", help="output folder")
     p.add_argument("--count", type=int, default=6, help="number of assemblies")
     p.add_argument("--seed", type=int, default=0, help="random seed")

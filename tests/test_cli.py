@@ -34,7 +34,7 @@ def test_show_writes_a_png_of_the_requested_size(tmp_path):
         == 0
     )
     image = iio.imread(out)
-    assert image.shape == (120, 160, 3)
+    assert image.shape[:2] == (120, 2 * 160)  # the picture, and beside it the SCM and the JSON
     assert image.std() > 10  # not a blank frame
 
 

@@ -163,3 +163,14 @@ def test_save_figure_refuses_other_formats(tmp_path):
     with pytest.raises(ValueError, match="expected a .png file"):
         save_figure(asm, np.zeros(3), "q = 0", tmp_path / "a.svg")
 
+
+def test_the_docs_picture_matches_its_json():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    doc = (root / "docs" / "assemblies.md").read_text()
+    shown = doc.split("## Reading a picture of an assembly", 1)[1].split("```json\n", 1)[1].split("```", 1)[0]
+    asm = Assembly.load(root / "docs" / "figures" / "show_example.json")
+    assert Assembly.from_json(shown) == asm
+    png = root / "docs" / "figures" / "show_example.png"
+    assert png.stat().st_size < 300_000 and iio.imread(png).shape[:2] == (480, 1280)

@@ -4,14 +4,26 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-dev
 export MUJOCO_GL ?= egl
+# torch's build, chosen when .venv is made (to switch: rm -r .venv): cpu (PyTorch's CPU wheel index; torch's
+# pure-Python dependencies come from the default index with the package) or cuda (the default index, whose
+# Linux x86_64 wheel is the CUDA build: 2.6 GiB to download with its CUDA packages). docs/install.md
+TORCH ?= cpu
+TORCH_VERSION := 2.13.0
+ifeq ($(TORCH),cpu)
+TORCH_FROM := --no-deps --index-url https://download.pytorch.org/whl/cpu
+else ifeq ($(TORCH),cuda)
+TORCH_FROM :=
+else
+$(error TORCH=$(TORCH): use TORCH=cpu (the default) or TORCH=cuda)
+endif
 
 .PHONY: compare demo test lint setup bench bench-docs
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	# the CPU build of torch first (a plain requirement may pull a multi-GB CUDA build)
-	$(BIN)/python -m pip install --quiet "torch==2.13.0"
+	# torch first, so that the package's torch requirement is already met by the chosen build
+	$(BIN)/python -m pip install --quiet $(TORCH_FROM) "torch==$(TORCH_VERSION)"
 	$(BIN)/python -m pip install --quiet -e ".[dev,train,eval]"
 	touch $(STAMP)
 

@@ -17,7 +17,7 @@ else
 $(error TORCH=$(TORCH): use TORCH=cpu (the default) or TORCH=cuda)
 endif
 
-.PHONY: compare demo test lint setup bench bench-docs
+.PHONY: compare demo test lint setup bench bench-docs zoo
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -43,6 +43,10 @@ bench-docs: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/m2r demo --out out/demo
+
+# the shipped agents in rl_zoo3's layout, out/zoo/<agent>/ (symlinks to m2r_gym/agents/; docs/zoo.md)
+zoo: $(STAMP)
+	$(BIN)/python baselines/export_zoo.py m2r_gym/agents/* --out out/zoo
 
 test: $(STAMP)
 	$(BIN)/ruff check m2r_gym tests baselines

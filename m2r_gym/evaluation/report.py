@@ -68,12 +68,18 @@ def gain_text(gain: float, ci_low: float, ci_high: float) -> tuple[str, str]:
 
 
 def _gain_sentence(g: dict) -> str:
-    """One line per gain, with its CI and whether the CI excludes 0."""
+    """One line per gain, with its CI and whether the CI excludes 0; a method worse than its reference is
+    said to be (``"12.0 % more error than pd, worse"``), not given a negative gain alone."""
     gain, ci = gain_text(g["gain_mean"], g["ci_low"], g["ci_high"])
     shown = g["ci_high"] < 0 or g["ci_low"] > 0
     verdict = "" if shown else " (the CI includes 0: no difference shown)"
-    label = "" if g["gain_mean"] <= -1 else "gain "  # an error ratio speaks for itself
-    return f"{g['method']} vs {g['reference']}: {label}{gain} (95 % CI {ci}){verdict}"
+    head = f"{g['method']} vs {g['reference']}: "
+    if g["gain_mean"] <= -1:  # an error ratio speaks for itself
+        return f"{head}{gain} (95 % CI {ci}){verdict}"
+    if g["gain_mean"] < 0:
+        worse = f"{-100 * g['gain_mean']:.1f} % more error than {g['reference']}, worse"
+        return f"{head}{worse} (gain {gain}, 95 % CI {ci}){verdict}"
+    return f"{head}gain {gain} (95 % CI {ci}){verdict}"
 
 
 def _ratio_sentence(g: dict) -> str:
@@ -102,7 +108,7 @@ def results_markdown(
     """``results.md``: methods with bootstrap CIs, the gains with theirs, and the table by module count;
     with ``events`` (a reconfiguration evaluation) the events, the error after them and the unstable count."""
     header = ["method", "episodes", "RMS error [rad], mean (95 % CI)", "IQM", "max error [rad]", "RMS torque [N·m]",
-              "success"]  # fmt: skip
+              f"success (stable, RMS error < {success_rms * 1000:g} mrad)"]  # fmt: skip
     table = [[r["method"], r["n_episodes"], f"{_err(r['rms_error_mean'])} ({_err(r['ci_low'])} … {_err(r['ci_high'])})",
               _err(r["iqm"]), _err(r["max_error_mean"]), f"{r['rms_torque_mean']:.3f}", f"{r['success_rate']:.2f}"]
              for r in rows]  # fmt: skip
@@ -163,7 +169,7 @@ def locomotion_markdown(rows: list[dict], gain_rows: list[dict], strata: dict[st
                         n_assemblies: int, episodes: int, success_speed: float) -> str:  # fmt: skip
     """``results.md`` of a locomotion evaluation: methods with bootstrap CIs, speed ratios, the table by size."""
     header = ["method", "episodes", "forward speed [m/s], mean (95 % CI)", "IQM", "distance [m]", "flips",
-              "cost of transport", "success"]  # fmt: skip
+              "cost of transport", f"success (faster than {success_speed:g} m/s)"]  # fmt: skip
     table = [[r["method"], r["n_episodes"], f"{r['forward_speed_mean']:.4f} ({r['ci_low']:.4f} … {r['ci_high']:.4f})",
               f"{r['iqm']:.4f}", f"{r['distance_mean']:.3f}", f"{r['flip_rate']:.2f}",
               f"{r['cost_of_transport_mean']:.3g}", f"{r['success_rate']:.2f}"] for r in rows]  # fmt: skip

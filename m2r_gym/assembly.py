@@ -369,8 +369,7 @@ class Assembly:
     @classmethod
     def load(cls, path: str | Path) -> Assembly:
         """Read a ``.json`` or ``.yaml`` file."""
-        text = schema.read_text(path, AssemblyError)
-        return cls.from_dict(schema.load_document(text, schema.fmt_of(path), AssemblyError))
+        return cls.from_dict(schema.load_file(path, AssemblyError))
 
     # ------------------------------------------------------------------ the paper's assemblies
     @classmethod

@@ -88,7 +88,7 @@ class ModuleParams:
     @classmethod
     def from_yaml(cls, path: str | Path = DEFAULT_CONFIG) -> ModuleParams:
         """Load a YAML file (``yaml.safe_load``: no code in the file is ever executed)."""
-        doc = schema.load_document(schema.read_text(path, ConfigError), "yaml", ConfigError)
+        doc = schema.load_file(path, ConfigError, "yaml")
         return cls.from_dict(doc or {}, where=str(Path(path).name))
 
     def to_dict(self) -> dict[str, Any]:

@@ -37,6 +37,16 @@ def read_text(path: str | Path, error: type[E]) -> str:
         raise error(f"cannot read {path}: {exc.strerror}") from None
 
 
+def load_file(path: str | Path, error: type[E], fmt: str | None = None) -> Any:
+    """Read and parse a document file (``fmt``: ``"json"`` or ``"yaml"``, by default from its suffix); an
+    unreadable or malformed file is ``error`` naming it (``"a.json: malformed JSON: …"``)."""
+    text = read_text(path, error)
+    try:
+        return load_document(text, fmt_of(path) if fmt is None else fmt, error)
+    except error as exc:
+        raise error(f"{path}: {exc}") from None
+
+
 def fmt_of(path: str | Path) -> str:
     """Document format from a file suffix (``.json`` or ``.yaml``/``.yml``)."""
     return "json" if str(path).lower().endswith(".json") else "yaml"

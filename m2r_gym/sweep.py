@@ -126,7 +126,7 @@ def sweep_trials(config: Mapping[str, Any] | str | Path, out: str | Path, where:
     folders under ``out`` (made absolute). Bad keys, types or names raise :class:`ConfigError`."""
     if not isinstance(config, Mapping):
         where = Path(config).name
-        config = schema.load_document(schema.read_text(config, ConfigError), "yaml", ConfigError)
+        config = schema.load_file(config, ConfigError, "yaml")
     doc = schema.check_keys(config, {"train", "seeds"}, {"variants"}, where, ConfigError)
     base = _check_options(doc["train"], f"{where}.train")
     seeds = doc["seeds"]

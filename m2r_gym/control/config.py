@@ -60,7 +60,7 @@ class ControllerConfig:
     @classmethod
     def from_yaml(cls, path: str | Path = DEFAULT_CONFIG) -> ControllerConfig:
         """Load a YAML file with ``yaml.safe_load``."""
-        doc = schema.load_document(schema.read_text(path, ConfigError), "yaml", ConfigError)
+        doc = schema.load_file(path, ConfigError, "yaml")
         return cls.from_dict(doc, where=Path(path).name)
 
 

@@ -71,7 +71,7 @@ class CPG:
     @classmethod
     def from_yaml(cls, path: str | Path = GAIT_CONFIG) -> CPG:
         """The shipped gait (``configs/gait.yaml``, key ``cpg``); strict about keys and types."""
-        doc = schema.load_document(schema.read_text(path, ConfigError), "yaml", ConfigError)
+        doc = schema.load_file(path, ConfigError, "yaml")
         doc = schema.check_keys(doc, {"cpg"}, {"study"}, Path(path).name, ConfigError)
         return schema.flat_dataclass(cls, doc["cpg"], f"{Path(path).name}.cpg", ConfigError)
 

@@ -162,7 +162,7 @@ class Protocol:
 
     @classmethod
     def from_yaml(cls, path: str | Path = DEFAULT_PROTOCOL) -> Protocol:
-        doc = schema.load_document(schema.read_text(path, ConfigError), "yaml", ConfigError)
+        doc = schema.load_file(path, ConfigError, "yaml")
         return cls.from_dict(doc, where=Path(path).name)
 
 

@@ -80,15 +80,11 @@ def run(
             kwargs["plot"] = plot
             if sizes is not None:
                 kwargs["sizes"] = tuple(sizes)
-        extra = f" {'stored':>7s}" if stored else ""
-        print(f"\n[{name}]\n{'figure':60s} {'median':>10s} {'IQR':>8s} {'ratio':>7s}{extra}  reference")
-        for r in fn(**kwargs):
+        suite_records = fn(**kwargs)
+        for r in suite_records:
             r["suite"] = name
-            records.append(r)
-            key = (name, r["name"])  # names repeat across suites (the scaling suite re-measures 6 modules)
-            extra = f" {stored[key]:7.2f}" if key in stored else (" " * 8 if stored else "")
-            print(f"{r['name']:60s} {r['value']:8.3f} {r['unit']:7s} {r['spread']:8.3f} {r['ratio']:7.2f}{extra}  "
-                  f"{r['reference']}")  # fmt: skip
+        records += suite_records
+        print(f"\n[{name}]\n{text_table(suite_records, stored)}", end="")
     if json_path is not None:
         Path(json_path).write_text(json.dumps(records, indent=2))
     if update is not None:
@@ -135,16 +131,49 @@ def split_reference(reference: str) -> tuple[str, str]:
     return (what, direction) if sep else (reference, "")
 
 
+def reference_text(r: dict[str, Any]) -> str:
+    """A record's reference and its value: ``"Pinocchio rnea: 1.20 µs"``, ``"… steps/s: 4 736"`` (the unit
+    not repeated)."""
+    what = split_reference(r["reference"])[0]
+    shown = UNITS.get(r["unit"], r["unit"])
+    ref_value = fmt_number(r["reference_value"]) if what.endswith(shown) else fmt_value(r["reference_value"], r["unit"])
+    return f"{what}: {ref_value}"
+
+
+def text_table(records: list[dict[str, Any]], stored: dict[tuple[str, str], float] | None = None) -> str:
+    """One suite's records as aligned text columns: figure, median, IQR (both with units), ratio = median ÷
+    the reference measured in the same run, which side of 1 is better (``< 1: ours faster``), [the ``stored``
+    run's ratio,] the reference and its median."""
+    stored = stored or {}
+    head = ["figure", "median", "IQR", "ratio", "ratio means", *(["stored"] if stored else []), "reference: its median"]
+    rows = []
+    for r in records:
+        direction = split_reference(r["reference"])[1]
+        key = (r["suite"], r["name"])  # names repeat across suites (the scaling suite re-measures 6 modules)
+        old = [f"{stored[key]:.2f}" if key in stored else ""] if stored else []
+        spread = fmt_value(r["spread"], r["unit"]) if r["spread"] else ""
+        rows.append([r["name"], fmt_value(r["value"], r["unit"]), spread, fmt_ratio(r["ratio"]), direction, *old,
+                     reference_text(r)])  # fmt: skip
+    widths = [max(len(row[i]) for row in [head, *rows]) for i in range(len(head) - 1)]
+    right = {1, 2, 3, *([5] if stored else [])}  # numbers right-aligned
+
+    def line(row: list[str]) -> str:
+        cells = [
+            c.rjust(w) if i in right else c.ljust(w) for i, (c, w) in enumerate(zip(row[:-1], widths, strict=True))
+        ]
+        return "  ".join([*cells, row[-1]])
+
+    lines = [line(row) for row in [head, *rows]]
+    return "\n".join(lines) + "\nratio = median ÷ the reference's median, both measured in this run\n"
+
+
 def markdown_row(r: dict[str, Any], suite_column: bool = True) -> str:
     """One record as a markdown table row (see :func:`markdown_table`)."""
     value = fmt_value(r["value"], r["unit"]) + (f" ({fmt_number(r['spread'], 2)})" if r["spread"] else "")
-    what, direction = split_reference(r["reference"])
-    shown = UNITS.get(r["unit"], r["unit"])  # "… steps/s: 4 736", not "… steps/s: 4 736 steps/s"
-    ref_value = fmt_number(r["reference_value"]) if what.endswith(shown) else fmt_value(r["reference_value"], r["unit"])
-    ref = f"{what}: {ref_value}"
+    direction = split_reference(r["reference"])[1]
     ratio = fmt_ratio(r["ratio"]) + (f" ({direction})" if direction else "")
     cells = [r.get("suite", "")] if suite_column else []
-    cells += [r["name"], value, ref, ratio]
+    cells += [r["name"], value, reference_text(r), ratio]
     return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
 
 

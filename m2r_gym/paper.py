@@ -179,9 +179,9 @@ def run_paper(
     into ``out``; return the rows."""
     from tqdm import tqdm
 
-    if duration < MIN_DURATION:
-        raise ValueError(f"duration: the metrics need at least {MIN_DURATION} s (the pulse ends at 6.5 s), "
-                         f"got {duration}")  # fmt: skip
+    if not MIN_DURATION <= duration < np.inf:  # NaN too
+        raise ValueError(f"duration: the metrics need a finite duration of at least {MIN_DURATION} s (the pulse "
+                         f"ends at 6.5 s), got {duration}")  # fmt: skip
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(name, Assembly.paper_config(name), scen) for name in configs for scen in SCENARIOS]

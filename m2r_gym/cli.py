@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +12,40 @@ import numpy as np
 from m2r_gym.assembly import Assembly
 from m2r_gym.bench import SUITES
 from m2r_gym.params import ModuleParams, default_params
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Help that ends each option's line with its default (not where it is ``None``, which the help text
+    explains, nor a flag's ``False``); list defaults as they are typed (``2 6``, not ``(2, 6)``)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text, default = action.help or "", action.default
+        if default is None or default is False or default == argparse.SUPPRESS or "%(default)" in text:
+            return text
+        if not action.option_strings and action.nargs not in ("?", "*"):
+            return text  # a required positional argument has no default
+        shown = " ".join(map(str, default)) if isinstance(default, (list, tuple)) else str(default)
+        return f"{text} (default: {shown.replace('%', '%%')})"
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser (and, through ``add_subparsers``, every subcommand's) with :class:`_HelpFormatter`."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+
+def out_file(*suffixes: str) -> Callable[[str], str]:
+    """An argparse ``type`` for an output file of one of ``suffixes`` (``".png"``): another is a usage error
+    before any work is done, naming the suffixes."""
+
+    def check(path: str) -> str:
+        if not path.lower().endswith(suffixes):
+            raise argparse.ArgumentTypeError(f"expected a {' or '.join(suffixes)} file, got {path!r}")
+        return path
+
+    return check
 
 
 def _load_params(path: str | None) -> ModuleParams:
@@ -117,16 +151,17 @@ def cmd_paper(args: argparse.Namespace) -> None:
 
 
 def cmd_video(args: argparse.Namespace) -> None:
-    import gymnasium as gym
     import imageio.v2 as imageio
 
-    import m2r_gym  # noqa: F401  (registers the environments)
-    from m2r_gym.envs import ENV_IDS, AnalyticBaseline
+    from m2r_gym.envs import ENV_IDS, TASKS, VARIANTS, AnalyticBaseline
 
-    if args.env_id not in ENV_IDS:
-        raise ValueError(f"ENV_ID: expected one of {ENV_IDS}, got {args.env_id!r}")
-    env = gym.make(args.env_id, render_mode="rgb_array", width=args.width, height=args.height,
-                   n_modules=tuple(args.n_modules), episode_seconds=args.seconds)  # fmt: skip
+    if args.env_id not in (*ENV_IDS, *VARIANTS):
+        raise ValueError(f"ENV_ID: expected one of {(*ENV_IDS, *VARIANTS)}, got {args.env_id!r}")
+    task, options = VARIANTS.get(args.env_id, (args.env_id, {}))
+    # the env's class, not gym.make: any --seconds, the env ends the episode itself (no TimeLimit to disagree)
+    sizes = {} if args.n_modules is None else {"n_modules": tuple(args.n_modules)}
+    env = TASKS[task][0](**{**options, **sizes, "render_mode": "rgb_array", "width": args.width,
+                            "height": args.height, "episode_seconds": args.seconds})  # fmt: skip
     policy = AnalyticBaseline(env)
     obs, info = env.reset(seed=args.seed)
     frames = [env.render()]
@@ -137,7 +172,7 @@ def cmd_video(args: argparse.Namespace) -> None:
         done = terminated or truncated
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    imageio.mimwrite(out, frames, fps=env.unwrapped.config.control_hz)
+    imageio.mimwrite(out, frames, fps=env.config.control_hz)
     print(f"wrote {out}: {len(frames)} frames of the analytic baseline on {info['assembly']}")
 
 
@@ -192,7 +227,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
         compare(args.out, agents, methods=methods, protocol=protocol, reconfigure_prob=args.reconfigure_prob,
                 **workers)  # fmt: skip
     print((Path(args.out) / "results.md").read_text())
-    print(f"wrote {', '.join(str(Path(args.out) / n) for n in (LOCOMOTION_OUTPUTS if locomotion else OUTPUTS))}")
+    print("wrote:\n" + "\n".join(f"  {Path(args.out) / n}" for n in (LOCOMOTION_OUTPUTS if locomotion else OUTPUTS)))
 
 
 def cmd_sweep(args: argparse.Namespace) -> None:
@@ -287,7 +322,7 @@ def cmd_docs(args: argparse.Namespace) -> None:
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="m2r", description="M2rBot modular robot toolkit.")
+    ap = _Parser(prog="m2r", description="M2rBot modular robot toolkit.")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("sample", help="draw a random assembly and print or save it as JSON/YAML")
@@ -295,12 +330,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--chain", action="store_true", help="draw chains only (no branching)")
     p.add_argument("--locked-terminal", action="store_true", help="lock one leaf module's joint")
-    p.add_argument("--out", help="file to write (.json or .yaml); default: print JSON")
+    p.add_argument("--out", type=out_file(".json", ".yaml", ".yml"),
+                   help="file to write (.json or .yaml); default: print JSON")  # fmt: skip
     p.set_defaults(func=cmd_sample)
 
     p = sub.add_parser("show", help="save a PNG that explains an assembly: labelled picture, SCM, JSON")
     p.add_argument("assembly", help="assembly file (.json or .yaml)")
-    p.add_argument("--out", default="assembly.png", help="PNG file to write")
+    p.add_argument("--out", default="assembly.png", type=out_file(".png"), help="PNG file to write")
     p.add_argument("--q", nargs="+", type=float,
                    help="one joint angle per module [rad] (default: every joint at 0.5 rad, or the first "
                         "collision-free pose of m2r_gym.render.display_pose)")  # fmt: skip
@@ -311,7 +347,7 @@ def parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("export", help="write the MuJoCo model of an assembly as MJCF")
     p.add_argument("assembly", help="assembly file (.json or .yaml)")
-    p.add_argument("--out", default="assembly.xml", help="MJCF file to write")
+    p.add_argument("--out", default="assembly.xml", type=out_file(".xml"), help="MJCF file to write")
     p.add_argument("--base", choices=("fixed", "free"), default="fixed", help="fixed or floating base")
     p.add_argument("--params", help="module parameter YAML (default: configs/module.yaml)")
     p.set_defaults(func=cmd_export)
@@ -346,10 +382,12 @@ def parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_paper)
 
     p = sub.add_parser("video", help="record an episode of the analytic baseline (residual mode, zero action)")
-    p.add_argument("env_id", metavar="ENV_ID", help="m2r_gym/Track-v0, m2r_gym/Reach-v0 or m2r_gym/Locomotion-v0")
-    p.add_argument("--out", default="clip.mp4", help="video file (.mp4 or .gif)")
+    p.add_argument("env_id", metavar="ENV_ID", help="m2r_gym/Track-v0, m2r_gym/Reach-v0, m2r_gym/Locomotion-v0 or a "
+                   "variant (m2r_gym.envs.VARIANTS)")  # fmt: skip
+    p.add_argument("--out", default="clip.mp4", type=out_file(".mp4", ".gif"), help="video file (.mp4 or .gif)")
     p.add_argument("--seed", type=int, default=0, help="episode seed")
-    p.add_argument("--n-modules", nargs=2, type=int, default=(3, 6), metavar=("LO", "HI"), help="module count range")
+    p.add_argument("--n-modules", nargs=2, type=int, metavar=("LO", "HI"),
+                   help="module count range (default: the env's own)")  # fmt: skip
     p.add_argument("--seconds", type=float, default=4.0, help="episode length")
     p.add_argument("--width", type=int, default=640, help="frame width (a multiple of 16 for mp4)")
     p.add_argument("--height", type=int, default=480, help="frame height (a multiple of 16 for mp4)")
@@ -420,7 +458,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="sampler seed (the same for every controller)")
     p.add_argument("--max-torque-rate", type=float, default=MAX_TORQUE_RATE,
                    help="chattering limit: RMS rate of change of the 1 kHz command [N·m/s]")  # fmt: skip
-    p.add_argument("--out", help="YAML file to write (default configs/tuned.yaml, other controllers kept; "
+    p.add_argument("--out", type=out_file(".yaml", ".yml"),
+                   help="YAML file to write (default configs/tuned.yaml, other controllers kept; "
                    "cpg: configs/gait.yaml)")  # fmt: skip
     p.add_argument("--evaluate", nargs="+", metavar="NAME=VALUE",
                    help="score these gains on the tuning set instead of tuning (others from --gains)")  # fmt: skip
@@ -430,19 +469,21 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("soak", help="long run over random assemblies, actions and reconfigurations; counts failures")
     p.add_argument("--steps", type=int, default=200_000, help="env steps in all")
     p.add_argument("--processes", type=int, default=2, help="worker processes")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--json", help="write the counts to this JSON file")
+    p.add_argument("--seed", type=int, default=0, help="random seed (assemblies, actions, events)")
+    p.add_argument("--json", type=out_file(".json"), help="write the counts to this JSON file")
     p.set_defaults(func=cmd_soak)
 
     p = sub.add_parser("bench", help="benchmarks, each against a reference measured in the same run")
     p.add_argument("suite", nargs="?", default="all", choices=(*SUITES, "all"),
-                   help="which benchmark (default: all)")  # fmt: skip
+                   help="which benchmark")  # fmt: skip
     p.add_argument("--quick", action="store_true", help="fewer repeats and sizes (all suites in under 3 min)")
-    p.add_argument("--json", help="write the records (name, value, unit, reference, ratio, ...) to this JSON file")
-    p.add_argument("--markdown", help="write the records as a markdown table to this file")
+    p.add_argument("--json", type=out_file(".json"),
+                   help="write the records (name, value, unit, reference, ratio, ...) to this JSON file")  # fmt: skip
+    p.add_argument("--markdown", type=out_file(".md"), help="write the records as a markdown table to this file")
     p.add_argument("--baseline", help="a JSON file of an earlier run (docs/benchmarks.json): print its ratios beside")
-    p.add_argument("--update", help="a stored run (docs/benchmarks.json): replace its records of this suite")
-    p.add_argument("--plot", help="scaling: write the cost-vs-modules plot to this PNG")
+    p.add_argument("--update", type=out_file(".json"),
+                   help="a stored run (docs/benchmarks.json): replace its records of this suite")  # fmt: skip
+    p.add_argument("--plot", type=out_file(".png"), help="scaling: write the cost-vs-modules plot to this PNG")
     p.add_argument("--sizes", nargs="+", type=int, help="scaling: module counts (default 2 4 6 8 12 16)")
     p.set_defaults(func=cmd_bench)
 

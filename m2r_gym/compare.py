@@ -35,6 +35,7 @@ import numpy as np
 
 from m2r_gym.control import CONTROLLERS, controller_config
 from m2r_gym.distributed import map_jobs, ray_session
+from m2r_gym.envs import LocomotionEnv, TrackEnv
 from m2r_gym.evaluation.agent import DEFAULT_AGENTS, LOCOMOTION_AGENTS, Agent
 from m2r_gym.evaluation.episodes import ANALYTIC, ANALYTIC_PAPER, LEARNED, METHODS, Episode, padding, run_method
 from m2r_gym.evaluation.locomotion import LOCOMOTION_LEARNED, LOCOMOTION_METHODS, run_locomotion_method
@@ -82,10 +83,14 @@ def gain_pairs(methods: tuple[str, ...], best: str) -> list[tuple[str, str]]:
     return pairs
 
 
-def _load_agents(methods, learned, agents, p: Protocol, reconfigure_prob: float = 0.0) -> dict[str, Agent]:
+def _load_agents(methods, learned, agents, p: Protocol, reconfigure_prob: float = 0.0,
+                 progress: bool = False) -> dict[str, Agent]:  # fmt: skip
     """The agents of the learned ``methods``, checked to have been trained on the protocol's env and to have
     room for its assemblies (any size for a morphology-aware policy; an MLP needs the slots)."""
-    loaded = {m: Agent.load(agents[m]) for m in methods if m in learned}
+    names = [m for m in methods if m in learned]
+    if progress and names:
+        print(f"loading the agents: {', '.join(f'{m} from {agents[m]}' for m in names)} ...", flush=True)
+    loaded = {m: Agent.load(agents[m]) for m in names}
     for m, agent in loaded.items():
         if agent.run.get("env", "m2r_gym/Track-v0") != p.env:
             raise ValueError(f"agent: the {m} agent was trained on {agent.run.get('env')}, not {p.env}")
@@ -109,6 +114,23 @@ def _sessions(use_ray: bool, address: str | None) -> contextlib.AbstractContextM
     if address is not None and not use_ray:
         raise ValueError("address: a Ray cluster address needs Ray (m2r compare --ray --address ADDR)")
     return ray_session(address) if use_ray else contextlib.nullcontext()
+
+
+def _warm_up(methods: tuple[str, ...], step: Callable[[str], object], progress: bool) -> None:
+    """``step(method)`` (one agent step of ``method``'s episode) for every method, before the evaluation's
+    progress bar: numba compiles the simulation and control kernels at their first call, which takes a minute
+    or two on the first run after an install (later runs read its cache), and says so."""
+    import time
+
+    if progress:
+        print("warming up: one agent step of each method (numba compiles the simulation and control kernels at "
+              "their first call: a minute or two on the first run after an install, then read from its cache) ...",
+              end=" ", flush=True)  # fmt: skip
+    start = time.perf_counter()
+    for method in methods:
+        step(method)
+    if progress:
+        print(f"ready in {time.perf_counter() - start:.1f} s", flush=True)
 
 
 def _run_methods(methods: tuple[str, ...], episodes: list[list[int]], run: Callable[[tuple[str, int]], list],
@@ -154,7 +176,8 @@ def compare_locomotion(
     session = _sessions(use_ray, address)  # entered once the inputs are checked
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    loaded = _load_agents(methods, LOCOMOTION_LEARNED, LOCOMOTION_AGENTS if agents is None else agents, p)
+    loaded = _load_agents(methods, LOCOMOTION_LEARNED, LOCOMOTION_AGENTS if agents is None else agents, p,
+                          progress=progress)  # fmt: skip
     if progress:
         print(f"drawing locomotion protocol v{p.version}'s test assemblies ...", flush=True)
     assemblies, strata = p.assemblies("test"), p.strata("test")
@@ -170,6 +193,10 @@ def compare_locomotion(
         return run_locomotion_method(method, assemblies[a : a + 1], seeds[a : a + 1], p.episode_seconds,
                                      p.n_modules, loaded.get(method), searched)[0]  # fmt: skip
 
+    if not use_ray:  # Ray's workers compile in their own processes
+        one_step = 1.0 / LocomotionEnv.Config.control_hz
+        _warm_up(tuple(m for m in methods if m != "cpg_cmaes"), lambda m: run_locomotion_method(
+            m, assemblies[:1], [seeds[0][:1]], one_step, p.n_modules, loaded.get(m)), progress)  # fmt: skip
     with session:
         if "cpg_cmaes" in methods:
             with tqdm(total=len(assemblies), desc=f"CMA-ES gait search ({budget} evaluations each)",
@@ -227,11 +254,15 @@ def compare(
     agents = DEFAULT_AGENTS if agents is None else agents
     if not 0.0 <= reconfigure_prob <= 1.0:
         raise ValueError(f"reconfigure_prob: expected a probability, got {reconfigure_prob}")
-    loaded = _load_agents(methods, LEARNED, agents, p, reconfigure_prob)
+    loaded = _load_agents(methods, LEARNED, agents, p, reconfigure_prob, progress)
     if progress:
         print(f"drawing protocol v{p.version}'s test assemblies ...", flush=True)
     assemblies, strata = p.assemblies("test"), p.strata("test")
     n_eps, seeds = p.episode_set("test").episodes, p.seeds("test")
+    if not use_ray:  # Ray's workers compile in their own processes
+        one_step = 1.0 / TrackEnv.Config.control_hz
+        _warm_up(methods, lambda m: run_method(m, assemblies[:1], [seeds[0][:1]], one_step, p.n_modules,
+                                               loaded.get(m), reconfigure_prob=reconfigure_prob), progress)  # fmt: skip
 
     def run(job: tuple[str, int]) -> list[Episode]:
         method, a = job

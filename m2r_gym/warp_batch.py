@@ -698,6 +698,7 @@ def bench_device_law(
     from m2r_gym.bench.timing import iqr, record
     from m2r_gym.control import make_controller
     from m2r_gym.envs.physics import MJ_STEP, run_substeps
+    from m2r_gym.hardware import Hardware, hardware_buffers
     from m2r_gym.sampling import sample_assembly
 
     wp, _ = require_warp()
@@ -732,6 +733,7 @@ def bench_device_law(
         cpu_ctrl.reset(dyns[0], dt)
         d = mujoco.MjData(m)
         mujoco.mj_forward(m, d)
+        hw, noise = hardware_buffers(Hardware(), d.qpos, d.qvel, n, dt), np.zeros((S, n))  # ideal hardware
         tau_base, deviation = np.zeros(n), 0.0
         dev_times, cpu_times = [], []
         for r in range(repeats):
@@ -751,7 +753,7 @@ def bench_device_law(
                 args = (*cpu_ctrl.kernel_args(), d.qpos, d.qvel, d.qacc, d.ctrl, d.qfrc_applied, q_d, qd_d, qdd_d)
                 run_substeps(MJ_STEP, m._address, d._address, True, *args, spec[0].torque(t), np.zeros(n),
                              np.zeros(n), cpu_ctrl.tau_max, p.q_limit, ctrl_of[0], cpu_ctrl.tau, tau_base, False,
-                             np.zeros(5))  # fmt: skip
+                             np.zeros(5), hw, noise)  # fmt: skip
                 t_cpu += time.perf_counter() - tic
                 deviation = max(deviation, float(np.abs(batch.state()[0][0] - d.qpos).max()))
             dev_times.append(env_steps * S * dt * W / t_dev)

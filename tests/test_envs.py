@@ -138,7 +138,7 @@ def test_bad_actions_raise(env_id, action, pattern):
         ({"reconfigure_prob": 2.0}, "reconfigure_prob"),
         ({"coulomb_range": (0.5, 0.1)}, "coulomb_range"),
         ({"amplitude_range": (0.1, 2.0)}, "amplitude_range"),
-        ({"render_mode": "human"}, "render_mode"),
+        ({"render_mode": "rgb"}, "render_mode"),
         ({"assembly": "a.json"}, "assembly"),
         ({"tracking_weight": -1.0}, "tracking_weight"),
         ({"controller_gains": "best"}, "controller_gains"),

@@ -5,14 +5,19 @@ failed-launch errors are the real code paths.
 """
 
 import contextlib
+import copy
 import pickle
 import sys
 
+import gymnasium as gym
 import mujoco
 import mujoco.viewer
+import numpy as np
 import pytest
 
+import m2r_gym
 from m2r_gym import Assembly
+from m2r_gym.envs import TrackEnv
 from m2r_gym.model import build_model
 from m2r_gym.render import HumanViewer
 
@@ -117,3 +122,29 @@ def test_a_pickled_viewer_carries_no_window(launches):
     copy = pickle.loads(pickle.dumps(viewer))
     copy.show(*_model_data())
     assert len(launches) == 2 and not launches[0].closed  # the copy opened its own; the original's stays
+
+
+def test_an_env_without_a_display_fails_at_make_with_one_line(monkeypatch):
+    gym.register_envs(m2r_gym)
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(RuntimeError, match="use render_mode='rgb_array'"):
+        gym.make("m2r_gym/Track-v0", render_mode="human")
+
+
+def test_an_env_in_human_mode_syncs_at_reset_step_and_render_a_window_per_assembly(launches):
+    env = TrackEnv(n_modules=3, render_mode="human", reconfigure_prob=1.0)
+    env.reset(seed=0)
+    assert len(launches) == 1 and launches[0].syncs == 1 and launches[0].model is env.sim.model
+    model = env.sim.model
+    for _ in range(3):
+        env.step(np.zeros(env.action_space.shape))
+    assert env.render() is None
+    assert env.sim.model is not model and launches[-1].model is env.sim.model  # reconfigured: a new window
+    assert sum(h.syncs for h in launches) == 1 + 3 + 1 and all(h.closed for h in launches[:-1])
+    copy.deepcopy(env)  # pickles without the window
+    env.reset(seed=1)
+    assert launches[-1].model is env.sim.model and launches[-2].closed
+    env.close()
+    assert launches[-1].closed

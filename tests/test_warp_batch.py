@@ -23,6 +23,7 @@ from m2r_gym.control import make_controller
 from m2r_gym.dynamics import generate
 from m2r_gym.dynamics import kernels as K
 from m2r_gym.envs.physics import MJ_STEP, run_substeps
+from m2r_gym.hardware import Hardware, hardware_buffers
 from m2r_gym.params import default_params
 from m2r_gym.plant import actuator_order
 from m2r_gym.warp_batch import (
@@ -206,12 +207,14 @@ def test_device_law_matches_run_substeps(warp_cpu, law):
         c.reset(dyn, m.opt.timestep)
         d = mujoco.MjData(m)
         mujoco.mj_forward(m, d)
+        hw = hardware_buffers(Hardware(), d.qpos, d.qvel, n, m.opt.timestep)  # ideal hardware
         for e in range(E):
             t, q_d, qd_d, qdd_d = _references(e, n)
             sums = np.zeros(5)
             run_substeps(MJ_STEP, m._address, d._address, True, *c.kernel_args(), d.qpos, d.qvel, d.qacc, d.ctrl,
                          d.qfrc_applied, q_d, qd_d, qdd_d, WORLDS[w].torque(t), residual[w], feedforward[w],
-                         c.tau_max, p.q_limit, ctrl_of, c.tau, np.zeros(n), e == 0, sums)  # fmt: skip
+                         c.tau_max, p.q_limit, ctrl_of, c.tau, np.zeros(n), e == 0, sums, hw,
+                         np.zeros((len(t), n)))  # fmt: skip
             cpu[e, w], cpu_sums[e, w] = d.qpos, sums
         cpu_theta.append(c.theta.copy())
     batch = WarpBatch(models, device=warp_cpu)
@@ -251,11 +254,13 @@ def test_device_law_on_several_assemblies(warp_cpu):
         c.reset(dyns[w], m.opt.timestep)
         d = mujoco.MjData(m)
         mujoco.mj_forward(m, d)
+        hw = hardware_buffers(Hardware(), d.qpos, d.qvel, n, m.opt.timestep)  # ideal hardware
         for e in range(E):
             t, q_d, qd_d, qdd_d = _references(e, n)
             run_substeps(MJ_STEP, m._address, d._address, True, *c.kernel_args(), d.qpos, d.qvel, d.qacc, d.ctrl,
                          d.qfrc_applied, q_d, qd_d, qdd_d, WORLDS[w].torque(t), np.zeros(n), np.zeros(n),
-                         c.tau_max, p.q_limit, ctrl_of[w], c.tau, cpu_tau[w], e == 0, np.zeros(5))  # fmt: skip
+                         c.tau_max, p.q_limit, ctrl_of[w], c.tau, cpu_tau[w], e == 0, np.zeros(5), hw,
+                         np.zeros((len(t), n)))  # fmt: skip
             cpu[e, w] = d.qpos
         c.reset(dyns[w], m.opt.timestep)
         ctrls.append(c)

@@ -9,18 +9,19 @@ from dataclasses import replace
 from typing import Any, ClassVar
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from gymnasium import spaces
 from numba import njit
 
 from m2r_gym.assembly import Assembly, AssemblyError, Edge
 from m2r_gym.control import Controller, make_controller
-from m2r_gym.envs.config import EnvConfig
+from m2r_gym.envs.config import EnvConfig, check_time_limit
 from m2r_gym.envs.physics import MJ_STEP, run_substeps
 from m2r_gym.envs.sim import MORPHOLOGY_FEATURES, Sim, build_sim
+from m2r_gym.hardware import Hardware, draw_hardware, hardware_buffers, with_ripple_phases
 from m2r_gym.model import TIMESTEP
 from m2r_gym.plant import Mismatch, set_friction
+from m2r_gym.render import FrameRenderer, HumanViewer
 from m2r_gym.sampling import sample_assembly
 from m2r_gym.split import split_of
 from m2r_gym.ways import N_WAYS
@@ -88,42 +89,55 @@ class M2rEnv(gym.Env):
 
     **Arguments** shared by every env (the task's own are in its class docstring):
 
-    ========================= ================ ========================================================================
-    argument                  default          meaning
-    ========================= ================ ========================================================================
-    ``n_modules``             ``(2, 6)``       assembly size drawn at reset (an int or a range)
-    ``branching``             ``True``         allow tree assemblies, not only chains
-    ``locked_terminal``       ``True``         the last module's joint is locked (a passive link)
-    ``split``                 ``"train"``      draw ``"train"`` or ``"test"`` dynamics classes only, or any (``None``)
-    ``assembly``              ``None``         a fixed :class:`~m2r_gym.Assembly` instead of random ones
-    ``max_dof``               ``None``         joint slots of the spaces (default: the largest DOF drawn)
-    ``max_modules``           ``None``         module slots of ``morphology`` (default: the largest assembly)
-    ``base_controller``       ``"adaptive"``   analytic controller under the agent (``None``: pure RL)
-    ``controller_gains``      ``"tuned"``      ``"tuned"``, ``"paper"`` or a ``ControllerConfig``
-    ``residual_scale``        ``None``         action scale in units of ``τ_max`` (default 0.1 residual, 1 pure RL)
-    ``friction_feedforward``  ``False``        add a learned friction feed-forward half to the action
-    ``control_hz``            ``50``           agent rate; a divisor of the 1000 Hz physics rate
-    ``episode_seconds``       ``10.0``         episode length [s], then truncated
-    ``obs_mode``              ``"dict"``       ``"dict"`` or ``"flat"`` (one Box: the keys concatenated)
-    ``coulomb_range``         ``(0.0, 0.3)``   Coulomb friction per episode [N·m]
-    ``viscous_range``         ``(0.0, 0.2)``   viscous friction per episode [N·m·s/rad]
-    ``disturbance_range``     ``(0.0, 0.2)``   amplitude of a sinusoidal joint disturbance [N·m]
-    ``payload_range``         ``(0.0, 0.1)``   payload on a terminal module [kg]
-    ``mass_spread``           ``0.1``          block masses scaled by U(1 ± spread)
-    ``reconfigure_prob``      ``0.0``          chance per agent step to attach or detach a payload module
-    ``max_attached``          ``2``            most payload modules attached at once
-    ``unstable_penalty``      ``10.0``         the reward of a step whose physics blew up is ``−unstable_penalty``
-    ``params``                ``None``         ``ModuleParams`` (default ``configs/module.yaml``)
-    ``render_mode``           ``None``         ``None`` or ``"rgb_array"``
-    ``width``, ``height``     ``480``, ``360`` frame size [px]
-    ========================= ================ ========================================================================
+    ============================ ================ ======================================================================
+    argument                     default          meaning
+    ============================ ================ ======================================================================
+    ``n_modules``                ``(2, 6)``       assembly size drawn at reset (an int or a range)
+    ``branching``                ``True``         allow tree assemblies, not only chains
+    ``locked_terminal``          ``True``         the last module's joint is locked (a passive link)
+    ``split``                    ``"train"``      draw ``"train"`` or ``"test"`` dynamics classes only, or any
+                                                  (``None``)
+    ``assembly``                 ``None``         a fixed :class:`~m2r_gym.Assembly` instead of random ones
+    ``max_dof``                  ``None``         joint slots of the spaces (default: the largest DOF drawn)
+    ``max_modules``              ``None``         module slots of ``morphology`` (default: the largest assembly)
+    ``base_controller``          ``"adaptive"``   analytic controller under the agent (``None``: pure RL)
+    ``controller_gains``         ``"tuned"``      ``"tuned"``, ``"paper"`` or a ``ControllerConfig``
+    ``residual_scale``           ``None``         action scale in units of ``τ_max`` (default 0.1 residual, 1 pure RL)
+    ``friction_feedforward``     ``False``        add a learned friction feed-forward half to the action
+    ``control_hz``               ``50``           agent rate; a divisor of the 1000 Hz physics rate
+    ``episode_seconds``          ``10.0``         episode length [s], then truncated
+    ``obs_mode``                 ``"dict"``       ``"dict"`` or ``"flat"`` (one Box: the keys concatenated)
+    ``coulomb_range``            ``(0.0, 0.3)``   Coulomb friction per episode [N·m]
+    ``viscous_range``            ``(0.0, 0.2)``   viscous friction per episode [N·m·s/rad]
+    ``disturbance_range``        ``(0.0, 0.2)``   amplitude of a sinusoidal joint disturbance [N·m]
+    ``payload_range``            ``(0.0, 0.1)``   payload on a terminal module [kg]
+    ``mass_spread``              ``0.1``          block masses scaled by U(1 ± spread)
+    ``reconfigure_prob``         ``0.0``          chance per agent step to attach or detach a payload module
+    ``max_attached``             ``2``            most payload modules attached at once
+    ``unstable_penalty``         ``10.0``         the reward of a step whose physics blew up is ``−unstable_penalty``
+    ``realism``                  ``None``         ``"paper"``: plausible hardware effects for each range left at zero
+                                                  (below)
+    ``control_delay_range``      ``(0, 0)``       physics steps from computing a torque to applying it
+    ``sensor_delay_range``       ``(0, 0)``       physics steps from a joint state to its reading
+    ``encoder_resolution_range`` ``(0.0, 0.0)``   one encoder count [rad]; q̇ then derived from the readings
+    ``encoder_noise_range``      ``(0.0, 0.0)``   standard deviation of the angle readings' noise [rad]
+    ``torque_ripple_range``      ``(0.0, 0.0)``   ripple ``r``: the motor makes ``τ (1 + r sin(36 q + φ))``
+    ``torque_speed_range``       ``(0.0, 0.0)``   ``k_ω`` [s/rad]: ``|τ| ≤ τ_max (1 − k_ω |q̇|)``
+    ``params``                   ``None``         ``ModuleParams`` (default ``configs/module.yaml``)
+    ``render_mode``              ``None``         ``None``, ``"rgb_array"`` (frames) or ``"human"`` (MuJoCo's viewer)
+    ``width``, ``height``        ``480``, ``360`` frame size [px]
+    ============================ ================ ======================================================================
+
+    Hardware effects (:mod:`m2r_gym.hardware`, docs/envs.md) are drawn per episode from their ranges and
+    hidden from the controller, which (like the observation) sees the sensors' readings; rewards and
+    ``info`` errors use the true state. All zero (the default): the ideal plant.
 
     Blow-up (:func:`m2r_gym.stability.blown_up`): non-finite state, a coordinate faster than 100 rad/s
     (or m/s), a joint 0.5 rad past its limit, a free base outside 1 m below to 10 m above the floor. The
     step ends the episode with ``info["unstable"] = True`` and reward ``−unstable_penalty``.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012  (Gymnasium's convention)
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}  # noqa: RUF012  (Gymnasium's convention)
     Config: ClassVar[type[EnvConfig]] = EnvConfig
     base: ClassVar[str] = "fixed"  #: the assembly's base: welded to the world, or ``"free"`` on a floor
     task_dim: ClassVar[int] = 0
@@ -165,7 +179,8 @@ class M2rEnv(gym.Env):
         self._controller: Controller | None = (
             make_controller(cfg.base_controller, cfg.controller_gains) if cfg.base_controller else None
         )
-        self._renderer = None
+        self._renderer: FrameRenderer | None = None
+        self._viewer = HumanViewer() if cfg.render_mode == "human" else None  # no display: a one-line error now
         self.sim: Sim | None = None
         self._pending: tuple | None = None
 
@@ -178,6 +193,20 @@ class M2rEnv(gym.Env):
     def n_dof(self) -> int:
         """Joints of the loaded assembly."""
         return self.sim.n_dof
+
+    @property
+    def hardware(self) -> Hardware:
+        """This episode's hardware effects (:mod:`m2r_gym.hardware`; hidden from the controller)."""
+        return self._hardware
+
+    @property
+    def joint_readings(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, q̇)`` of the joints as the sensors last read them (what the controller and the observation
+        see: the true state on ideal hardware)."""
+        if self._hardware.ideal:
+            return self.sim.q, self.sim.qd
+        reading = self._hw[4]
+        return reading[0], reading[2]
 
     # ------------------------------------------------------------------ assemblies and models
     def _draw_assembly(self) -> Assembly:
@@ -209,6 +238,7 @@ class M2rEnv(gym.Env):
     # ------------------------------------------------------------------ the Gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
+        check_time_limit(self.config, self.spec)
         self._attached: list[int] = []
         self._sample_episode()
         asm = self._draw_assembly()
@@ -221,8 +251,11 @@ class M2rEnv(gym.Env):
         if self._controller is not None:
             self._controller.reset(self.sim.dynamics, self.dt_physics)
         self._start_task()
+        self._start_hardware()
         if self.config.reconfigure_prob > 0:  # drawn last: the rest of the episode does not depend on it
             self._event_seed = int(self.np_random.integers(2**32))
+        if self._viewer is not None:
+            self.render()
         return self._observation(), self._info({})
 
     def step(self, action):
@@ -244,10 +277,12 @@ class M2rEnv(gym.Env):
         law = ctrl.kernel_args() if ctrl is not None else _NO_LAW
         sums = np.zeros(5)  # Σ e², Σ ė², Σ τ², Σ Δτ², Σ |τ q̇| over the substeps
         tau = ctrl.tau if ctrl is not None else self._tau_base
+        if self._noise_rng is not None:
+            self._noise = self._noise_rng.normal(0.0, self._hardware.encoder_noise, self._noise.shape)
         self._pending = (times, q_d[-1], qd_d[-1], sums)
         return (MJ_STEP, m, d, ctrl is not None, *law, *plant, q_d, qd_d, qdd_d, self._disturbance(times), residual,
                 feedforward, self.tau_max, self.params.q_limit, sim.ctrl_of, tau, self._tau_base, self.steps == 0,
-                sums)  # fmt: skip
+                sums, self._hw, self._noise)  # fmt: skip
 
     def finish_step(self, unstable: bool) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         """The second half of :meth:`step`, after the physics loop of :meth:`begin_step` ran (``unstable``: it
@@ -277,6 +312,8 @@ class M2rEnv(gym.Env):
         terminated = unstable or self._task_failed()
         truncated = bool(not terminated and self.t >= cfg.episode_seconds - 1e-9)
         info = self._info({**terms, **stats, "unstable": unstable, "reconfigured": reconfigured})
+        if self._viewer is not None:
+            self.render()
         return self._observation(), float(reward), terminated, truncated, info
 
     def _action_torques(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -305,7 +342,8 @@ class M2rEnv(gym.Env):
     def _observation(self):
         sim = self.sim
         joints = np.zeros((self.max_dof, JOINT_FEATURES), np.float32)
-        _joint_features(joints, sim.q, sim.qd, self._q_d, self._qd_d, self._tau_base, self.tau_max)
+        q, qd = self.joint_readings
+        _joint_features(joints, q, qd, self._q_d, self._qd_d, self._tau_base, self.tau_max)
         obs = {
             "joints": joints,
             "mask": sim.mask.copy(),
@@ -377,31 +415,35 @@ class M2rEnv(gym.Env):
 
     # ------------------------------------------------------------------ rendering
     def render(self):
+        """``"rgb_array"``: the current frame, an ``(height, width, 3)`` uint8 array drawn as ``m2r show`` draws
+        (:mod:`m2r_gym.render`: module labels, base box, connector discs, floor; Reach-v0's target in magenta);
+        ``"human"``: sync the viewer window (done at every reset and step too) and return ``None``."""
+        sim = self.sim
+        if self._viewer is not None:
+            self._viewer.show(sim.model, sim.data)
+            return None
         if self.render_mode != "rgb_array":
             return None
-        from m2r_gym.render import frame_camera
+        if self._renderer is None:  # one per assembly (_use closes it): a steady view
+            cfg = self.config
+            self._renderer = FrameRenderer(sim.model, sim.data, cfg.width, cfg.height, track=self.base == "free")
+        return self._renderer.render(sim.data, self._render_markers())
 
-        cfg, sim = self.config, self.sim
-        if self._renderer is None:
-            vis = sim.model.vis.global_
-            vis.offwidth, vis.offheight = max(cfg.width, vis.offwidth), max(cfg.height, vis.offheight)
-            self._renderer = mujoco.Renderer(sim.model, height=cfg.height, width=cfg.width)
-            self._camera = mujoco.MjvCamera()
-            frame_camera(sim.model, sim.data, self._camera)  # once per assembly: a steady view
-            if self.base == "free":  # follow the robot
-                self._camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-                self._camera.trackbodyid = 1
-        self._renderer.update_scene(sim.data, camera=self._camera)
-        return self._renderer.render().copy()
+    def _render_markers(self) -> tuple[np.ndarray, ...]:
+        """Task points drawn in frames, in world coordinates (none; Reach-v0: its target)."""
+        return ()
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
 
     def __getstate__(self):
         state = self.__dict__.copy()
         state["_renderer"] = None  # GL contexts do not pickle; a new one is made on the next render
+        # (a HumanViewer pickles without its window: a copy opens its own)
         return state
 
     # ------------------------------------------------------------------ the task (subclasses)
@@ -412,6 +454,16 @@ class M2rEnv(gym.Env):
         self._viscous = rng.uniform(*cfg.viscous_range)
         self._dist = (rng.uniform(*cfg.disturbance_range), rng.uniform(0.5, 2.0), rng.uniform(0, 2 * np.pi))
         self._mismatch = Mismatch(payload=rng.uniform(*cfg.payload_range), mass_spread=cfg.mass_spread)
+        self._hardware = draw_hardware(rng, cfg.hardware_ranges)
+
+    def _start_hardware(self) -> None:
+        """The hardware's state at the episode's start (the task has set the initial state): delay lines,
+        readings, ripple phases, and the generator of the encoders' noise."""
+        hw = self._hardware = with_ripple_phases(self._hardware, self.n_dof, self.np_random)
+        d = self.sim.data
+        self._hw = hardware_buffers(hw, d.qpos, d.qvel, self.n_dof, self.dt_physics)
+        self._noise = np.zeros((self.substeps, self.n_dof))
+        self._noise_rng = np.random.default_rng(self.np_random.integers(2**32)) if hw.encoder_noise > 0 else None
 
     def _start_task(self) -> None:
         raise NotImplementedError

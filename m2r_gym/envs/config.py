@@ -17,6 +17,7 @@ import numpy as np
 
 from m2r_gym.assembly import Assembly
 from m2r_gym.control import CONTROLLERS, GAIN_SETS, ControllerConfig
+from m2r_gym.hardware import INTEGER_EFFECTS, RANGE_OPTIONS, REALISM_PRESETS
 from m2r_gym.model import TIMESTEP
 from m2r_gym.params import ModuleParams, default_params
 
@@ -25,6 +26,7 @@ if TYPE_CHECKING:
 
 BASE_CONTROLLERS = (*CONTROLLERS, None)
 PHYSICS_HZ = round(1.0 / TIMESTEP)  # the models' physics rate (m2r_gym.model.TIMESTEP)
+MAX_DELAY = 50  # the longest control or sensor delay [physics steps]
 TIME_TOLERANCE = 1e-9  # [s] an episode ends at the first agent step with t >= episode_seconds - TIME_TOLERANCE
 
 C = TypeVar("C", bound="EnvConfig")
@@ -73,6 +75,13 @@ class EnvConfig:
     reconfigure_prob: float = 0.0
     max_attached: int = 2
     unstable_penalty: float = 10.0
+    realism: str | None = None
+    control_delay_range: tuple[int, int] = (0, 0)
+    sensor_delay_range: tuple[int, int] = (0, 0)
+    encoder_resolution_range: tuple[float, float] = (0.0, 0.0)
+    encoder_noise_range: tuple[float, float] = (0.0, 0.0)
+    torque_ripple_range: tuple[float, float] = (0.0, 0.0)
+    torque_speed_range: tuple[float, float] = (0.0, 0.0)
     params: ModuleParams | None = None
     render_mode: str | None = None
     width: int = 480
@@ -129,8 +138,19 @@ class EnvConfig:
             raise ValueError(f"max_attached: expected a non-negative integer, got {self.max_attached!r}")
         if not 0.0 <= self.unstable_penalty < np.inf:
             raise ValueError(f"unstable_penalty: expected a finite non-negative value, got {self.unstable_penalty}")
-        if self.render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode: expected None or 'rgb_array', got {self.render_mode!r}")
+        if self.realism is not None and self.realism not in REALISM_PRESETS:
+            raise ValueError(f"realism: expected None or one of {tuple(REALISM_PRESETS)}, got {self.realism!r}")
+        for name, option in RANGE_OPTIONS.items():
+            r = getattr(self, option)
+            check_range(option, r)
+            if name in INTEGER_EFFECTS and not (all(_is_int(x) for x in r) and r[1] <= MAX_DELAY):
+                raise ValueError(f"{option}: expected whole physics steps, at most {MAX_DELAY}, got {r}")
+        for option, top in (("encoder_resolution_range", 0.1), ("torque_ripple_range", 1.0),
+                            ("torque_speed_range", 1.0), ("encoder_noise_range", 0.1)):  # fmt: skip
+            if getattr(self, option)[1] >= top:
+                raise ValueError(f"{option}: expected values below {top}, got {getattr(self, option)}")
+        if self.render_mode not in (None, "rgb_array", "human"):
+            raise ValueError(f"render_mode: expected None, 'rgb_array' or 'human', got {self.render_mode!r}")
         if not (_is_int(self.width) and _is_int(self.height)) or self.width < 1 or self.height < 1:
             raise ValueError(f"width, height: expected positive sizes, got {self.width}x{self.height}")
 
@@ -177,6 +197,14 @@ class EnvConfig:
     def module_params(self) -> ModuleParams:
         """The module parameters (``configs/module.yaml`` unless ``params`` is given)."""
         return default_params() if self.params is None else self.params
+
+    @property
+    def hardware_ranges(self) -> dict[str, tuple[float, float]]:
+        """Each hardware effect's range (:mod:`m2r_gym.hardware`): the option's own, or the ``realism``
+        preset's where the option was left at its default (off)."""
+        preset = REALISM_PRESETS.get(self.realism, {})
+        return {o: preset.get(o, getattr(self, o)) if getattr(self, o) == (0, 0) else getattr(self, o)
+                for o in RANGE_OPTIONS.values()}  # fmt: skip
 
     @property
     def substeps(self) -> int:

@@ -18,6 +18,7 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 from m2r_gym.control.laws import control_law
+from m2r_gym.hardware import IDEAL, actuate, previous_command, read_sensors, tick
 from m2r_gym.stability import blown_up
 
 
@@ -57,39 +58,45 @@ def _call_mj_step(typingctx, fn, m, d):
 @njit(cache=True, error_model="numpy", nogil=True)  # nogil: a vector env steps its envs in threads
 def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, ws, theta, scratch,
                  qpos, qvel, qacc, ctrl, qfrc_applied, q_d, qd_d, qdd_d, disturbance, residual, feedforward,
-                 tau_max, q_limit, ctrl_of, tau, tau_base, first, sums) -> bool:  # fmt: skip
+                 tau_max, q_limit, ctrl_of, tau, tau_base, first, sums, hw, noise) -> bool:  # fmt: skip
     """Step the plant ``len(disturbance)`` times; returns whether it blew up (then it stops early).
 
     ``qpos, qvel`` are MuJoCo's whole state; the joints are their last ``len(residual)`` coordinates (after
-    a free base's 7 and 6), and the disturbance acts on the joints only.
+    a free base's 7 and 6), and the disturbance acts on the joints only. ``hw`` is the hardware's state
+    (:func:`m2r_gym.hardware.hardware_buffers`), ``noise`` each physics step's angle-reading noise.
 
-    Per step: ``τ_base = sat(law(q, q̇, reference))``, ``ctrl = sat(τ_base + residual + feedforward·sign(q̇_d))``,
-    the disturbance into ``qfrc_applied``, ``mj_step``. ``sums`` accumulates ``Σ e², Σ ė², Σ τ²``,
-    ``Σ (Δτ)²``, the change of the command from one physics step to the next (from the second step of an
-    episode on: ``first`` marks the episode's first call), for the chattering criterion of ``m2r tune``,
-    and ``Σ |τ q̇|``, the motors' mechanical power.
+    Per step: the law on what the sensors read (:func:`~m2r_gym.hardware.read_sensors`; the true state on
+    ideal hardware), ``τ_base = sat(law(q, q̇, reference))``, the command
+    ``u = sat(τ_base + residual + feedforward·sign(q̇_d))``, what the motors make of it
+    (:func:`~m2r_gym.hardware.actuate`) into ``ctrl``, the disturbance into ``qfrc_applied``, ``mj_step``.
+    ``sums`` accumulates ``Σ e², Σ ė², Σ u²`` (true tracking errors), ``Σ (Δu)²``, the change of the command
+    from one physics step to the next (from the second step of an episode on: ``first`` marks the episode's
+    first call), for the chattering criterion of ``m2r tune``, and ``Σ |τ q̇|``, the motors' mechanical power.
     """
     n = residual.shape[0]
     nqb, nvb = qpos.shape[0] - n, qvel.shape[0] - n
+    ideal = hw[0][IDEAL] > 0.5
     for i in range(disturbance.shape[0]):
         if blown_up(qpos, qvel, qacc, n, q_limit):
             return True
+        q, qd = (qpos, qvel) if ideal else read_sensors(hw, qpos, qvel, noise[i])
         if has_law:
-            control_law(kind, gains, topo, links, out, ws, theta, scratch, qpos, qvel, q_d[i], qd_d[i],
-                        qdd_d[i], tau)  # fmt: skip
+            control_law(kind, gains, topo, links, out, ws, theta, scratch, q, qd, q_d[i], qd_d[i], qdd_d[i], tau)
         for j in range(n):
             base = min(max(tau[j], -tau_max), tau_max) if has_law else 0.0
             tau_base[j] = base
             u = min(max(base + residual[j] + feedforward[j] * np.sign(qd_d[i, j]), -tau_max), tau_max)
             if not (first and i == 0):
-                du = u - ctrl[ctrl_of[j]]
+                du = u - previous_command(hw, j)
                 sums[3] += du * du
-            ctrl[ctrl_of[j]] = u
+            applied = actuate(hw, j, u, qpos[nqb + j], qvel[nvb + j], tau_max)
+            ctrl[ctrl_of[j]] = applied
             e, ed = q_d[i, j] - qpos[nqb + j], qd_d[i, j] - qvel[nvb + j]
             sums[0] += e * e
             sums[1] += ed * ed
             sums[2] += u * u
-            sums[4] += abs(u * qvel[nvb + j])
+            sums[4] += abs(applied * qvel[nvb + j])
+        tick(hw)
         for j in range(nvb, qfrc_applied.shape[0]):
             qfrc_applied[j] = disturbance[i]
         _call_mj_step(mj_step, m_ptr, d_ptr)

@@ -122,6 +122,10 @@ class ReachEnv(M2rEnv):
         return sum(terms.values()), {**terms, "distance": distance, "success": distance < cfg.success_radius,
                                      "rms_error": float(np.sqrt(stats["mse_error"]))}  # fmt: skip
 
+    def _render_markers(self) -> tuple[np.ndarray, ...]:
+        """The target, drawn as a translucent magenta sphere (the small green one is the payload)."""
+        return (self._target,)
+
     def _task_observation(self) -> np.ndarray:
         tip = self._tip_now()
         return np.concatenate([self._target, tip, self._target - tip])

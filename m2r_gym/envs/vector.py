@@ -25,6 +25,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from m2r_gym.envs.base import M2rEnv
+from m2r_gym.envs.config import check_time_limit
 from m2r_gym.envs.locomotion import LocomotionEnv
 from m2r_gym.envs.physics import run_many
 from m2r_gym.envs.reach import ReachEnv
@@ -44,18 +45,20 @@ class M2rVectorEnv(gym.vector.VectorEnv):
 
     **Arguments**
 
-    ================== =================== =================================================================
-    argument           default             meaning
-    ================== =================== =================================================================
-    ``num_envs``       (required)          number of envs, each with its own random assembly
-    ``num_threads``    cores, ≤ num_envs   threads stepping them (1: in order, in the calling thread)
-    ``autoreset_mode`` ``"NextStep"``      Gymnasium's ``AutoresetMode``: ``NEXT_STEP`` (Gymnasium's
-                                           default: the step after an episode's end resets that env),
-                                           ``SAME_STEP`` (reset at once; the last observation and info in
-                                           ``info["final_obs"]``, ``info["final_info"]``) or ``DISABLED``
-    ``env_wrappers``   ``()``              Gymnasium wrappers applied to each env, innermost first
-    ``**kwargs``                           the env's own arguments (its class docstring), the same for all
-    ================== =================== =================================================================
+    ===================== =================== =================================================================
+    argument              default             meaning
+    ===================== =================== =================================================================
+    ``num_envs``          (required)          number of envs, each with its own random assembly
+    ``num_threads``       cores, ≤ num_envs   threads stepping them (1: in order, in the calling thread)
+    ``autoreset_mode``    ``"NextStep"``      Gymnasium's ``AutoresetMode``: ``NEXT_STEP`` (Gymnasium's
+                                              default: the step after an episode's end resets that env),
+                                              ``SAME_STEP`` (reset at once; the last observation and info in
+                                              ``info["final_obs"]``, ``info["final_info"]``) or ``DISABLED``
+    ``env_wrappers``      ``()``              Gymnasium wrappers applied to each env, innermost first
+    ``max_episode_steps`` ``None``            an upper bound on the envs' episodes (``gym.make_vec`` passes the
+                                              id's registered one); a longer episode is a ``ValueError``
+    ``**kwargs``                              the env's own arguments (its class docstring), the same for all
+    ===================== =================== =================================================================
 
     ``reset(seed=s)`` seeds env ``i`` with ``s + i`` (or takes a list of seeds), as ``SyncVectorEnv`` does;
     ``options={"reset_mask": mask}`` resets only the envs of ``mask``. :meth:`step_envs` is the step with
@@ -70,6 +73,7 @@ class M2rVectorEnv(gym.vector.VectorEnv):
         num_threads: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         env_wrappers: Sequence[Callable[[gym.Env], gym.Env]] = (),
+        max_episode_steps: int | None = None,
         **kwargs: Any,
     ) -> None:
         self.envs: list[gym.Env] = []
@@ -90,6 +94,7 @@ class M2rVectorEnv(gym.vector.VectorEnv):
                 env = wrapper(env)
             self.envs.append(env)
         first = self.envs[0]
+        check_time_limit(first.unwrapped.config, max_episode_steps=max_episode_steps)
         self.num_envs = int(num_envs)
         self.num_threads = int(min(threads, num_envs))
         self.render_mode = first.render_mode

@@ -134,8 +134,8 @@ class Validation(BaseCallback):
 
     The validation set has train-split assemblies of every module count with their own seeds and the
     settings of ``m2r compare`` (and, on Track-v0, the reconfiguration events of the training env's
-    ``reconfigure_prob``), so selecting on it never looks at the test split. Step 0 (the zero
-    residual, i.e. the analytic baseline alone) is scored too. The score is the mean RMS tracking error
+    ``reconfigure_prob`` and its hardware ``realism``), so selecting on it never looks at the test split.
+    Step 0 (the zero residual, i.e. the analytic baseline alone) is scored too. The score is the mean RMS tracking error
     (Track-v0, lower is better) or the mean forward speed (Locomotion-v0, higher is better).
     ``on_score(step, score)``, if given, receives every score as it is computed (``m2r sweep`` reports them).
     """
@@ -165,9 +165,10 @@ class Validation(BaseCallback):
         p, args = self.protocol, (self.assemblies, self.seeds, self.protocol.episode_seconds)
         if self.locomotion:
             episodes = run_locomotion_method(method, *args, p.n_modules, self.agent)
-        else:  # with the reconfiguration events the agent trains with
-            events = self.run["env_kwargs"].get("reconfigure_prob", 0.0)
-            episodes = run_method(method, *args, p.n_modules, self.agent, reconfigure_prob=events)
+        else:  # with the reconfiguration events and the hardware the agent trains with
+            options = self.run["env_kwargs"]
+            episodes = run_method(method, *args, p.n_modules, self.agent, realism=options.get("realism"),
+                                  reconfigure_prob=options.get("reconfigure_prob", 0.0))  # fmt: skip
         return float(np.mean([getattr(ep, self.metric) for row in episodes for ep in row]))
 
     def better(self, value: float) -> bool:

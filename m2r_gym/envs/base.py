@@ -200,6 +200,11 @@ class M2rEnv(gym.Env):
         return self._hardware
 
     @property
+    def joint_errors(self) -> np.ndarray:
+        """``q_d − q`` of the joints now, on the true state (a new array)."""
+        return self._q_d - self.sim.q
+
+    @property
     def joint_readings(self) -> tuple[np.ndarray, np.ndarray]:
         """``(q, q̇)`` of the joints as the sensors last read them (what the controller and the observation
         see: the true state on ideal hardware)."""

@@ -86,23 +86,26 @@ def run_episode(
     gains: str | ControllerConfig = "tuned",
     agent=None,
     reconfigure_prob: float = 0.0,
+    realism: str | None = None,
 ) -> Episode:
     """One Track-v0 episode on ``asm``: ``controller`` (with ``gains``) as the base, plus ``agent``'s
     actions if given (an :class:`~m2r_gym.evaluation.agent.Agent`); spaces padded by :func:`padding`.
 
     With ``reconfigure_prob > 0`` payload modules are attached and detached mid-episode on the schedule
     of the episode seed (the same for every method), and the error over the 1 s after each event is kept.
+    ``realism`` is the env's hardware preset (``"paper"``: delays, encoders, motor limits; the same draws
+    for every method); errors are the true ones, not the sensors' readings.
     """
     from m2r_gym.envs import TrackEnv
+    from m2r_gym.envs.base import finite
 
     max_dof, max_modules = padding(n_modules, reconfigure_prob, agent)
     env = TrackEnv(assembly=asm, base_controller=controller, controller_gains=gains, split=None,
                    episode_seconds=episode_seconds, max_dof=max_dof, max_modules=max_modules,
-                   reconfigure_prob=reconfigure_prob, **action_kwargs(agent))  # fmt: skip
+                   reconfigure_prob=reconfigure_prob, realism=realism, **action_kwargs(agent))  # fmt: skip
     obs, _ = env.reset(seed=seed)
     if agent is not None:
         agent.reset()
-    n = env.n_dof
     zero = np.zeros(env.action_space.shape, np.float32)
     mse, mse_tau, mse_step, errors, events, unstable = [], [], [], [], [], False
     while True:
@@ -112,7 +115,7 @@ def run_episode(
         mse.append(info["mse_error"])
         mse_tau.append(info["mse_torque"])
         mse_step.append(info["mse_torque_step"])
-        errors.append(obs["joints"][:n, 4].copy())
+        errors.append(finite(env.joint_errors))  # as the observation would show the true state
         if info["reconfigured"]:
             events.append(len(mse))  # the first step after the event
         if terminated or truncated:
@@ -129,12 +132,13 @@ def run_episode(
 
 def run_method(
     method: str, assemblies: list[Assembly], seeds: list[list[int]], episode_seconds: float,
-    n_modules: tuple[int, int], agent=None, progress=None, reconfigure_prob: float = 0.0,
+    n_modules: tuple[int, int], agent=None, progress=None, reconfigure_prob: float = 0.0, realism: str | None = None,
 ) -> list[list[Episode]]:  # fmt: skip
     """``method`` on every assembly with its seeds (``seeds[a]``): episodes as ``[assembly][episode]``.
 
     ``agent`` is required for the learned methods; ``progress`` is called after each episode;
-    ``reconfigure_prob`` is the chance of a reconfiguration event per agent step (:func:`run_episode`).
+    ``reconfigure_prob`` is the chance of a reconfiguration event per agent step and ``realism`` the hardware
+    preset (:func:`run_episode`).
     """
     if method in LEARNED:
         if agent is None:
@@ -147,7 +151,8 @@ def run_method(
     for asm, asm_seeds in zip(assemblies, seeds, strict=True):
         row = []
         for seed in asm_seeds:
-            row.append(run_episode(asm, seed, episode_seconds, n_modules, controller, gains, agent, reconfigure_prob))
+            row.append(run_episode(asm, seed, episode_seconds, n_modules, controller, gains, agent, reconfigure_prob,
+                                   realism))  # fmt: skip
             if progress is not None:
                 progress()
         out.append(row)

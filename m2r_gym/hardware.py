@@ -126,6 +126,30 @@ def hardware_buffers(hw: Hardware, qpos: np.ndarray, qvel: np.ndarray, n: int, d
     return params, q_hist, qd_hist, cmd_hist, reading, qpos.copy(), qvel.copy(), np.zeros(1, np.int64)
 
 
+def remap_hardware(hw: Hardware, buffers: tuple, keep: list[int | None], qpos: np.ndarray, qvel: np.ndarray,
+                   rng: np.random.Generator) -> tuple[Hardware, tuple]:  # fmt: skip
+    """``(hw, buffers)`` after the joints changed (``keep[i]``: new joint ``i``'s old index, or ``None`` for a
+    joint that appeared): a kept joint keeps its delay lines, readings and ripple phase; a new one starts as
+    at an episode's start, in state ``(qpos, qvel)`` (its ripple phase drawn from ``rng``)."""
+    n = len(keep)
+
+    def phase(k: int | None) -> float:
+        if k is not None:
+            return hw.ripple_phase[k]
+        return float(rng.uniform(0, 2 * np.pi)) if hw.torque_ripple > 0 else 0.0
+
+    phases = tuple(phase(k) for k in keep)
+    hw = replace(hw, ripple_phase=phases)
+    fresh = hardware_buffers(hw, qpos, qvel, n, buffers[0][DT])
+    for new, old in zip(fresh[1:5], buffers[1:5], strict=True):  # q_hist, qd_hist, cmd_hist, reading: columns by joint
+        for i, k in enumerate(keep):
+            if k is not None:
+                new[:, i] = old[:, k]
+    fresh[4][3] = phases
+    fresh[7][0] = buffers[7][0]  # the clock runs on
+    return hw, fresh
+
+
 @njit(cache=True, nogil=True)
 def read_sensors(hw, qpos, qvel, noise):
     """The joint state the controller reads at this physics step, ``(q, q̇)`` in the law's layout (a free base's

@@ -161,8 +161,15 @@ def test_physics_stays_stable_with_the_preset(cls):
                 break
 
 
-@pytest.mark.parametrize(("option", "value"), [("control_delay_range", (0.5, 1)), ("sensor_delay_range", (0, 60)),
-                                               ("torque_ripple_range", (0.0, 1.5)), ("encoder_noise_range", (-1, 0))])
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [
+        ("control_delay_range", (0.5, 1)),
+        ("sensor_delay_range", (0, 60)),
+        ("torque_ripple_range", (0.0, 1.5)),
+        ("encoder_noise_range", (-1, 0)),
+    ],
+)
 def test_bad_ranges_are_refused(option, value):
     with pytest.raises(ValueError, match=option):
         TrackEnv(**{option: value})

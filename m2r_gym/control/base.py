@@ -40,11 +40,21 @@ class Controller(ABC):
         self._tau = np.zeros(dyn.nv)  # room for every coordinate; the joints' torques are the first n_joints
 
     def set_model(self, dyn: GeneratedDynamics) -> None:
-        """Follow a reconfiguration: new nominal model, internal state kept when the joints are the same."""
-        if self.dyn is None or dyn.nv != self.dyn.nv or not np.array_equal(dyn.dof_modules, self.dyn.dof_modules):
+        """Follow a reconfiguration: the new nominal model; each joint whose module stays keeps its internal
+        state (matched by module), a joint that appears starts fresh."""
+        if self.dyn is None:
             self.reset(dyn, self.dt)
-        else:
-            self._take_model(dyn)
+            return
+        before, theta = list(self.dyn.dof_modules), self.theta
+        same = dyn.nv == self.dyn.nv and np.array_equal(dyn.dof_modules, self.dyn.dof_modules)
+        self._take_model(dyn)
+        if same:
+            return
+        self.theta, self.scratch = self._state(dyn.n_joints, dyn.nv)
+        self._tau = np.zeros(dyn.nv)
+        for i, m in enumerate(dyn.dof_modules):
+            if m in before:
+                self.theta[i] = theta[before.index(m)]
 
     def _take_model(self, dyn: GeneratedDynamics) -> None:
         if not isinstance(dyn, GeneratedDynamics):

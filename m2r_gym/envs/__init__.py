@@ -11,7 +11,7 @@ threads, :class:`M2rVectorEnv`).
 from gymnasium.envs.registration import register, registry
 
 from m2r_gym.envs.base import AnalyticBaseline, M2rEnv
-from m2r_gym.envs.config import EnvConfig, check_time_limit
+from m2r_gym.envs.config import RECONFIGURE_KINDS, EnvConfig, check_time_limit
 from m2r_gym.envs.locomotion import LocomotionConfig, LocomotionEnv
 from m2r_gym.envs.reach import ReachConfig, ReachEnv
 from m2r_gym.envs.sim import Sim, build_sim
@@ -48,6 +48,7 @@ register_envs()
 
 __all__ = [
     "ENV_IDS",
+    "RECONFIGURE_KINDS",
     "TASKS",
     "VARIANTS",
     "AnalyticBaseline",

@@ -18,7 +18,7 @@ from m2r_gym.control import Controller, make_controller
 from m2r_gym.envs.config import EnvConfig, check_time_limit
 from m2r_gym.envs.physics import MJ_STEP, run_substeps
 from m2r_gym.envs.sim import MORPHOLOGY_FEATURES, Sim, build_sim
-from m2r_gym.hardware import Hardware, draw_hardware, hardware_buffers, with_ripple_phases
+from m2r_gym.hardware import Hardware, draw_hardware, hardware_buffers, remap_hardware, with_ripple_phases
 from m2r_gym.model import TIMESTEP
 from m2r_gym.plant import Mismatch, set_friction
 from m2r_gym.render import FrameRenderer, HumanViewer
@@ -112,8 +112,10 @@ class M2rEnv(gym.Env):
     ``disturbance_range``        ``(0.0, 0.2)``   amplitude of a sinusoidal joint disturbance [N·m]
     ``payload_range``            ``(0.0, 0.1)``   payload on a terminal module [kg]
     ``mass_spread``              ``0.1``          block masses scaled by U(1 ± spread)
-    ``reconfigure_prob``         ``0.0``          chance per agent step to attach or detach a payload module
-    ``max_attached``             ``2``            most payload modules attached at once
+    ``reconfigure_prob``         ``0.0``          chance per agent step of a reconfiguration event
+    ``reconfigure_kinds``        ``("payload",)`` what an event may attach or detach: a locked ``"payload"`` module,
+                                                  an ``"actuated"`` one (a joint appears or vanishes)
+    ``max_attached``             ``2``            most modules attached at once
     ``unstable_penalty``         ``10.0``         the reward of a step whose physics blew up is ``−unstable_penalty``
     ``realism``                  ``None``         ``"paper"``: plausible hardware effects for each range left at zero
                                                   (below)
@@ -143,6 +145,7 @@ class M2rEnv(gym.Env):
     task_dim: ClassVar[int] = 0
     base_dim: ClassVar[int] = 0  #: size of the ``base`` observation (free-base envs)
     reward_terms: ClassVar[Sequence[str]] = ()
+    joint_events: ClassVar[bool] = False  #: whether reconfiguration events may change the joints (``_remap_task``)
 
     def __init__(self, config: EnvConfig | None = None, **kwargs: Any) -> None:
         if config is not None and kwargs:
@@ -151,6 +154,9 @@ class M2rEnv(gym.Env):
             raise ValueError(f"config: expected a {self.Config.__name__}, got {type(config).__name__}")
         self.config = self.Config.from_kwargs(kwargs) if config is None else config
         cfg = self.config
+        if cfg.reconfigure_prob > 0 and "actuated" in cfg.reconfigure_kinds and not self.joint_events:
+            raise ValueError(f"reconfigure_kinds: {type(self).__name__} has no events that change the joints "
+                             "('actuated'); Track-v0 has")  # fmt: skip
         self.params = cfg.module_params
         self.max_dof, self.max_modules = cfg.dof_slots, cfg.module_slots
         self.render_mode = cfg.render_mode
@@ -373,30 +379,35 @@ class M2rEnv(gym.Env):
         return np.random.default_rng([self._event_seed, self.steps])
 
     def _reconfigure(self, rng: np.random.Generator) -> str | None:
-        """Attach a locked payload module to a free connector, or detach the last one attached."""
+        """One event of the ``reconfigure_kinds``: attach a module to a free connector (a locked payload
+        module, or an actuated one: a joint appears), or detach the last one attached (the newest module: a
+        leaf, so no other module changes its index)."""
         cfg, old = self.config, self.sim
         asm = old.assembly
+        kinds = cfg.reconfigure_kinds
+        kind = kinds[int(rng.integers(len(kinds)))] if len(kinds) > 1 else kinds[0]
         if self._attached and (len(self._attached) >= cfg.max_attached or rng.random() < 0.5):
             m = self._attached.pop()
             edges = [e for e in asm.edges if m not in (e.src, e.dst)]
             new = Assembly(asm.n_modules - 1, edges, asm.base, [x for x in asm.locked if x != m])
-            self._after_reconfiguration(self._build(new, old, rng))
+            self._after_reconfiguration(self._build(new, old, rng), rng)
             return f"detached module {m}"
-        if asm.n_modules >= self.max_modules:
+        actuated = kind == "actuated"
+        if asm.n_modules >= self.max_modules or (actuated and self.n_dof >= self.max_dof):
             return None
         for _ in range(20):
-            new = self._try_attach(asm, rng)
+            new = self._try_attach(asm, rng, locked=not actuated)
             if new is None:
                 continue
             sim = self._build(new, old, rng)
             if sim.data.ncon > old.data.ncon:  # the new module would appear inside another one (or the floor)
                 continue  # the loaded Sim stays as it was
             self._attached.append(new.n_modules - 1)
-            self._after_reconfiguration(sim)
-            return f"attached module {new.n_modules - 1}"
+            self._after_reconfiguration(sim, rng)
+            return f"attached {'actuated ' if actuated else ''}module {new.n_modules - 1}"
         return None
 
-    def _try_attach(self, asm: Assembly, rng: np.random.Generator) -> Assembly | None:
+    def _try_attach(self, asm: Assembly, rng: np.random.Generator, locked: bool) -> Assembly | None:
         host = int(rng.integers(asm.n_modules))
         way = int(rng.integers(N_WAYS))
         new = asm.n_modules
@@ -409,14 +420,35 @@ class M2rEnv(gym.Env):
         else:
             return None
         try:
-            return Assembly(new + 1, [*asm.edges, edge], asm.base, [*asm.locked, new])
+            return Assembly(new + 1, [*asm.edges, edge], asm.base, [*asm.locked, new] if locked else asm.locked)
         except AssemblyError:  # a lattice overlap
             return None
 
-    def _after_reconfiguration(self, sim: Sim) -> None:
+    def _after_reconfiguration(self, sim: Sim, rng: np.random.Generator) -> None:
+        """Load ``sim``; when its joints differ (an actuated module came or went), every per-joint state follows
+        by module: the controller's adaptive state, the hardware's, the task's references (a new joint's
+        start at its current angle, drawn from ``rng``)."""
+        before = list(self.sim.dynamics.dof_modules)
         self._use(sim)
         if self._controller is not None:
             self._controller.set_model(sim.dynamics)
+        after = list(sim.dynamics.dof_modules)
+        if after == before:
+            return
+        keep = [before.index(m) if m in before else None for m in after]  # each new joint's old index, or None
+        self._tau_base = np.array([self._tau_base[k] if k is not None else 0.0 for k in keep])
+        q = sim.q
+        self._q_d = np.array([self._q_d[k] if k is not None else q[i] for i, k in enumerate(keep)])
+        self._qd_d = np.array([self._qd_d[k] if k is not None else 0.0 for k in keep])
+        d = sim.data
+        self._hardware, self._hw = remap_hardware(self._hardware, self._hw, keep, d.qpos, d.qvel, rng)
+        self._noise = np.zeros((self.substeps, self.n_dof))
+        self._remap_task(keep, rng)
+
+    def _remap_task(self, keep: list[int | None], rng: np.random.Generator) -> None:
+        """The task's per-joint state after the joints changed (``keep[i]``: new joint ``i``'s old index, or
+        ``None`` for a joint that appeared). Tasks without reconfiguration events need none."""
+        raise NotImplementedError(f"{type(self).__name__}: no reconfiguration events that change the joints")
 
     # ------------------------------------------------------------------ rendering
     def render(self):

@@ -26,6 +26,9 @@ if TYPE_CHECKING:
 
 BASE_CONTROLLERS = (*CONTROLLERS, None)
 PHYSICS_HZ = round(1.0 / TIMESTEP)  # the models' physics rate (m2r_gym.model.TIMESTEP)
+#: what a reconfiguration event may do: attach or detach a locked payload module ("payload"), an actuated one
+#: ("actuated": a joint appears or vanishes)
+RECONFIGURE_KINDS = ("payload", "actuated")
 MAX_DELAY = 50  # the longest control or sensor delay [physics steps]
 TIME_TOLERANCE = 1e-9  # [s] an episode ends at the first agent step with t >= episode_seconds - TIME_TOLERANCE
 
@@ -73,6 +76,7 @@ class EnvConfig:
     payload_range: tuple[float, float] = (0.0, 0.1)
     mass_spread: float = 0.1
     reconfigure_prob: float = 0.0
+    reconfigure_kinds: tuple[str, ...] = ("payload",)
     max_attached: int = 2
     unstable_penalty: float = 10.0
     realism: str | None = None
@@ -109,8 +113,13 @@ class EnvConfig:
             v = getattr(self, name)
             if v is not None and not _is_int(v):
                 raise ValueError(f"{name}: expected an integer or None, got {v!r}")
-        if self.max_dof is not None and self.max_dof < max(self.largest_dof, 1):
-            raise ValueError(f"max_dof: {self.max_dof} is below the largest sampled DOF ({self.largest_dof})")
+        kinds = self.reconfigure_kinds
+        if not (isinstance(kinds, (tuple, list)) and kinds and set(kinds) <= set(RECONFIGURE_KINDS)):
+            raise ValueError(f"reconfigure_kinds: expected a non-empty subset of {RECONFIGURE_KINDS}, got {kinds!r}")
+        object.__setattr__(self, "reconfigure_kinds", tuple(dict.fromkeys(kinds)))  # hashable, duplicates dropped
+        if self.max_dof is not None and self.max_dof < max(self.largest_joints, 1):
+            raise ValueError(f"max_dof: {self.max_dof} is below the largest DOF ({self.largest_joints}; "
+                             f"{self.largest_dof} sampled)")  # fmt: skip
         if self.max_modules is not None and self.max_modules < self.largest_assembly:
             raise ValueError(f"max_modules: {self.max_modules} is below the largest assembly "
                              f"({self.largest_assembly} modules)")  # fmt: skip
@@ -172,14 +181,20 @@ class EnvConfig:
         return hi - (1 if self.locked_terminal and hi > 1 else 0)
 
     @property
+    def largest_joints(self) -> int:
+        """The most joints an assembly has, actuated modules attached by reconfiguration included."""
+        attached = self.reconfigure_prob > 0 and "actuated" in self.reconfigure_kinds
+        return self.largest_dof + (self.max_attached if attached else 0)
+
+    @property
     def largest_assembly(self) -> int:
         """The most modules an assembly has, payload modules attached by reconfiguration included."""
         return self.n_range[1] + (self.max_attached if self.reconfigure_prob > 0 else 0)
 
     @property
     def dof_slots(self) -> int:
-        """Joint slots of the padded spaces (``max_dof``, by default the largest DOF drawn)."""
-        return self.largest_dof if self.max_dof is None else int(self.max_dof)
+        """Joint slots of the padded spaces (``max_dof``, by default the largest DOF an episode can reach)."""
+        return self.largest_joints if self.max_dof is None else int(self.max_dof)
 
     @property
     def module_slots(self) -> int:

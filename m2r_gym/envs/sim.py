@@ -111,8 +111,9 @@ def build_sim(
 
 
 def _carry_state(old: Sim, model: mujoco.MjModel, data: mujoco.MjData, dyn: GeneratedDynamics) -> None:
-    """The joint state of the modules both assemblies have, the free base's state and the time."""
-    for m in dyn.dof_modules:
+    """The joint state of the modules both assemblies have, the free base's state and the time (a joint that
+    appears starts at rest at zero)."""
+    for m in set(dyn.dof_modules) & set(old.dynamics.dof_modules):
         j_new, j_old = model.joint(f"m{m}_joint"), old.model.joint(f"m{m}_joint")
         data.qpos[j_new.qposadr[0]] = old.data.qpos[j_old.qposadr[0]]
         data.qvel[j_new.dofadr[0]] = old.data.qvel[j_old.dofadr[0]]

@@ -100,11 +100,13 @@ class TrackEnv(M2rEnv):
 
     Config = TrackConfig
     task_dim = 3
+    joint_events = True
     reward_terms = ("tracking", "velocity", "torque")
 
     def _start_task(self) -> None:
         rng, cfg = self.np_random, self.config
         shape = (self.n_dof, cfg.n_sines)
+        self._offset = np.zeros(self.n_dof)
         for _ in range(cfg.reference_tries):
             split = rng.dirichlet(np.ones(cfg.n_sines), size=self.n_dof)  # amplitudes sum to the joint's budget
             self._amp = split * rng.uniform(*cfg.amplitude_range, size=(self.n_dof, 1))
@@ -128,10 +130,27 @@ class TrackEnv(M2rEnv):
         return True
 
     def _references(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``q_d,i(t) = Σ_k a_ik sin(ω_ik t + φ_ik)`` and its derivatives, for each time in ``times``."""
+        """``q_d,i(t) = c_i + Σ_k a_ik sin(ω_ik t + φ_ik)`` and its derivatives, for each time in ``times``
+        (``c_i = 0`` but for a joint that appeared mid-episode)."""
         out = np.empty((3, times.shape[0], self.n_dof))
-        _sum_of_sines(self._amp, self._omega, self._phase, times, out)
+        _sum_of_sines(self._amp, self._omega, self._phase, self._offset, times, out)
         return out[0], out[1], out[2]
+
+    def _remap_task(self, keep: list[int | None], rng: np.random.Generator) -> None:
+        """A kept joint keeps its reference; a joint that appeared at time ``t_e`` at angle ``q_e`` follows
+        ``q_e ± Σ_k a_k (1 − cos(ω_k (t − t_e)))``: from its current angle at rest, as smooth as the others,
+        inside the joint limits."""
+        cfg, t_e, q = self.config, self.t, self.sim.q
+        rows = [None if k is None else (self._amp[k], self._omega[k], self._phase[k], self._offset[k]) for k in keep]
+        for i, k in enumerate(keep):
+            if k is None:
+                room = max(0.0, (0.95 * self.params.q_limit - abs(q[i])) / 2)  # 2Σa: the reference's full swing
+                a = rng.dirichlet(np.ones(cfg.n_sines)) * min(rng.uniform(*cfg.amplitude_range), room)
+                a *= -1.0 if q[i] > 0 else 1.0  # swing towards the middle of the range
+                omega = 2 * np.pi * rng.uniform(*cfg.frequency_range, size=cfg.n_sines)
+                rows[i] = (a, omega, -omega * t_e - np.pi / 2, q[i] + a.sum())
+        self._amp, self._omega, self._phase = (np.array([r[j] for r in rows]) for j in range(3))
+        self._offset = np.array([r[3] for r in rows])
 
     def _reward(self, stats: dict[str, float]) -> tuple[float, dict[str, float]]:
         cfg = self.config
@@ -146,10 +165,10 @@ class TrackEnv(M2rEnv):
 
 
 @njit(cache=True)
-def _sum_of_sines(amp, omega, phase, times, out):
+def _sum_of_sines(amp, omega, phase, offset, times, out):
     for t in range(times.shape[0]):
         for i in range(amp.shape[0]):
-            q = qd = qdd = 0.0
+            q, qd, qdd = offset[i], 0.0, 0.0
             for k in range(amp.shape[1]):
                 arg = omega[i, k] * times[t] + phase[i, k]
                 s, c = np.sin(arg), np.cos(arg)

@@ -121,20 +121,29 @@ def test_batch_infos_equals_gymnasium_add_info():
 def test_sb3_adapter_equals_dummy_vec_env():
     kwargs = {**SHORT, "reconfigure_prob": 0.2}
     wrap = LogTrackingReward  # the training configs' env wrapper
-    ours = SB3VecEnv.make("m2r_gym/Track-v0", n_envs=3, seed=7, env_kwargs=kwargs, wrapper_class=wrap, monitor=False)
+    ours = SB3VecEnv.make("m2r_gym/Track-v0", n_envs=3, seed=7, env_kwargs=kwargs, wrapper_class=wrap)
     dummy = make_vec_env("m2r_gym/Track-v0", n_envs=3, seed=7, env_kwargs=kwargs, wrapper_class=wrap)  # + Monitor
     assert ours.env_is_wrapped(wrap) == [True] * 3 and ours.get_attr("max_dof") == dummy.get_attr("max_dof")
     strip = ("episode",)  # Monitor's episode statistics carry wall-clock time
+
+    def same_infos(got, want, where):
+        assert_same(*([{k: v for k, v in info.items() if k not in strip} for info in x] for x in (got, want)), where)
+        for a, b in zip(got, want, strict=True):  # the return Monitor logs: the env's own, under the wrapper's
+            ea, eb = a.get("episode", {}), b.get("episode", {})
+            assert (ea.get("r"), ea.get("l")) == (eb.get("r"), eb.get("l")), where
+
     assert_same(ours.reset(), dummy.reset())
     assert_same(ours.reset_infos, dummy.reset_infos)
     rng = np.random.default_rng(1)
+    episodes = 0
     for t in range(22):
         action = rng.uniform(-1, 1, (3, *ours.action_space.shape)).astype(np.float32)
         got, want = ours.step(action), dummy.step(action)
         assert_same(got[:3], want[:3], f"step {t}")
-        assert_same(got[3], [{k: v for k, v in info.items() if k not in strip} for info in want[3]], f"infos {t}")
+        same_infos(got[3], want[3], f"infos {t}")
         assert_same(ours.reset_infos, dummy.reset_infos, f"reset infos {t}")
-    assert any("terminal_observation" in info for info in got[3]) or t > 20
+        episodes += sum("episode" in info for info in want[3])
+    assert episodes >= 3
 
 
 def test_bad_arguments_are_clear_errors():

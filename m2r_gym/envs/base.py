@@ -15,7 +15,7 @@ from numba import njit
 
 from m2r_gym.assembly import Assembly, AssemblyError, Edge
 from m2r_gym.control import Controller, make_controller
-from m2r_gym.envs.config import EnvConfig, check_time_limit
+from m2r_gym.envs.config import TIME_TOLERANCE, EnvConfig, check_time_limit
 from m2r_gym.envs.physics import MJ_STEP, run_substeps
 from m2r_gym.envs.sim import MORPHOLOGY_FEATURES, Sim, build_sim
 from m2r_gym.hardware import Hardware, draw_hardware, hardware_buffers, remap_hardware, with_ripple_phases
@@ -321,7 +321,7 @@ class M2rEnv(gym.Env):
             if events.random() < cfg.reconfigure_prob:
                 reconfigured = self._reconfigure(events)
         terminated = unstable or self._task_failed()
-        truncated = bool(not terminated and self.t >= cfg.episode_seconds - 1e-9)
+        truncated = bool(not terminated and self.t >= cfg.episode_seconds - TIME_TOLERANCE)
         info = self._info({**terms, **stats, "unstable": unstable, "reconfigured": reconfigured})
         if self._viewer is not None:
             self.render()

@@ -46,19 +46,22 @@ class SB3VecEnv(VecEnv):
         env_kwargs: dict[str, Any] | None = None,
         wrapper_class: Callable[[gym.Env], gym.Env] | None = None,
         num_threads: int | None = None,
-        monitor: bool = True,
     ) -> VecEnv:
-        """``n_envs`` envs of ``env_id`` in one vector env, seeded and wrapped as SB3's
-        ``make_vec_env(env_id, n_envs, seed, env_kwargs=env_kwargs, wrapper_class=wrapper_class)``, in a
-        ``VecMonitor`` (episode return and length in the info at each episode's end) unless ``monitor=False``."""
+        """``n_envs`` envs of ``env_id`` in one vector env, seeded, monitored and wrapped as SB3's
+        ``make_vec_env(env_id, n_envs, seed, env_kwargs=env_kwargs, wrapper_class=wrapper_class)``: each env's
+        ``Monitor`` (episode return and length in the info at each episode's end) sees the env's own reward,
+        under ``wrapper_class``. Without a wrapper one ``VecMonitor`` records the same, and the envs step in
+        the vector env's compiled shares."""
+        from stable_baselines3.common.monitor import Monitor
         from stable_baselines3.common.vec_env import VecMonitor
 
+        wrappers = [Monitor, wrapper_class] if wrapper_class else []
         venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
-                            autoreset_mode=AutoresetMode.SAME_STEP, num_threads=num_threads,
-                            env_wrappers=[wrapper_class] if wrapper_class else [], **(env_kwargs or {}))  # fmt: skip
+                            autoreset_mode=AutoresetMode.SAME_STEP, num_threads=num_threads, env_wrappers=wrappers,
+                            **(env_kwargs or {}))  # fmt: skip
         out: VecEnv = cls(venv.unwrapped)
         out.seed(seed)
-        return VecMonitor(out) if monitor else out
+        return out if wrapper_class else VecMonitor(out)
 
     def reset(self) -> VecEnvObs:
         seeds = [s if s is None else int(s) for s in self._seeds]

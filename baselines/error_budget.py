@@ -8,6 +8,9 @@ each randomised effect switched off in turn (Coulomb and viscous friction, distu
 errors), and with an *oracle* residual that knows the episode's hidden joint friction and feeds it
 forward at the agents' 50 Hz, ``τ_res = c·sign(q̇_d) + b·q̇_d`` held over each agent step. The oracle is
 not a method (it reads hidden parameters); it bounds what a learned residual can gain from friction alone.
+
+Then the same with the paper's hardware effects on (``realism="paper"``: delays, encoders, motor limits,
+docs/envs.md), each switched off in turn, against the error with all of them.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from tqdm import tqdm
 
 from m2r_gym.envs import TrackEnv
 from m2r_gym.evaluation.protocol import Protocol, default_protocol
+from m2r_gym.hardware import REALISM_PRESETS
 
 OFF = (0.0, 0.0)
 SETTINGS = {
@@ -36,6 +40,21 @@ SETTINGS = {
         "payload_range": OFF,
         "mass_spread": 0.0,
     },
+}
+
+PAPER_HARDWARE = REALISM_PRESETS["paper"]  # as explicit ranges, so that one of them can be switched off
+HARDWARE_LABELS = {
+    "control_delay_range": "control delay",
+    "sensor_delay_range": "sensor delay",
+    "encoder_resolution_range": "encoder quantisation",
+    "encoder_noise_range": "encoder noise",
+    "torque_ripple_range": "torque ripple",
+    "torque_speed_range": "torque-speed limit",
+}
+HARDWARE = "adaptive, paper hardware (all effects)"
+HARDWARE_SETTINGS = {
+    HARDWARE: PAPER_HARDWARE,
+    **{f"paper hardware without {label}": {**PAPER_HARDWARE, option: OFF} for option, label in HARDWARE_LABELS.items()},
 }
 
 
@@ -83,13 +102,15 @@ def main(argv: list[str] | None = None) -> None:
     p = default_protocol()
     runs = [(name, zero, kw) for name, kw in SETTINGS.items()]
     runs += [(f"oracle friction feed-forward × {s:g} (50 Hz)", oracle_friction(s), {}) for s in (0.5, 1.0)]
+    runs += [(name, zero, kw) for name, kw in HARDWARE_SETTINGS.items()]
     n = len(p.assemblies("validation")) * p.episode_set("validation").episodes
     bar = tqdm(total=len(runs) * n, desc="error budget (validation set)")
     results = {name: mean_rms(policy, kw, p, bar) for name, policy, kw in runs}
     bar.close()
-    base = results["adaptive (all effects)"]
-    lines = ["| setting | mean RMS error [rad] | vs adaptive with all effects |", "|---|---:|---:|"]
-    lines += [f"| {name} | {v:.3g} | {100 * (1 - v / base):+.1f} % |" for name, v in results.items()]
+    lines = ["| setting | mean RMS error [rad] | vs its reference (all effects) |", "|---|---:|---:|"]
+    for name, v in results.items():
+        base = results[HARDWARE if name in HARDWARE_SETTINGS else "adaptive (all effects)"]
+        lines.append(f"| {name} | {v:.3g} | {100 * (1 - v / base):+.1f} % |")
     table = "\n".join(lines) + "\n"
     print(table)
     if args.out:

@@ -59,17 +59,20 @@ class Episode:
 
 
 def padding(
-    n_modules: tuple[int, int], reconfigure_prob: float = 0.0, agent=None, locked_terminal: bool = True
-) -> tuple[int, int]:
-    """``(max_dof, max_modules)`` of an evaluation's spaces: room for the largest assembly of ``n_modules``
-    (with a locked leaf, one joint fewer than modules) and its attached payload modules; an agent that is
-    not size-agnostic gets the slots it was trained with, which must be enough."""
-    hi = n_modules[1]
-    need = (hi - 1 if locked_terminal else hi, hi + (EnvConfig.max_attached if reconfigure_prob > 0 else 0))
+    n_modules: tuple[int, int], reconfigure_prob: float = 0.0, agent=None, locked_terminal: bool = True,
+    reconfigure_kinds: tuple[str, ...] = ("payload",),
+) -> tuple[int, int]:  # fmt: skip
+    """``(max_dof, max_modules)`` of an evaluation's spaces: the env's own slots for ``n_modules`` and its
+    reconfiguration events (:class:`~m2r_gym.envs.config.EnvConfig`); an agent that is not size-agnostic
+    gets the slots it was trained with, which must be enough."""
+    cfg = EnvConfig(n_modules=tuple(n_modules), locked_terminal=locked_terminal, reconfigure_prob=reconfigure_prob,
+                    reconfigure_kinds=reconfigure_kinds)  # fmt: skip
+    need = (cfg.dof_slots, cfg.module_slots)
     if agent is None or agent.any_size:
         return need
     have = agent.slots
     if have[0] < need[0] or have[1] < need[1]:
+        hi = n_modules[1]
         raise ValueError(f"agent: trained with {have[0]} joint and {have[1]} module slots; {n_modules[0]}–{hi} "
                          f"modules{' with reconfiguration' if reconfigure_prob > 0 else ''} need {need[0]} and "
                          f"{need[1]} (train with --env-kwargs max_dof:{need[0]} max_modules:{need[1]}, or a "
@@ -87,22 +90,25 @@ def run_episode(
     agent=None,
     reconfigure_prob: float = 0.0,
     realism: str | None = None,
+    reconfigure_kinds: tuple[str, ...] = ("payload",),
 ) -> Episode:
     """One Track-v0 episode on ``asm``: ``controller`` (with ``gains``) as the base, plus ``agent``'s
     actions if given (an :class:`~m2r_gym.evaluation.agent.Agent`); spaces padded by :func:`padding`.
 
-    With ``reconfigure_prob > 0`` payload modules are attached and detached mid-episode on the schedule
-    of the episode seed (the same for every method), and the error over the 1 s after each event is kept.
+    With ``reconfigure_prob > 0`` modules (of ``reconfigure_kinds``: payload, actuated) are attached and
+    detached mid-episode on the schedule of the episode seed (the same for every method), and the error over
+    the 1 s after each event is kept.
     ``realism`` is the env's hardware preset (``"paper"``: delays, encoders, motor limits; the same draws
     for every method); errors are the true ones, not the sensors' readings.
     """
     from m2r_gym.envs import TrackEnv
     from m2r_gym.envs.base import finite
 
-    max_dof, max_modules = padding(n_modules, reconfigure_prob, agent)
+    max_dof, max_modules = padding(n_modules, reconfigure_prob, agent, reconfigure_kinds=reconfigure_kinds)
     env = TrackEnv(assembly=asm, base_controller=controller, controller_gains=gains, split=None,
                    episode_seconds=episode_seconds, max_dof=max_dof, max_modules=max_modules,
-                   reconfigure_prob=reconfigure_prob, realism=realism, **action_kwargs(agent))  # fmt: skip
+                   reconfigure_prob=reconfigure_prob, reconfigure_kinds=reconfigure_kinds, realism=realism,
+                   **action_kwargs(agent))  # fmt: skip
     obs, _ = env.reset(seed=seed)
     if agent is not None:
         agent.reset()
@@ -133,12 +139,13 @@ def run_episode(
 def run_method(
     method: str, assemblies: list[Assembly], seeds: list[list[int]], episode_seconds: float,
     n_modules: tuple[int, int], agent=None, progress=None, reconfigure_prob: float = 0.0, realism: str | None = None,
+    reconfigure_kinds: tuple[str, ...] = ("payload",),
 ) -> list[list[Episode]]:  # fmt: skip
     """``method`` on every assembly with its seeds (``seeds[a]``): episodes as ``[assembly][episode]``.
 
     ``agent`` is required for the learned methods; ``progress`` is called after each episode;
-    ``reconfigure_prob`` is the chance of a reconfiguration event per agent step and ``realism`` the hardware
-    preset (:func:`run_episode`).
+    ``reconfigure_prob`` is the chance of a reconfiguration event per agent step, ``reconfigure_kinds`` what it
+    may do and ``realism`` the hardware preset (:func:`run_episode`).
     """
     if method in LEARNED:
         if agent is None:
@@ -152,7 +159,7 @@ def run_method(
         row = []
         for seed in asm_seeds:
             row.append(run_episode(asm, seed, episode_seconds, n_modules, controller, gains, agent, reconfigure_prob,
-                                   realism))  # fmt: skip
+                                   realism, reconfigure_kinds))  # fmt: skip
             if progress is not None:
                 progress()
         out.append(row)

@@ -11,6 +11,8 @@ import numpy as np
 
 from m2r_gym.assembly import Assembly
 from m2r_gym.bench import SUITES
+from m2r_gym.envs.config import RECONFIGURE_KINDS
+from m2r_gym.hardware import REALISM_PRESETS
 from m2r_gym.params import ModuleParams, default_params
 
 
@@ -215,6 +217,8 @@ def cmd_compare(args: argparse.Namespace) -> None:
     protocol = with_module_counts(protocol, args.n_modules)
     if locomotion and args.reconfigure_prob:
         raise ValueError("--reconfigure-prob: Locomotion-v0's free-base assemblies are not reconfigured")
+    if locomotion and args.realism:
+        raise ValueError("--realism: only Track-v0's comparison has the hardware effects yet")
     valid = LOCOMOTION_METHODS if locomotion else DEFAULT_METHODS
     methods = tuple(args.methods) if args.methods else valid
     wrong = [m for m in methods if m not in (LOCOMOTION_METHODS if locomotion else METHODS)]
@@ -225,7 +229,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
         compare_locomotion(args.out, agents, methods, protocol, budget=args.cmaes_budget, **workers)
     else:
         compare(args.out, agents, methods=methods, protocol=protocol, reconfigure_prob=args.reconfigure_prob,
-                **workers)  # fmt: skip
+                reconfigure_kinds=tuple(args.reconfigure_kinds), realism=args.realism, **workers)  # fmt: skip
     print((Path(args.out) / "results.md").read_text())
     print("wrote:\n" + "\n".join(f"  {Path(args.out) / n}" for n in (LOCOMOTION_OUTPUTS if locomotion else OUTPUTS)))
 
@@ -418,8 +422,14 @@ def parser() -> argparse.ArgumentParser:
                    help="test-split assemblies of LO to HI modules instead of the protocol's module counts (same "
                    "seeds per count), e.g. 7 10: zero-shot on sizes no agent trained on")  # fmt: skip
     p.add_argument("--reconfigure-prob", type=float, default=0.0, metavar="P",
-                   help="Track-v0: chance per agent step of attaching or detaching a payload module, on the "
-                   "episode seed's schedule (the same events for every method)")  # fmt: skip
+                   help="Track-v0: chance per agent step of a reconfiguration event (attaching or detaching a "
+                   "module), on the episode seed's schedule (the same events for every method)")  # fmt: skip
+    p.add_argument("--reconfigure-kinds", nargs="+", choices=RECONFIGURE_KINDS, default=["payload"], metavar="KIND",
+                   help=f"what the events attach and detach: {' or '.join(RECONFIGURE_KINDS)} modules (actuated: "
+                   "joints appear and vanish mid-episode)")  # fmt: skip
+    p.add_argument("--realism", choices=tuple(REALISM_PRESETS),
+                   help="Track-v0: a hardware preset for every method (paper: control and sensor delays, encoders, "
+                   "motor limits; docs/envs.md)")  # fmt: skip
     p.add_argument("--cmaes-budget", type=int, default=BUDGET,
                    help="Locomotion-v0: CMA-ES evaluations per test assembly for cpg_cmaes")  # fmt: skip
     p.add_argument("--ray", action="store_true",

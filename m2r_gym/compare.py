@@ -35,7 +35,7 @@ import numpy as np
 
 from m2r_gym.control import CONTROLLERS, controller_config
 from m2r_gym.distributed import map_jobs, ray_session
-from m2r_gym.envs import LocomotionEnv, TrackEnv
+from m2r_gym.envs import EnvConfig, LocomotionEnv, TrackEnv
 from m2r_gym.evaluation.agent import DEFAULT_AGENTS, LOCOMOTION_AGENTS, Agent
 from m2r_gym.evaluation.episodes import ANALYTIC, ANALYTIC_PAPER, LEARNED, METHODS, Episode, padding, run_method
 from m2r_gym.evaluation.locomotion import LOCOMOTION_LEARNED, LOCOMOTION_METHODS, run_locomotion_method
@@ -83,8 +83,8 @@ def gain_pairs(methods: tuple[str, ...], best: str) -> list[tuple[str, str]]:
     return pairs
 
 
-def _load_agents(methods, learned, agents, p: Protocol, reconfigure_prob: float = 0.0,
-                 progress: bool = False) -> dict[str, Agent]:  # fmt: skip
+def _load_agents(methods, learned, agents, p: Protocol, reconfigure_prob: float = 0.0, progress: bool = False,
+                 reconfigure_kinds: tuple[str, ...] = ("payload",)) -> dict[str, Agent]:  # fmt: skip
     """The agents of the learned ``methods``, checked to have been trained on the protocol's env and to have
     room for its assemblies (any size for a morphology-aware policy; an MLP needs the slots)."""
     names = [m for m in methods if m in learned]
@@ -94,7 +94,7 @@ def _load_agents(methods, learned, agents, p: Protocol, reconfigure_prob: float 
     for m, agent in loaded.items():
         if agent.run.get("env", "m2r_gym/Track-v0") != p.env:
             raise ValueError(f"agent: the {m} agent was trained on {agent.run.get('env')}, not {p.env}")
-        padding(p.n_modules, reconfigure_prob, agent, p.locked_terminal)  # a clear error before any episode
+        padding(p.n_modules, reconfigure_prob, agent, p.locked_terminal, reconfigure_kinds)  # a clear error now
     return loaded
 
 
@@ -234,11 +234,15 @@ def compare(
     reconfigure_prob: float = 0.0,
     use_ray: bool = False,
     address: str | None = None,
+    reconfigure_kinds: tuple[str, ...] = ("payload",),
+    realism: str | None = None,
 ) -> list[dict]:
     """Evaluate ``methods`` on the protocol's test set; write the results into ``out``; return the rows.
 
-    With ``reconfigure_prob > 0`` every method meets the same attach/detach events (the episode seed's
-    schedule), and the results add the events, the error in the 1 s after each and the unstable episodes.
+    With ``reconfigure_prob > 0`` every method meets the same attach/detach events of ``reconfigure_kinds``
+    (payload modules, actuated ones: the episode seed's schedule), and the results add the events, the error
+    in the 1 s after each and the unstable episodes. ``realism`` turns on a hardware preset (``"paper"``:
+    delays, encoders, motor limits; the same draws for every method).
     ``use_ray``: the episodes as Ray tasks, on a local Ray or the cluster at ``address``, with the same results.
     """
 
@@ -254,7 +258,13 @@ def compare(
     agents = DEFAULT_AGENTS if agents is None else agents
     if not 0.0 <= reconfigure_prob <= 1.0:
         raise ValueError(f"reconfigure_prob: expected a probability, got {reconfigure_prob}")
-    loaded = _load_agents(methods, LEARNED, agents, p, reconfigure_prob, progress)
+    conditions = {
+        "reconfigure_prob": reconfigure_prob,
+        "reconfigure_kinds": tuple(reconfigure_kinds),
+        "realism": realism,
+    }  # what every method meets besides the protocol's randomisation
+    EnvConfig(**conditions)  # a clear error for a bad kind or preset before any work
+    loaded = _load_agents(methods, LEARNED, agents, p, reconfigure_prob, progress, conditions["reconfigure_kinds"])
     if progress:
         print(f"drawing protocol v{p.version}'s test assemblies ...", flush=True)
     assemblies, strata = p.assemblies("test"), p.strata("test")
@@ -262,12 +272,12 @@ def compare(
     if not use_ray:  # Ray's workers compile in their own processes
         one_step = 1.0 / TrackEnv.Config.control_hz
         _warm_up(methods, lambda m: run_method(m, assemblies[:1], [seeds[0][:1]], one_step, p.n_modules,
-                                               loaded.get(m), reconfigure_prob=reconfigure_prob), progress)  # fmt: skip
+                                               loaded.get(m), **conditions), progress)  # fmt: skip
 
     def run(job: tuple[str, int]) -> list[Episode]:
         method, a = job
         return run_method(method, assemblies[a : a + 1], seeds[a : a + 1], p.episode_seconds, p.n_modules,
-                          loaded.get(method), reconfigure_prob=reconfigure_prob)[0]  # fmt: skip
+                          loaded.get(method), **conditions)[0]  # fmt: skip
 
     with session:
         results = _run_methods(methods, seeds, run, progress, use_ray)
@@ -291,10 +301,14 @@ def compare(
         per_episode = {k: {m: [[getattr(ep, k) for ep in row] for row in eps] for m, eps in results.items()}
                        for k in ("events", "post_event_rms", "unstable")}  # fmt: skip
         meta |= {"module_counts": list(p.module_counts), "reconfigure_prob": reconfigure_prob, **per_episode}
+    if realism is not None or conditions["reconfigure_kinds"] != ("payload",):
+        meta |= {"realism": realism, "reconfigure_kinds": list(conditions["reconfigure_kinds"])}
     (out / "episodes.json").write_text(json.dumps(meta, indent=1))
     lo, hi = p.n_modules
     sizes = "" if p.module_counts == default_protocol().module_counts else f", {lo}–{hi} modules"
-    events = f", {reconfigure_prob:g} events/step" if reconfigure_prob > 0 else ""
+    kinds = "" if conditions["reconfigure_kinds"] == ("payload",) else f" ({'+'.join(conditions['reconfigure_kinds'])})"
+    events = f", {reconfigure_prob:g} events/step{kinds}" if reconfigure_prob > 0 else ""
+    events += f", realism={realism}" if realism else ""
     title = f"Track-v0, protocol v{p.version} test set{sizes}{events} (mean, 95 % bootstrap CI)"
     plot_bars(rows, out / "rms_error.png", title)
     taus = np.geomspace(max(min(e.min() for e in errors.values()) * 0.8, 1e-8), 1.0, 200)

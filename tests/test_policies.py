@@ -191,3 +191,39 @@ def test_compare_cli_refuses_reconfiguring_free_base_assemblies_and_bad_sizes(ca
     assert "not reconfigured" in capsys.readouterr().err
     assert main(["compare", "--n-modules", "6", "3"]) == 2
     assert "2 <= LO <= HI" in capsys.readouterr().err
+
+
+def test_compare_with_the_paper_hardware_and_joint_events(tmp_path):
+    """``m2r compare --realism paper --reconfigure-kinds actuated``: every method meets the same hardware draws
+    and events; the hardware costs the adaptive controller accuracy; a size-agnostic agent gets joint slots."""
+    import json
+
+    from test_baselines import small_protocol
+
+    from m2r_gym.compare import compare
+    from m2r_gym.evaluation.agent import MODULAR_AGENT
+
+    p, methods = small_protocol(), ("adaptive", "residual_rl")
+    agents = {"residual_rl": MODULAR_AGENT}
+    ideal = compare(tmp_path / "ideal", agents, methods, p, progress=False)
+    real = compare(tmp_path / "real", agents, methods, p, progress=False, realism="paper", reconfigure_prob=0.1,
+                   reconfigure_kinds=("payload", "actuated"))  # fmt: skip
+    rms = {r["method"]: r["rms_error_mean"] for r in ideal}, {r["method"]: r["rms_error_mean"] for r in real}
+    assert rms[1]["adaptive"] > rms[0]["adaptive"]
+    meta = json.loads((tmp_path / "real" / "episodes.json").read_text())
+    assert meta["realism"] == "paper" and meta["reconfigure_kinds"] == ["payload", "actuated"]
+    assert meta["events"]["adaptive"] == meta["events"]["residual_rl"] and sum(map(sum, meta["events"]["adaptive"]))
+    assert not any(map(any, meta["unstable"]["adaptive"]))
+    with pytest.raises(ValueError, match="realism: expected None or one of"):
+        compare(tmp_path / "bad", agents, methods, p, progress=False, realism="lab")
+
+
+def test_compare_cli_takes_realism_and_kinds_only_where_they_exist(capsys):
+    from m2r_gym.cli import main, parser
+
+    args = parser().parse_args(["compare", "--realism", "paper", "--reconfigure-kinds", "payload", "actuated"])
+    assert args.realism == "paper" and args.reconfigure_kinds == ["payload", "actuated"]
+    assert main(["compare", "--env", "m2r_gym/Locomotion-v0", "--realism", "paper"]) == 2
+    assert "only Track-v0" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        parser().parse_args(["compare", "--reconfigure-kinds", "joints"])

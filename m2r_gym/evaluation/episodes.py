@@ -53,7 +53,7 @@ class Episode:
     rms_torque: float  #: [N·m]
     rms_torque_rate: float  #: [N·m/s] RMS of (τ_k − τ_{k−1}) / Δt at 1 kHz: the chattering criterion of ``m2r tune``
     unstable: bool
-    errors: np.ndarray  #: (steps, n_dof): q_d − q at the agent steps
+    errors: np.ndarray  #: (steps, joints): q_d − q at the agent steps (rows NaN-padded if the joints changed)
     events: int = 0  #: reconfiguration events (attach or detach) that happened
     post_event_rms: float = float("nan")  #: [rad] RMS error over the 1 s after each event (NaN without events)
 
@@ -126,13 +126,14 @@ def run_episode(
             events.append(len(mse))  # the first step after the event
         if terminated or truncated:
             break
-    err = np.array(errors)
+    width = max(len(e) for e in errors)  # the joints changed mid-episode: shorter rows NaN-padded
+    err = np.array([np.pad(e, (0, width - len(e)), constant_values=np.nan) for e in errors])
     rms_torque = float(np.sqrt(np.mean(mse_tau)) * env.tau_max)
     rate = float(np.sqrt(np.mean(mse_step)) / env.dt_physics)
     window = round(1.0 / env.dt)  # agent steps in 1 s
     after = [m for k in events for m in mse[k : k + window]]
     post = float(np.sqrt(np.mean(after))) if after else float("nan")
-    return Episode(float(np.sqrt(np.mean(mse))), float(np.abs(err).max()), rms_torque, rate, bool(unstable), err,
+    return Episode(float(np.sqrt(np.mean(mse))), float(np.nanmax(np.abs(err))), rms_torque, rate, bool(unstable), err,
                    len(events), post)  # fmt: skip
 
 

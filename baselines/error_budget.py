@@ -54,7 +54,7 @@ HARDWARE_LABELS = {
 HARDWARE = "adaptive, paper hardware (all effects)"
 HARDWARE_SETTINGS = {
     HARDWARE: PAPER_HARDWARE,
-    **{f"paper hardware without {label}": {**PAPER_HARDWARE, option: OFF} for option, label in HARDWARE_LABELS.items()},
+    **{f"paper hardware without {name}": {**PAPER_HARDWARE, o: (0, 0)} for o, name in HARDWARE_LABELS.items()},
 }
 
 

@@ -147,8 +147,9 @@ def test_show_writes_the_explained_figure(tmp_path, capsys):
     out = tmp_path / "c.png"
     assert main(["show", str(src), "--out", str(out), "--width", "200", "--height", "150"]) == 0
     assert iio.imread(out).shape[:2] == (150, 400)  # the picture and, beside it, the SCM and the JSON
-    assert main(["show", str(src), "--out", str(tmp_path / "c.jpg")]) == 2
-    assert "expected a .png file" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:  # refused by the argument parser, before any work
+        main(["show", str(src), "--out", str(tmp_path / "c.jpg")])
+    assert exit_.value.code == 2 and "expected a .png file" in capsys.readouterr().err
 
 
 def test_demo_writes_an_explained_figure_per_assembly(tmp_path):

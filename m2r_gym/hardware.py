@@ -11,7 +11,9 @@ the system modeling errors." Friction and modelling errors live in :mod:`m2r_gym
   velocity derived from them as a servo driver does (backward difference, first-order low-pass at
   :data:`VELOCITY_CUTOFF_HZ`) instead of read exactly;
 * **motor limits**: torque ripple ``τ · (1 + r sin(N q + φ))`` (``N`` = :data:`RIPPLE_CYCLES` per output
-  revolution, ``φ`` drawn per joint) and a torque-speed limit ``|τ| ≤ τ_max (1 − k_ω |q̇|)``.
+  revolution, ``φ`` drawn per joint) and a torque-speed limit ``|τ| ≤ τ_max (1 − k_ω |q̇|)``;
+* **connector compliance**: every mate between two modules a hidden, lightly damped 3-axis spring instead of
+  a weld (:func:`m2r_gym.plant.build_plant`), so adjacent modules vibrate against each other.
 
 An episode's effects are one :class:`Hardware` value drawn from the env's ranges (:func:`draw_hardware`);
 :func:`hardware_buffers` makes the state the compiled physics loop keeps between physics steps, and
@@ -50,6 +52,8 @@ class Hardware:
     encoder_noise: float = 0.0  #: standard deviation of the noise on an angle reading [rad]
     torque_ripple: float = 0.0  #: relative amplitude ``r`` of the torque ripple
     torque_speed: float = 0.0  #: ``k_ω``: the fraction of ``τ_max`` lost per rad/s of joint speed [s/rad]
+    connector_stiffness: float = 0.0  #: each mate a hidden 3-axis hinge spring [N·m/rad] (0: rigid mates)
+    connector_damping: float = 0.0  #: ... with this damper [N·m·s/rad]
     ripple_phase: tuple[float, ...] = ()  #: ``φ`` of each joint's ripple (drawn with the assembly)
 
     @cached_property  # read at every env step
@@ -76,6 +80,8 @@ REALISM_PRESETS: dict[str, dict[str, tuple[float, float]]] = {
         "encoder_noise_range": (0.0, 5e-4),  # within one count
         "torque_ripple_range": (0.02, 0.05),  # 2–5 % of the torque
         "torque_speed_range": (0.02, 0.05),  # 4–10 % less torque at 2 rad/s
+        "connector_stiffness_range": (200.0, 600.0),  # a latched printed connector: ~1 mrad per 0.2–0.6 N·m
+        "connector_damping_range": (0.02, 0.1),  # lightly damped: the mates ring ("unstably locked")
     }
 }
 
@@ -101,9 +107,12 @@ def with_ripple_phases(hw: Hardware, n: int, rng: np.random.Generator) -> Hardwa
     return replace(hw, ripple_phase=tuple(float(x) for x in rng.uniform(0, 2 * np.pi, n)))
 
 
-def hardware_buffers(hw: Hardware, qpos: np.ndarray, qvel: np.ndarray, n: int, dt: float) -> tuple:
-    """The loop's hardware state at the start of an episode in state ``(qpos, qvel)`` (``n`` joints, the last
-    coordinates): ``(params, q_hist, qd_hist, cmd_hist, reading, q_meas, qd_meas, clock)``.
+def hardware_buffers(hw: Hardware, qpos: np.ndarray, qvel: np.ndarray, joint_qpos: np.ndarray,
+                     joint_qvel: np.ndarray, base: int, dt: float) -> tuple:  # fmt: skip
+    """The loop's hardware state at the start of an episode in state ``(qpos, qvel)``, the joints at
+    ``joint_qpos``/``joint_qvel`` (the plant's indices, in the controller's order) after a base of ``base``
+    position coordinates (7: a free joint; 0): ``(params, q_hist, qd_hist, cmd_hist, reading, q_meas,
+    qd_meas, clock, joint_qpos, joint_qvel)``; ``q_meas, qd_meas`` are the controller's state, base then joints.
 
     The sensor history starts full of the initial state and the command history full of zeros (no torque
     reaches the motors before the first command has crossed the delay); ``reading`` rows are the angle
@@ -115,7 +124,8 @@ def hardware_buffers(hw: Hardware, qpos: np.ndarray, qvel: np.ndarray, n: int, d
     w = 2 * math.pi * VELOCITY_CUTOFF_HZ * dt
     params[VELOCITY_ALPHA] = w / (1 + w)  # the discrete first-order low-pass
     params[DERIVED], params[IDEAL], params[DT] = float(hw.derived_velocity), float(hw.ideal), dt
-    q, qd = qpos[qpos.shape[0] - n :], qvel[qvel.shape[0] - n :]
+    n, vbase = len(joint_qpos), base - 1 if base else 0  # a free joint: 7 position, 6 velocity coordinates
+    q, qd = qpos[joint_qpos], qvel[joint_qvel]
     q_hist = np.tile(q, (hw.sensor_delay + 1, 1))
     qd_hist = np.tile(qd, (hw.sensor_delay + 1, 1))
     cmd_hist = np.zeros((hw.control_delay + 1, n))
@@ -123,15 +133,17 @@ def hardware_buffers(hw: Hardware, qpos: np.ndarray, qvel: np.ndarray, n: int, d
     reading[0], reading[1], reading[2] = q, q, qd
     if hw.ripple_phase:
         reading[3] = hw.ripple_phase
-    return params, q_hist, qd_hist, cmd_hist, reading, qpos.copy(), qvel.copy(), np.zeros(1, np.int64)
+    q_meas, qd_meas = np.concatenate([qpos[:base], q]), np.concatenate([qvel[:vbase], qd])
+    return (params, q_hist, qd_hist, cmd_hist, reading, q_meas, qd_meas, np.zeros(1, np.int64),
+            np.asarray(joint_qpos, np.int64), np.asarray(joint_qvel, np.int64))  # fmt: skip
 
 
 def remap_hardware(hw: Hardware, buffers: tuple, keep: list[int | None], qpos: np.ndarray, qvel: np.ndarray,
+                   joint_qpos: np.ndarray, joint_qvel: np.ndarray, base: int,
                    rng: np.random.Generator) -> tuple[Hardware, tuple]:  # fmt: skip
     """``(hw, buffers)`` after the joints changed (``keep[i]``: new joint ``i``'s old index, or ``None`` for a
     joint that appeared): a kept joint keeps its delay lines, readings and ripple phase; a new one starts as
-    at an episode's start, in state ``(qpos, qvel)`` (its ripple phase drawn from ``rng``)."""
-    n = len(keep)
+    at an episode's start, in state ``(qpos, qvel)`` of the new plant (its ripple phase drawn from ``rng``)."""
 
     def phase(k: int | None) -> float:
         if k is not None:
@@ -140,7 +152,7 @@ def remap_hardware(hw: Hardware, buffers: tuple, keep: list[int | None], qpos: n
 
     phases = tuple(phase(k) for k in keep)
     hw = replace(hw, ripple_phase=phases)
-    fresh = hardware_buffers(hw, qpos, qvel, n, buffers[0][DT])
+    fresh = hardware_buffers(hw, qpos, qvel, joint_qpos, joint_qvel, base, buffers[0][DT])
     for new, old in zip(fresh[1:5], buffers[1:5], strict=True):  # q_hist, qd_hist, cmd_hist, reading: columns by joint
         for i, k in enumerate(keep):
             if k is not None:
@@ -155,9 +167,9 @@ def read_sensors(hw, qpos, qvel, noise):
     """The joint state the controller reads at this physics step, ``(q, q̇)`` in the law's layout (a free base's
     coordinates exact): the state ``sensor_delay`` steps ago, its angles quantised and noisy (``noise``: this
     step's, one per joint) and, for such angles, the velocity the driver estimates from them."""
-    params, q_hist, qd_hist, _, reading, q_meas, qd_meas, clock = hw
+    params, q_hist, qd_hist, _, reading, q_meas, qd_meas, clock, jq, jv = hw
     n = q_hist.shape[1]
-    nqb, nvb = qpos.shape[0] - n, qvel.shape[0] - n
+    nqb, nvb = q_meas.shape[0] - n, qd_meas.shape[0] - n
     rows, k = q_hist.shape[0], clock[0]
     now, src = k % rows, (k + 1) % rows  # src: the row written sensor_delay steps ago
     res, alpha, derived = params[RESOLUTION], params[VELOCITY_ALPHA], params[DERIVED] > 0.5
@@ -166,7 +178,7 @@ def read_sensors(hw, qpos, qvel, noise):
     for j in range(nvb):
         qd_meas[j] = qvel[j]
     for j in range(n):
-        q_hist[now, j], qd_hist[now, j] = qpos[nqb + j], qvel[nvb + j]
+        q_hist[now, j], qd_hist[now, j] = qpos[jq[j]], qvel[jv[j]]
         q = q_hist[src, j] + noise[j]
         if res > 0:
             q = np.round(q / res) * res

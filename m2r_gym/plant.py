@@ -49,6 +49,8 @@ class Mismatch:
     payload: float = 0.0  #: extra mass on the terminal module [kg]
     mass_spread: float = 0.0  #: every block's mass and inertia scaled by U(1 − spread, 1 + spread)
     payload_module: int | None = None  #: the module that carries the payload (default: the last leaf)
+    mate_stiffness: float = 0.0  #: connector compliance: each mate a hidden 3-axis spring [N·m/rad]; 0: rigid
+    mate_damping: float = 0.0  #: ... and damper [N·m·s/rad]
 
 
 NO_MISMATCH = Mismatch()
@@ -88,6 +90,8 @@ def build_plant(
             k = mass_factors[body.name]
             body.mass = body.mass * k
             body.inertia = np.asarray(body.inertia) * k
+    if mismatch.mate_stiffness > 0:
+        _add_mate_joints(spec, asm, p.d, mismatch.mate_stiffness, mismatch.mate_damping)
     if mismatch.payload > 0:
         holder = spec.body(terminal_block(asm, p.d, mismatch.payload_module))
         r = 0.02  # a small solid sphere at the block's origin
@@ -96,6 +100,30 @@ def build_plant(
             type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], rgba=[0.2, 0.7, 0.3, 1], contype=0, conaffinity=0,
             group=2, mass=0)  # fmt: skip
     return spec.compile()
+
+
+MATE_AXES = "xyz"
+
+
+def _add_mate_joints(spec: mujoco.MjSpec, asm: Assembly, d: float, stiffness: float, damping: float) -> None:
+    """Make every mate between two modules compliant: three hidden hinges (``m{i}_mate_x/y/z``, about the
+    child block's axes, at the middle of the two mated faces) with a spring to the rigid pose and a damper.
+    No motor drives them and no controller knows them: "the vibration caused by the two adjacent modules to be
+    unstably locked"."""
+    blocks = block_tree(asm, d)
+    for blk in blocks:
+        if blk.parent < 0 or blocks[blk.parent].module == blk.module:
+            continue
+        R, t = blk.pose[:3, :3], blk.pose[:3, 3]
+        body = spec.body(blk.name)
+        for k, axis in enumerate(MATE_AXES):
+            body.add_joint(name=f"m{blk.module}_mate_{axis}", type=mujoco.mjtJoint.mjJNT_HINGE, pos=-0.5 * R.T @ t,
+                           axis=np.eye(3)[k], stiffness=stiffness, damping=damping)  # fmt: skip
+
+
+def is_mate_joint(name: str) -> bool:
+    """Whether a plant joint is a hidden connector hinge (:func:`build_plant` with compliant mates)."""
+    return "_mate_" in name
 
 
 _SPHERE_DIRECTIONS = np.array([[x, y, z] for x in (-1, 0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1)
@@ -193,6 +221,8 @@ def actuator_order(model: mujoco.MjModel, dof_modules: np.ndarray) -> np.ndarray
 
 
 def set_friction(model: mujoco.MjModel, params: ModuleParams, coulomb: float, viscous: float) -> None:
-    """Joint friction of the plant: ``frictionloss`` and ``damping`` on top of the module's own."""
-    model.dof_frictionloss[:] = params.frictionloss + coulomb
-    model.dof_damping[:] = params.damping + viscous
+    """Joint friction of the plant: ``frictionloss`` and ``damping`` on top of the module's own (the hidden
+    connector hinges keep their own damping, no friction)."""
+    dofs = [i for i in range(model.nv) if not is_mate_joint(model.joint(model.dof_jntid[i]).name)]
+    model.dof_frictionloss[dofs] = params.frictionloss + coulomb
+    model.dof_damping[dofs] = params.damping + viscous

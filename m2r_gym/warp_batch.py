@@ -733,7 +733,8 @@ def bench_device_law(
         cpu_ctrl.reset(dyns[0], dt)
         d = mujoco.MjData(m)
         mujoco.mj_forward(m, d)
-        hw, noise = hardware_buffers(Hardware(), d.qpos, d.qvel, n, dt), np.zeros((S, n))  # ideal hardware
+        joints = np.arange(n)  # a fixed base, rigid mates: the joints are qpos itself
+        hw, noise = hardware_buffers(Hardware(), d.qpos, d.qvel, joints, joints, 0, dt), np.zeros((S, n))  # ideal
         tau_base, deviation = np.zeros(n), 0.0
         dev_times, cpu_times = [], []
         for r in range(repeats):

@@ -17,9 +17,17 @@ CHAIN = Assembly(3, [(0, 1, 4), (1, 2, 4)], locked=[2])  # two joints
 QUIET = {"assembly": CHAIN, "coulomb_range": (0.0, 0.0), "viscous_range": (0.0, 0.0),
          "disturbance_range": (0.0, 0.0), "payload_range": (0.0, 0.0), "mass_spread": 0.0}  # fmt: skip
 PURE = {**QUIET, "base_controller": None, "residual_scale": 0.5}  # the command is the action: u = 0.5 τ_max a
-EFFECTS = {"control_delay_range": (2, 2), "sensor_delay_range": (1, 1), "encoder_resolution_range": (0.01, 0.01),
-           "encoder_noise_range": (0.002, 0.002), "torque_ripple_range": (0.2, 0.2),
-           "torque_speed_range": (0.2, 0.2)}  # fmt: skip
+SPRING = {"connector_stiffness_range": (300.0, 300.0)}
+EFFECTS = {
+    "control_delay_range": {"control_delay_range": (2, 2)},
+    "sensor_delay_range": {"sensor_delay_range": (1, 1)},
+    "encoder_resolution_range": {"encoder_resolution_range": (0.01, 0.01)},
+    "encoder_noise_range": {"encoder_noise_range": (0.002, 0.002)},
+    "torque_ripple_range": {"torque_ripple_range": (0.2, 0.2)},
+    "torque_speed_range": {"torque_speed_range": (0.2, 0.2)},
+    "connector_stiffness_range": SPRING,
+    "connector_damping_range": {**SPRING, "connector_damping_range": (0.5, 0.5)},
+}  # damping: of a spring
 
 
 def actions(env, steps: int, seed: int = 0) -> np.ndarray:
@@ -113,13 +121,37 @@ def test_derived_velocity_follows_the_true_one():
 
 @pytest.mark.parametrize("option", sorted(EFFECTS))
 def test_each_effect_changes_the_trajectory_and_is_reproducible_per_seed(option):
-    ideal, on, again = (TrackEnv(**QUIET, **kw) for kw in ({}, {option: EFFECTS[option]}, {option: EFFECTS[option]}))
+    base = SPRING if option == "connector_damping_range" else {}  # its effect: on a spring's
+    ideal, on, again = (TrackEnv(**QUIET, **kw) for kw in (base, EFFECTS[option], EFFECTS[option]))
     for env in (ideal, on, again):
         env.reset(seed=7)
     acts = actions(ideal, 15, seed=8)
     a, b, c = run(ideal, acts), run(on, acts), run(again, acts)
     assert not np.array_equal(a, b)
     np.testing.assert_array_equal(b, c)
+
+
+def test_compliant_mates_are_hidden_springs_that_ring():
+    """Each mate between two modules becomes three hinges with the spring −k·θ (MuJoCo's qfrc_spring) that the
+    controller's model lacks; under the tracking motion they deflect and swing both ways."""
+    env = TrackEnv(**QUIET, connector_stiffness_range=(300.0, 300.0), connector_damping_range=(0.05, 0.05))
+    env.reset(seed=9)
+    m, d = env.sim.model, env.sim.data
+    mates = [j for j in range(m.njnt) if "_mate_" in m.joint(j).name]
+    assert len(mates) == 3 * (CHAIN.n_modules - 1) and env.sim.dynamics.nq == env.n_dof == 2
+    qpos, dofs = m.jnt_qposadr[mates], m.jnt_dofadr[mates]
+    np.testing.assert_array_equal(m.dof_damping[dofs], 0.05)
+    np.testing.assert_array_equal(m.dof_frictionloss[dofs], 0.0)  # the episode's joint friction is not theirs
+    angles, probe = [], mujoco.MjData(m)
+    for _ in range(50):
+        env.step(np.zeros(env.action_space.shape))
+        probe.qpos[:], probe.qvel[:] = d.qpos, d.qvel
+        mujoco.mj_forward(m, probe)  # the passive forces of the state now
+        np.testing.assert_allclose(probe.qfrc_spring[dofs], -300.0 * d.qpos[qpos], rtol=1e-12, atol=1e-15)
+        angles.append(d.qpos[qpos].copy())
+    angles = np.array(angles)
+    assert np.abs(angles).max() > 1e-5 and (angles.max(axis=0) > 0).any() and (angles.min(axis=0) < 0).any()
+    assert np.abs(angles).max() < 0.05  # stiff: a few mrad
 
 
 def test_the_paper_preset_fills_the_ranges_left_at_zero_and_draws_inside_them():

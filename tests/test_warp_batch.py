@@ -207,7 +207,8 @@ def test_device_law_matches_run_substeps(warp_cpu, law):
         c.reset(dyn, m.opt.timestep)
         d = mujoco.MjData(m)
         mujoco.mj_forward(m, d)
-        hw = hardware_buffers(Hardware(), d.qpos, d.qvel, n, m.opt.timestep)  # ideal hardware
+        joints = np.arange(n)  # a fixed base, rigid mates: the joints are qpos itself
+        hw = hardware_buffers(Hardware(), d.qpos, d.qvel, joints, joints, 0, m.opt.timestep)  # ideal hardware
         for e in range(E):
             t, q_d, qd_d, qdd_d = _references(e, n)
             sums = np.zeros(5)
@@ -254,7 +255,8 @@ def test_device_law_on_several_assemblies(warp_cpu):
         c.reset(dyns[w], m.opt.timestep)
         d = mujoco.MjData(m)
         mujoco.mj_forward(m, d)
-        hw = hardware_buffers(Hardware(), d.qpos, d.qvel, n, m.opt.timestep)  # ideal hardware
+        joints = np.arange(n)  # a fixed base, rigid mates: the joints are qpos itself
+        hw = hardware_buffers(Hardware(), d.qpos, d.qvel, joints, joints, 0, m.opt.timestep)  # ideal hardware
         for e in range(E):
             t, q_d, qd_d, qdd_d = _references(e, n)
             run_substeps(MJ_STEP, m._address, d._address, True, *c.kernel_args(), d.qpos, d.qvel, d.qacc, d.ctrl,

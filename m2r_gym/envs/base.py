@@ -89,46 +89,48 @@ class M2rEnv(gym.Env):
 
     **Arguments** shared by every env (the task's own are in its class docstring):
 
-    ============================ ================ ======================================================================
-    argument                     default          meaning
-    ============================ ================ ======================================================================
-    ``n_modules``                ``(2, 6)``       assembly size drawn at reset (an int or a range)
-    ``branching``                ``True``         allow tree assemblies, not only chains
-    ``locked_terminal``          ``True``         the last module's joint is locked (a passive link)
-    ``split``                    ``"train"``      draw ``"train"`` or ``"test"`` dynamics classes only, or any
-                                                  (``None``)
-    ``assembly``                 ``None``         a fixed :class:`~m2r_gym.Assembly` instead of random ones
-    ``max_dof``                  ``None``         joint slots of the spaces (default: the largest DOF drawn)
-    ``max_modules``              ``None``         module slots of ``morphology`` (default: the largest assembly)
-    ``base_controller``          ``"adaptive"``   analytic controller under the agent (``None``: pure RL)
-    ``controller_gains``         ``"tuned"``      ``"tuned"``, ``"paper"`` or a ``ControllerConfig``
-    ``residual_scale``           ``None``         action scale in units of ``τ_max`` (default 0.1 residual, 1 pure RL)
-    ``friction_feedforward``     ``False``        add a learned friction feed-forward half to the action
-    ``control_hz``               ``50``           agent rate; a divisor of the 1000 Hz physics rate
-    ``episode_seconds``          ``10.0``         episode length [s], then truncated
-    ``obs_mode``                 ``"dict"``       ``"dict"`` or ``"flat"`` (one Box: the keys concatenated)
-    ``coulomb_range``            ``(0.0, 0.3)``   Coulomb friction per episode [N·m]
-    ``viscous_range``            ``(0.0, 0.2)``   viscous friction per episode [N·m·s/rad]
-    ``disturbance_range``        ``(0.0, 0.2)``   amplitude of a sinusoidal joint disturbance [N·m]
-    ``payload_range``            ``(0.0, 0.1)``   payload on a terminal module [kg]
-    ``mass_spread``              ``0.1``          block masses scaled by U(1 ± spread)
-    ``reconfigure_prob``         ``0.0``          chance per agent step of a reconfiguration event
-    ``reconfigure_kinds``        ``("payload",)`` what an event may attach or detach: a locked ``"payload"`` module,
-                                                  an ``"actuated"`` one (a joint appears or vanishes)
-    ``max_attached``             ``2``            most modules attached at once
-    ``unstable_penalty``         ``10.0``         the reward of a step whose physics blew up is ``−unstable_penalty``
-    ``realism``                  ``None``         ``"paper"``: plausible hardware effects for each range left at zero
-                                                  (below)
-    ``control_delay_range``      ``(0, 0)``       physics steps from computing a torque to applying it
-    ``sensor_delay_range``       ``(0, 0)``       physics steps from a joint state to its reading
-    ``encoder_resolution_range`` ``(0.0, 0.0)``   one encoder count [rad]; q̇ then derived from the readings
-    ``encoder_noise_range``      ``(0.0, 0.0)``   standard deviation of the angle readings' noise [rad]
-    ``torque_ripple_range``      ``(0.0, 0.0)``   ripple ``r``: the motor makes ``τ (1 + r sin(36 q + φ))``
-    ``torque_speed_range``       ``(0.0, 0.0)``   ``k_ω`` [s/rad]: ``|τ| ≤ τ_max (1 − k_ω |q̇|)``
-    ``params``                   ``None``         ``ModuleParams`` (default ``configs/module.yaml``)
-    ``render_mode``              ``None``         ``None``, ``"rgb_array"`` (frames) or ``"human"`` (MuJoCo's viewer)
-    ``width``, ``height``        ``480``, ``360`` frame size [px]
-    ============================ ================ ======================================================================
+    ============================= ================ =====================================================================
+    argument                      default          meaning
+    ============================= ================ =====================================================================
+    ``n_modules``                 ``(2, 6)``       assembly size drawn at reset (an int or a range)
+    ``branching``                 ``True``         allow tree assemblies, not only chains
+    ``locked_terminal``           ``True``         the last module's joint is locked (a passive link)
+    ``split``                     ``"train"``      draw ``"train"`` or ``"test"`` dynamics classes only, or any
+                                                   (``None``)
+    ``assembly``                  ``None``         a fixed :class:`~m2r_gym.Assembly` instead of random ones
+    ``max_dof``                   ``None``         joint slots of the spaces (default: the largest DOF drawn)
+    ``max_modules``               ``None``         module slots of ``morphology`` (default: the largest assembly)
+    ``base_controller``           ``"adaptive"``   analytic controller under the agent (``None``: pure RL)
+    ``controller_gains``          ``"tuned"``      ``"tuned"``, ``"paper"`` or a ``ControllerConfig``
+    ``residual_scale``            ``None``         action scale in units of ``τ_max`` (default 0.1 residual, 1 pure RL)
+    ``friction_feedforward``      ``False``        add a learned friction feed-forward half to the action
+    ``control_hz``                ``50``           agent rate; a divisor of the 1000 Hz physics rate
+    ``episode_seconds``           ``10.0``         episode length [s], then truncated
+    ``obs_mode``                  ``"dict"``       ``"dict"`` or ``"flat"`` (one Box: the keys concatenated)
+    ``coulomb_range``             ``(0.0, 0.3)``   Coulomb friction per episode [N·m]
+    ``viscous_range``             ``(0.0, 0.2)``   viscous friction per episode [N·m·s/rad]
+    ``disturbance_range``         ``(0.0, 0.2)``   amplitude of a sinusoidal joint disturbance [N·m]
+    ``payload_range``             ``(0.0, 0.1)``   payload on a terminal module [kg]
+    ``mass_spread``               ``0.1``          block masses scaled by U(1 ± spread)
+    ``reconfigure_prob``          ``0.0``          chance per agent step of a reconfiguration event
+    ``reconfigure_kinds``         ``("payload",)`` what an event may attach or detach: a locked ``"payload"`` module,
+                                                   an ``"actuated"`` one (a joint appears or vanishes)
+    ``max_attached``              ``2``            most modules attached at once
+    ``unstable_penalty``          ``10.0``         the reward of a step whose physics blew up is ``−unstable_penalty``
+    ``realism``                   ``None``         ``"paper"``: plausible hardware effects for each range left at zero
+                                                   (below)
+    ``control_delay_range``       ``(0, 0)``       physics steps from computing a torque to applying it
+    ``sensor_delay_range``        ``(0, 0)``       physics steps from a joint state to its reading
+    ``encoder_resolution_range``  ``(0.0, 0.0)``   one encoder count [rad]; q̇ then derived from the readings
+    ``encoder_noise_range``       ``(0.0, 0.0)``   standard deviation of the angle readings' noise [rad]
+    ``torque_ripple_range``       ``(0.0, 0.0)``   ripple ``r``: the motor makes ``τ (1 + r sin(36 q + φ))``
+    ``torque_speed_range``        ``(0.0, 0.0)``   ``k_ω`` [s/rad]: ``|τ| ≤ τ_max (1 − k_ω |q̇|)``
+    ``connector_stiffness_range`` ``(0.0, 0.0)``   each mate a hidden 3-axis hinge spring [N·m/rad] (0: rigid)
+    ``connector_damping_range``   ``(0.0, 0.0)``   ... and its damper [N·m·s/rad]
+    ``params``                    ``None``         ``ModuleParams`` (default ``configs/module.yaml``)
+    ``render_mode``               ``None``         ``None``, ``"rgb_array"`` (frames) or ``"human"`` (MuJoCo's viewer)
+    ``width``, ``height``         ``480``, ``360`` frame size [px]
+    ============================= ================ =====================================================================
 
     Hardware effects (:mod:`m2r_gym.hardware`, docs/envs.md) are drawn per episode from their ranges and
     hidden from the controller, which (like the observation) sees the sensors' readings; rewards and
@@ -441,7 +443,8 @@ class M2rEnv(gym.Env):
         self._q_d = np.array([self._q_d[k] if k is not None else q[i] for i, k in enumerate(keep)])
         self._qd_d = np.array([self._qd_d[k] if k is not None else 0.0 for k in keep])
         d = sim.data
-        self._hardware, self._hw = remap_hardware(self._hardware, self._hw, keep, d.qpos, d.qvel, rng)
+        self._hardware, self._hw = remap_hardware(self._hardware, self._hw, keep, d.qpos, d.qvel, sim.joint_qpos,
+                                                  sim.joint_qvel, self._base_coordinates, rng)  # fmt: skip
         self._noise = np.zeros((self.substeps, self.n_dof))
         self._remap_task(keep, rng)
 
@@ -491,14 +494,21 @@ class M2rEnv(gym.Env):
         self._viscous = rng.uniform(*cfg.viscous_range)
         self._dist = (rng.uniform(*cfg.disturbance_range), rng.uniform(0.5, 2.0), rng.uniform(0, 2 * np.pi))
         self._mismatch = Mismatch(payload=rng.uniform(*cfg.payload_range), mass_spread=cfg.mass_spread)
-        self._hardware = draw_hardware(rng, cfg.hardware_ranges)
+        self._hardware = hw = draw_hardware(rng, cfg.hardware_ranges)
+        self._mismatch = replace(self._mismatch, mate_stiffness=hw.connector_stiffness,
+                                 mate_damping=hw.connector_damping)  # fmt: skip
+
+    @property
+    def _base_coordinates(self) -> int:
+        return 7 if self.base == "free" else 0
 
     def _start_hardware(self) -> None:
         """The hardware's state at the episode's start (the task has set the initial state): delay lines,
         readings, ripple phases, and the generator of the encoders' noise."""
         hw = self._hardware = with_ripple_phases(self._hardware, self.n_dof, self.np_random)
         d = self.sim.data
-        self._hw = hardware_buffers(hw, d.qpos, d.qvel, self.n_dof, self.dt_physics)
+        self._hw = hardware_buffers(hw, d.qpos, d.qvel, self.sim.joint_qpos, self.sim.joint_qvel,
+                                    self._base_coordinates, self.dt_physics)  # fmt: skip
         self._noise = np.zeros((self.substeps, self.n_dof))
         self._noise_rng = np.random.default_rng(self.np_random.integers(2**32)) if hw.encoder_noise > 0 else None
 

@@ -86,6 +86,8 @@ class EnvConfig:
     encoder_noise_range: tuple[float, float] = (0.0, 0.0)
     torque_ripple_range: tuple[float, float] = (0.0, 0.0)
     torque_speed_range: tuple[float, float] = (0.0, 0.0)
+    connector_stiffness_range: tuple[float, float] = (0.0, 0.0)
+    connector_damping_range: tuple[float, float] = (0.0, 0.0)
     params: ModuleParams | None = None
     render_mode: str | None = None
     width: int = 480
@@ -155,7 +157,8 @@ class EnvConfig:
             if name in INTEGER_EFFECTS and not (all(_is_int(x) for x in r) and r[1] <= MAX_DELAY):
                 raise ValueError(f"{option}: expected whole physics steps, at most {MAX_DELAY}, got {r}")
         for option, top in (("encoder_resolution_range", 0.1), ("torque_ripple_range", 1.0),
-                            ("torque_speed_range", 1.0), ("encoder_noise_range", 0.1)):  # fmt: skip
+                            ("torque_speed_range", 1.0), ("encoder_noise_range", 0.1),
+                            ("connector_stiffness_range", 1e5), ("connector_damping_range", 100.0)):  # fmt: skip
             if getattr(self, option)[1] >= top:
                 raise ValueError(f"{option}: expected values below {top}, got {getattr(self, option)}")
         if self.render_mode not in (None, "rgb_array", "human"):

@@ -61,9 +61,10 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
                  tau_max, q_limit, ctrl_of, tau, tau_base, first, sums, hw, noise) -> bool:  # fmt: skip
     """Step the plant ``len(disturbance)`` times; returns whether it blew up (then it stops early).
 
-    ``qpos, qvel`` are MuJoCo's whole state; the joints are their last ``len(residual)`` coordinates (after
-    a free base's 7 and 6), and the disturbance acts on the joints only. ``hw`` is the hardware's state
-    (:func:`m2r_gym.hardware.hardware_buffers`), ``noise`` each physics step's angle-reading noise.
+    ``qpos, qvel`` are MuJoCo's whole state; ``hw`` is the hardware's state
+    (:func:`m2r_gym.hardware.hardware_buffers`: among it the joints' plant coordinates, which hidden connector
+    hinges may separate), ``noise`` each physics step's angle-reading noise. The disturbance acts on the
+    joints only.
 
     Per step: the law on what the sensors read (:func:`~m2r_gym.hardware.read_sensors`; the true state on
     ideal hardware), ``τ_base = sat(law(q, q̇, reference))``, the command
@@ -74,10 +75,11 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
     first call), for the chattering criterion of ``m2r tune``, and ``Σ |τ q̇|``, the motors' mechanical power.
     """
     n = residual.shape[0]
-    nqb, nvb = qpos.shape[0] - n, qvel.shape[0] - n
+    jq, jv = hw[8], hw[9]  # the joints' plant coordinates (hidden connector hinges may sit between them)
+    hinges = qpos.shape[0] - (hw[5].shape[0] - n)  # every coordinate after the base: joints and mate hinges
     ideal = hw[0][IDEAL] > 0.5
     for i in range(disturbance.shape[0]):
-        if blown_up(qpos, qvel, qacc, n, q_limit):
+        if blown_up(qpos, qvel, qacc, hinges, q_limit):
             return True
         q, qd = (qpos, qvel) if ideal else read_sensors(hw, qpos, qvel, noise[i])
         if has_law:
@@ -89,18 +91,17 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
             if not (first and i == 0):
                 du = u - previous_command(hw, j)
                 sums[3] += du * du
-            applied = actuate(hw, j, u, qpos[nqb + j], qvel[nvb + j], tau_max)
+            applied = actuate(hw, j, u, qpos[jq[j]], qvel[jv[j]], tau_max)
             ctrl[ctrl_of[j]] = applied
-            e, ed = q_d[i, j] - qpos[nqb + j], qd_d[i, j] - qvel[nvb + j]
+            e, ed = q_d[i, j] - qpos[jq[j]], qd_d[i, j] - qvel[jv[j]]
             sums[0] += e * e
             sums[1] += ed * ed
             sums[2] += u * u
-            sums[4] += abs(applied * qvel[nvb + j])
+            sums[4] += abs(applied * qvel[jv[j]])
+            qfrc_applied[jv[j]] = disturbance[i]
         tick(hw)
-        for j in range(nvb, qfrc_applied.shape[0]):
-            qfrc_applied[j] = disturbance[i]
         _call_mj_step(mj_step, m_ptr, d_ptr)
-    return blown_up(qpos, qvel, qacc, n, q_limit)
+    return blown_up(qpos, qvel, qacc, hinges, q_limit)
 
 
 @njit(cache=True, nogil=True)

@@ -22,7 +22,7 @@ from m2r_gym.plant import Mismatch, actuator_order, build_plant, rest_on_floor
 from m2r_gym.ways import N_WAYS
 
 MORPHOLOGY_FEATURES = N_WAYS + 5  # way one-hot, reversed, parent slot, depth, locked, present
-_VIEWS = ("q", "qd", "physics_buffers")  # Sim's cached views of its MjData
+_VIEWS = ("_q_view", "_qd_view", "physics_buffers")  # Sim's cached views of its MjData
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,15 +47,43 @@ class Sim:
         """Number of actuated joints."""
         return self.dynamics.n_joints
 
-    @cached_property  # a view: MuJoCo's arrays stay where they are for the life of the MjData
-    def q(self) -> np.ndarray:
-        """The joint angles (a view of ``data.qpos`` past a free base's 7 coordinates)."""
-        return self.data.qpos[self.model.nq - self.n_dof :]
+    @cached_property
+    def joint_qpos(self) -> np.ndarray:
+        """``qpos`` index of each joint, in the dynamics' joint order (the last coordinates, unless hidden
+        connector hinges of a compliant plant sit between them)."""
+        return np.array([self.model.joint(f"m{m}_joint").qposadr[0] for m in self.dynamics.dof_modules], np.int64)
 
     @cached_property
+    def joint_qvel(self) -> np.ndarray:
+        """``qvel`` index of each joint, in the dynamics' joint order."""
+        return np.array([self.model.joint(f"m{m}_joint").dofadr[0] for m in self.dynamics.dof_modules], np.int64)
+
+    @cached_property
+    def _q_view(self) -> np.ndarray | None:  # a view: MuJoCo's arrays stay where they are for the life of the MjData
+        n = self.n_dof
+        last = np.arange(self.model.nq - n, self.model.nq)
+        return self.data.qpos[self.model.nq - n :] if np.array_equal(self.joint_qpos, last) else None
+
+    @cached_property
+    def _qd_view(self) -> np.ndarray | None:
+        n = self.n_dof
+        last = np.arange(self.model.nv - n, self.model.nv)
+        return self.data.qvel[self.model.nv - n :] if np.array_equal(self.joint_qvel, last) else None
+
+    @property
+    def q(self) -> np.ndarray:
+        """The joint angles: a view of ``data.qpos`` (past a free base's 7 coordinates), or a copy where hidden
+        connector hinges sit between the joints; write them with :meth:`set_q`."""
+        return self.data.qpos[self.joint_qpos] if self._q_view is None else self._q_view
+
+    @property
     def qd(self) -> np.ndarray:
-        """The joint velocities (a view of ``data.qvel``)."""
-        return self.data.qvel[self.model.nv - self.n_dof :]
+        """The joint velocities (a view of ``data.qvel``, or a copy as for :attr:`q`)."""
+        return self.data.qvel[self.joint_qvel] if self._qd_view is None else self._qd_view
+
+    def set_q(self, q: np.ndarray) -> None:
+        """Set the joint angles (positions only; run ``mj_forward`` or a step after)."""
+        self.data.qpos[self.joint_qpos] = q
 
     @cached_property
     def physics_buffers(self) -> tuple:

@@ -116,14 +116,14 @@ class TrackEnv(M2rEnv):
                 break
         # start on the reference, at rest on the reference's initial angle
         q0, qd0, _ = self._references(np.zeros(1))
-        self.sim.q[:] = q0[0]
+        self.sim.set_q(q0[0])
         self._q_d, self._qd_d = q0[0], qd0[0]
 
     def _reference_is_collision_free(self, samples: int = 41) -> bool:
         """Whether the reference keeps the assembly out of self-contact (kinematically, at ``samples`` times)."""
         sim = self.sim  # at rest before the episode: its positions are set again right after
         for q in self._references(np.linspace(0.0, self.config.episode_seconds, samples))[0]:
-            sim.q[:] = q
+            sim.set_q(q)
             mujoco.mj_fwdPosition(sim.model, sim.data)
             if sim.data.ncon:
                 return False

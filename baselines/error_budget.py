@@ -50,7 +50,7 @@ HARDWARE_LABELS = {
     "encoder_noise_range": "encoder noise",
     "torque_ripple_range": "torque ripple",
     "torque_speed_range": "torque-speed limit",
-    "connector_stiffness_range": "connector compliance",  # rigid mates (the damping then acts on nothing)
+    "mate_frequency_range": "connector compliance",  # rigid mates (their damping then acts on nothing)
 }
 HARDWARE = "adaptive, paper hardware (all effects)"
 HARDWARE_SETTINGS = {

@@ -52,8 +52,8 @@ class Hardware:
     encoder_noise: float = 0.0  #: standard deviation of the noise on an angle reading [rad]
     torque_ripple: float = 0.0  #: relative amplitude ``r`` of the torque ripple
     torque_speed: float = 0.0  #: ``k_ω``: the fraction of ``τ_max`` lost per rad/s of joint speed [s/rad]
-    connector_stiffness: float = 0.0  #: each mate a hidden 3-axis hinge spring [N·m/rad] (0: rigid mates)
-    connector_damping: float = 0.0  #: ... with this damper [N·m·s/rad]
+    mate_frequency: float = 0.0  #: each mate a hidden 3-axis hinge spring that rings at this [Hz] (0: rigid)
+    mate_damping: float = 0.0  #: ... with this damping ratio
     ripple_phase: tuple[float, ...] = ()  #: ``φ`` of each joint's ripple (drawn with the assembly)
 
     @cached_property  # read at every env step
@@ -80,8 +80,8 @@ REALISM_PRESETS: dict[str, dict[str, tuple[float, float]]] = {
         "encoder_noise_range": (0.0, 5e-4),  # within one count
         "torque_ripple_range": (0.02, 0.05),  # 2–5 % of the torque
         "torque_speed_range": (0.02, 0.05),  # 4–10 % less torque at 2 rad/s
-        "connector_stiffness_range": (200.0, 600.0),  # a latched printed connector: ~1 mrad per 0.2–0.6 N·m
-        "connector_damping_range": (0.02, 0.1),  # lightly damped: the mates ring ("unstably locked")
+        "mate_frequency_range": (30.0, 60.0),  # a latched connector's first mode, module on module
+        "mate_damping_range": (0.2, 0.4),  # lightly damped: the mates ring ("unstably locked")
     }
 }
 

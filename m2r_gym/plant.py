@@ -49,8 +49,8 @@ class Mismatch:
     payload: float = 0.0  #: extra mass on the terminal module [kg]
     mass_spread: float = 0.0  #: every block's mass and inertia scaled by U(1 − spread, 1 + spread)
     payload_module: int | None = None  #: the module that carries the payload (default: the last leaf)
-    mate_stiffness: float = 0.0  #: connector compliance: each mate a hidden 3-axis spring [N·m/rad]; 0: rigid
-    mate_damping: float = 0.0  #: ... and damper [N·m·s/rad]
+    mate_frequency: float = 0.0  #: compliant mates: hidden 3-axis springs that ring at this [Hz]; 0: rigid
+    mate_damping: float = 0.0  #: ... with this damping ratio
 
 
 NO_MISMATCH = Mismatch()
@@ -90,8 +90,8 @@ def build_plant(
             k = mass_factors[body.name]
             body.mass = body.mass * k
             body.inertia = np.asarray(body.inertia) * k
-    if mismatch.mate_stiffness > 0:
-        _add_mate_joints(spec, asm, p.d, mismatch.mate_stiffness, mismatch.mate_damping)
+    if mismatch.mate_frequency > 0:
+        _add_mate_joints(spec, asm, p.d)
     if mismatch.payload > 0:
         holder = spec.body(terminal_block(asm, p.d, mismatch.payload_module))
         r = 0.02  # a small solid sphere at the block's origin
@@ -99,17 +99,20 @@ def build_plant(
                         explicitinertial=True).add_geom(
             type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], rgba=[0.2, 0.7, 0.3, 1], contype=0, conaffinity=0,
             group=2, mass=0)  # fmt: skip
-    return spec.compile()
+    model = spec.compile()
+    if mismatch.mate_frequency > 0:
+        _tune_mates(model, mismatch.mate_frequency, mismatch.mate_damping)
+    return model
 
 
 MATE_AXES = "xyz"
 
 
-def _add_mate_joints(spec: mujoco.MjSpec, asm: Assembly, d: float, stiffness: float, damping: float) -> None:
+def _add_mate_joints(spec: mujoco.MjSpec, asm: Assembly, d: float) -> None:
     """Make every mate between two modules compliant: three hidden hinges (``m{i}_mate_x/y/z``, about the
-    child block's axes, at the middle of the two mated faces) with a spring to the rigid pose and a damper.
-    No motor drives them and no controller knows them: "the vibration caused by the two adjacent modules to be
-    unstably locked"."""
+    child block's axes, at the middle of the two mated faces), their springs and dampers set by
+    :func:`_tune_mates`. No motor drives them and no controller knows them: "the vibration caused by the two
+    adjacent modules to be unstably locked"."""
     blocks = block_tree(asm, d)
     for blk in blocks:
         if blk.parent < 0 or blocks[blk.parent].module == blk.module:
@@ -118,7 +121,24 @@ def _add_mate_joints(spec: mujoco.MjSpec, asm: Assembly, d: float, stiffness: fl
         body = spec.body(blk.name)
         for k, axis in enumerate(MATE_AXES):
             body.add_joint(name=f"m{blk.module}_mate_{axis}", type=mujoco.mjtJoint.mjJNT_HINGE, pos=-0.5 * R.T @ t,
-                           axis=np.eye(3)[k], stiffness=stiffness, damping=damping)  # fmt: skip
+                           axis=np.eye(3)[k])  # fmt: skip
+
+
+def _tune_mates(model: mujoco.MjModel, frequency: float, damping_ratio: float) -> None:
+    """Each mate hinge's spring ``k = I ω²`` and damper ``c = 2 ζ I ω`` (``ω = 2π·frequency``), ``I`` the inertia
+    it moves at the rest pose (its diagonal entry of the plant's mass matrix): every mate rings at
+    ``frequency`` when the rest of the robot is held. A frequency rather than a stiffness keeps the explicit
+    spring stable at the 1 kHz physics step for any module's inertia (``ω·Δt ≤ 0.5`` up to 80 Hz)."""
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, M)
+    w = 2 * np.pi * frequency
+    for j in range(model.njnt):
+        if is_mate_joint(model.joint(j).name):
+            v = model.jnt_dofadr[j]
+            model.jnt_stiffness[j] = M[v, v] * w * w
+            model.dof_damping[v] = 2 * damping_ratio * M[v, v] * w
 
 
 def is_mate_joint(name: str) -> bool:

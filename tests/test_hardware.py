@@ -17,7 +17,7 @@ CHAIN = Assembly(3, [(0, 1, 4), (1, 2, 4)], locked=[2])  # two joints
 QUIET = {"assembly": CHAIN, "coulomb_range": (0.0, 0.0), "viscous_range": (0.0, 0.0),
          "disturbance_range": (0.0, 0.0), "payload_range": (0.0, 0.0), "mass_spread": 0.0}  # fmt: skip
 PURE = {**QUIET, "base_controller": None, "residual_scale": 0.5}  # the command is the action: u = 0.5 τ_max a
-SPRING = {"connector_stiffness_range": (300.0, 300.0)}
+SPRING = {"mate_frequency_range": (60.0, 60.0)}
 EFFECTS = {
     "control_delay_range": {"control_delay_range": (2, 2)},
     "sensor_delay_range": {"sensor_delay_range": (1, 1)},
@@ -25,8 +25,8 @@ EFFECTS = {
     "encoder_noise_range": {"encoder_noise_range": (0.002, 0.002)},
     "torque_ripple_range": {"torque_ripple_range": (0.2, 0.2)},
     "torque_speed_range": {"torque_speed_range": (0.2, 0.2)},
-    "connector_stiffness_range": SPRING,
-    "connector_damping_range": {**SPRING, "connector_damping_range": (0.5, 0.5)},
+    "mate_frequency_range": SPRING,
+    "mate_damping_range": {**SPRING, "mate_damping_range": (0.5, 0.5)},
 }  # damping: of a spring
 
 
@@ -121,7 +121,7 @@ def test_derived_velocity_follows_the_true_one():
 
 @pytest.mark.parametrize("option", sorted(EFFECTS))
 def test_each_effect_changes_the_trajectory_and_is_reproducible_per_seed(option):
-    base = SPRING if option == "connector_damping_range" else {}  # its effect: on a spring's
+    base = SPRING if option == "mate_damping_range" else {}  # its effect: on a spring's
     ideal, on, again = (TrackEnv(**QUIET, **kw) for kw in (base, EFFECTS[option], EFFECTS[option]))
     for env in (ideal, on, again):
         env.reset(seed=7)
@@ -133,25 +133,46 @@ def test_each_effect_changes_the_trajectory_and_is_reproducible_per_seed(option)
 
 def test_compliant_mates_are_hidden_springs_that_ring():
     """Each mate between two modules becomes three hinges with the spring −k·θ (MuJoCo's qfrc_spring) that the
-    controller's model lacks; under the tracking motion they deflect and swing both ways."""
-    env = TrackEnv(**QUIET, connector_stiffness_range=(300.0, 300.0), connector_damping_range=(0.05, 0.05))
+    controller's model lacks; under gravity and the tracking motion they deflect, and the deflection moves."""
+    env = TrackEnv(**QUIET, mate_frequency_range=(60.0, 60.0), mate_damping_range=(0.2, 0.2))
     env.reset(seed=9)
     m, d = env.sim.model, env.sim.data
     mates = [j for j in range(m.njnt) if "_mate_" in m.joint(j).name]
     assert len(mates) == 3 * (CHAIN.n_modules - 1) and env.sim.dynamics.nq == env.n_dof == 2
     qpos, dofs = m.jnt_qposadr[mates], m.jnt_dofadr[mates]
-    np.testing.assert_array_equal(m.dof_damping[dofs], 0.05)
     np.testing.assert_array_equal(m.dof_frictionloss[dofs], 0.0)  # the episode's joint friction is not theirs
     angles, probe = [], mujoco.MjData(m)
     for _ in range(50):
         env.step(np.zeros(env.action_space.shape))
         probe.qpos[:], probe.qvel[:] = d.qpos, d.qvel
         mujoco.mj_forward(m, probe)  # the passive forces of the state now
-        np.testing.assert_allclose(probe.qfrc_spring[dofs], -300.0 * d.qpos[qpos], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(probe.qfrc_spring[dofs], -m.jnt_stiffness[mates] * d.qpos[qpos], rtol=1e-12)
         angles.append(d.qpos[qpos].copy())
     angles = np.array(angles)
-    assert np.abs(angles).max() > 1e-5 and (angles.max(axis=0) > 0).any() and (angles.min(axis=0) < 0).any()
-    assert np.abs(angles).max() < 0.05  # stiff: a few mrad
+    assert np.abs(angles).max() > 1e-4 and np.ptp(angles, axis=0).max() > 1e-4
+    assert np.abs(angles).max() < 0.05  # stiff: at most milliradians
+
+
+def test_a_mate_rings_at_its_frequency_when_the_rest_is_held():
+    """Free vibration of one mate hinge, every other coordinate held (a huge armature), no gravity: the period
+    of its swing is that of ``mate_frequency`` (damped: ``f √(1 − ζ²)``)."""
+    from m2r_gym.plant import Mismatch, build_plant
+
+    f, zeta = 50.0, 0.05
+    m = build_plant(CHAIN, mismatch=Mismatch(mate_frequency=f, mate_damping=zeta))
+    mate = next(j for j in range(m.njnt) if m.joint(j).name == "m2_mate_y")
+    v = m.jnt_dofadr[mate]
+    m.dof_armature[np.arange(m.nv) != v] = 1e6
+    m.opt.gravity[:] = 0.0
+    d = mujoco.MjData(m)
+    d.qvel[v] = 0.1
+    angle = []
+    for _ in range(400):  # 0.4 s: 20 periods
+        mujoco.mj_step(m, d)
+        angle.append(d.qpos[m.jnt_qposadr[mate]])
+    ups = np.flatnonzero((np.array(angle[:-1]) < 0) & (np.array(angle[1:]) >= 0))  # upward zero crossings
+    period = np.diff(ups).mean() * m.opt.timestep
+    assert 1 / period == pytest.approx(f * np.sqrt(1 - zeta**2), rel=0.03)
 
 
 def test_the_paper_preset_fills_the_ranges_left_at_zero_and_draws_inside_them():

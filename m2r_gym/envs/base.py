@@ -125,8 +125,8 @@ class M2rEnv(gym.Env):
     ``encoder_noise_range``       ``(0.0, 0.0)``   standard deviation of the angle readings' noise [rad]
     ``torque_ripple_range``       ``(0.0, 0.0)``   ripple ``r``: the motor makes ``τ (1 + r sin(36 q + φ))``
     ``torque_speed_range``        ``(0.0, 0.0)``   ``k_ω`` [s/rad]: ``|τ| ≤ τ_max (1 − k_ω |q̇|)``
-    ``connector_stiffness_range`` ``(0.0, 0.0)``   each mate a hidden 3-axis hinge spring [N·m/rad] (0: rigid)
-    ``connector_damping_range``   ``(0.0, 0.0)``   ... and its damper [N·m·s/rad]
+    ``mate_frequency_range``      ``(0.0, 0.0)``   each mate 3 hidden hinges that ring at this [Hz] (0: rigid; ≤ 80)
+    ``mate_damping_range``        ``(0.0, 0.0)``   ... with this damping ratio
     ``params``                    ``None``         ``ModuleParams`` (default ``configs/module.yaml``)
     ``render_mode``               ``None``         ``None``, ``"rgb_array"`` (frames) or ``"human"`` (MuJoCo's viewer)
     ``width``, ``height``         ``480``, ``360`` frame size [px]
@@ -495,8 +495,8 @@ class M2rEnv(gym.Env):
         self._dist = (rng.uniform(*cfg.disturbance_range), rng.uniform(0.5, 2.0), rng.uniform(0, 2 * np.pi))
         self._mismatch = Mismatch(payload=rng.uniform(*cfg.payload_range), mass_spread=cfg.mass_spread)
         self._hardware = hw = draw_hardware(rng, cfg.hardware_ranges)
-        self._mismatch = replace(self._mismatch, mate_stiffness=hw.connector_stiffness,
-                                 mate_damping=hw.connector_damping)  # fmt: skip
+        self._mismatch = replace(self._mismatch, mate_frequency=hw.mate_frequency,
+                                 mate_damping=hw.mate_damping)  # fmt: skip
 
     @property
     def _base_coordinates(self) -> int:

@@ -30,6 +30,7 @@ PHYSICS_HZ = round(1.0 / TIMESTEP)  # the models' physics rate (m2r_gym.model.TI
 #: ("actuated": a joint appears or vanishes)
 RECONFIGURE_KINDS = ("payload", "actuated")
 MAX_DELAY = 50  # the longest control or sensor delay [physics steps]
+MAX_MATE_HZ = 80.0  # the stiffest connector mode that the 1 kHz explicit spring integrates stably (ω·Δt ≈ 0.5)
 TIME_TOLERANCE = 1e-9  # [s] an episode ends at the first agent step with t >= episode_seconds - TIME_TOLERANCE
 
 C = TypeVar("C", bound="EnvConfig")
@@ -86,8 +87,8 @@ class EnvConfig:
     encoder_noise_range: tuple[float, float] = (0.0, 0.0)
     torque_ripple_range: tuple[float, float] = (0.0, 0.0)
     torque_speed_range: tuple[float, float] = (0.0, 0.0)
-    connector_stiffness_range: tuple[float, float] = (0.0, 0.0)
-    connector_damping_range: tuple[float, float] = (0.0, 0.0)
+    mate_frequency_range: tuple[float, float] = (0.0, 0.0)
+    mate_damping_range: tuple[float, float] = (0.0, 0.0)
     params: ModuleParams | None = None
     render_mode: str | None = None
     width: int = 480
@@ -158,9 +159,12 @@ class EnvConfig:
                 raise ValueError(f"{option}: expected whole physics steps, at most {MAX_DELAY}, got {r}")
         for option, top in (("encoder_resolution_range", 0.1), ("torque_ripple_range", 1.0),
                             ("torque_speed_range", 1.0), ("encoder_noise_range", 0.1),
-                            ("connector_stiffness_range", 1e5), ("connector_damping_range", 100.0)):  # fmt: skip
+                            ("mate_damping_range", 10.0)):  # fmt: skip
             if getattr(self, option)[1] >= top:
                 raise ValueError(f"{option}: expected values below {top}, got {getattr(self, option)}")
+        if self.mate_frequency_range[1] > MAX_MATE_HZ:
+            raise ValueError(f"mate_frequency_range: at most {MAX_MATE_HZ} Hz (the 1 kHz physics step's explicit "
+                             f"springs), got {self.mate_frequency_range}")  # fmt: skip
         if self.render_mode not in (None, "rgb_array", "human"):
             raise ValueError(f"render_mode: expected None, 'rgb_array' or 'human', got {self.render_mode!r}")
         if not (_is_int(self.width) and _is_int(self.height)) or self.width < 1 or self.height < 1:

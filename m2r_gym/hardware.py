@@ -86,22 +86,33 @@ REALISM_PRESETS: dict[str, dict[str, tuple[float, float]]] = {
 }
 
 
-def draw_hardware(rng: np.random.Generator, ranges: Mapping[str, tuple[float, float]]) -> Hardware:
+STREAMS = (*RANGE_OPTIONS, "ripple_phase", "noise")  #: the hardware's random streams, one per use
+
+
+def hardware_streams(rng: np.random.Generator) -> dict[str, np.random.Generator]:
+    """An episode's hardware random streams (:data:`STREAMS`), spawned from ``rng`` without drawing from it: the
+    rest of the episode (assembly, references, friction, ...) is the same with and without hardware effects,
+    and switching one effect off changes no other effect's draw."""
+    return dict(zip(STREAMS, rng.spawn(len(STREAMS)), strict=True))
+
+
+def draw_hardware(streams: Mapping[str, np.random.Generator], ranges: Mapping[str, tuple[float, float]]) -> Hardware:
     """An episode's effects, each uniform over its range (``ranges``: option name → ``(lo, hi)``; delays are
-    whole physics steps, drawn as integers in ``[lo, hi]``). A zero-width range draws nothing from ``rng``.
-    The ripple's phases come with the assembly (:func:`with_ripple_phases`)."""
+    whole physics steps, drawn as integers in ``[lo, hi]``), each from its own stream of
+    :func:`hardware_streams`. The ripple's phases come with the assembly (:func:`with_ripple_phases`)."""
     values = {}
     for name, option in RANGE_OPTIONS.items():
         lo, hi = ranges[option]
         if name in INTEGER_EFFECTS:
-            values[name] = int(lo) if lo == hi else int(rng.integers(int(lo), int(hi) + 1))
+            values[name] = int(streams[name].integers(int(lo), int(hi) + 1))
         else:
-            values[name] = float(lo) if lo == hi else float(rng.uniform(lo, hi))
+            values[name] = float(streams[name].uniform(lo, hi))
     return Hardware(**values)
 
 
-def with_ripple_phases(hw: Hardware, n: int, rng: np.random.Generator) -> Hardware:
-    """``hw`` with a ripple phase for each of ``n`` joints, uniform in [0, 2π) (none drawn without a ripple)."""
+def with_ripple_phases(hw: Hardware, n: int, rng: np.random.Generator | None) -> Hardware:
+    """``hw`` with a ripple phase for each of ``n`` joints, uniform in [0, 2π) from ``rng`` (zeros without a
+    ripple)."""
     if hw.torque_ripple == 0:
         return replace(hw, ripple_phase=(0.0,) * n)
     return replace(hw, ripple_phase=tuple(float(x) for x in rng.uniform(0, 2 * np.pi, n)))

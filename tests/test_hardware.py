@@ -1,6 +1,7 @@
 """Hardware effects (m2r_gym.hardware) against MuJoCo stepped by hand with the effect written out: delays,
 encoder readings, motor limits; reproducibility per seed, the realism preset, stability with it on."""
 
+import dataclasses
 import re
 from pathlib import Path
 
@@ -231,3 +232,19 @@ def test_bad_ranges_are_refused(option, value):
 def test_unknown_preset_is_refused():
     with pytest.raises(ValueError, match="realism: expected None or one of"):
         TrackEnv(realism="lab")
+
+
+def test_hardware_draws_leave_the_rest_of_the_episode_and_each_other_alone():
+    """The same seed gives the same assembly, references and plant randomisation with and without hardware
+    effects, and switching one effect off leaves every other effect's draw as it was."""
+    preset = REALISM_PRESETS["paper"]
+    ideal, real = TrackEnv(n_modules=(2, 6), split=None), TrackEnv(n_modules=(2, 6), split=None, **preset)
+    fewer = TrackEnv(n_modules=(2, 6), split=None, **{**preset, "sensor_delay_range": (0, 0)})
+    for seed in range(5):
+        (o1, i1), (o2, i2), _ = ideal.reset(seed=seed), real.reset(seed=seed), fewer.reset(seed=seed)
+        assert i1["assembly"] == i2["assembly"]
+        np.testing.assert_array_equal(o1["joints"][:, 2:4], o2["joints"][:, 2:4])  # the references
+        assert ideal.sim.model.dof_frictionloss[ideal.sim.joint_qvel].tolist() == real.sim.model.dof_frictionloss[
+            real.sim.joint_qvel].tolist()  # fmt: skip
+        a, b = real.hardware, fewer.hardware
+        assert b.sensor_delay == 0 and a == dataclasses.replace(b, sensor_delay=a.sensor_delay)

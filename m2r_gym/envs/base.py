@@ -18,7 +18,14 @@ from m2r_gym.control import Controller, make_controller
 from m2r_gym.envs.config import TIME_TOLERANCE, EnvConfig, check_time_limit
 from m2r_gym.envs.physics import MJ_STEP, run_substeps
 from m2r_gym.envs.sim import MORPHOLOGY_FEATURES, Sim, build_sim
-from m2r_gym.hardware import Hardware, draw_hardware, hardware_buffers, remap_hardware, with_ripple_phases
+from m2r_gym.hardware import (
+    Hardware,
+    draw_hardware,
+    hardware_buffers,
+    hardware_streams,
+    remap_hardware,
+    with_ripple_phases,
+)
 from m2r_gym.model import TIMESTEP
 from m2r_gym.plant import Mismatch, set_friction
 from m2r_gym.render import FrameRenderer, HumanViewer
@@ -494,7 +501,9 @@ class M2rEnv(gym.Env):
         self._viscous = rng.uniform(*cfg.viscous_range)
         self._dist = (rng.uniform(*cfg.disturbance_range), rng.uniform(0.5, 2.0), rng.uniform(0, 2 * np.pi))
         self._mismatch = Mismatch(payload=rng.uniform(*cfg.payload_range), mass_spread=cfg.mass_spread)
-        self._hardware = hw = draw_hardware(rng, cfg.hardware_ranges)
+        ranges = cfg.hardware_ranges
+        self._streams = None if all(r == (0, 0) for r in ranges.values()) else hardware_streams(rng)
+        self._hardware = hw = Hardware() if self._streams is None else draw_hardware(self._streams, ranges)
         self._mismatch = replace(self._mismatch, mate_frequency=hw.mate_frequency,
                                  mate_damping=hw.mate_damping)  # fmt: skip
 
@@ -505,12 +514,13 @@ class M2rEnv(gym.Env):
     def _start_hardware(self) -> None:
         """The hardware's state at the episode's start (the task has set the initial state): delay lines,
         readings, ripple phases, and the generator of the encoders' noise."""
-        hw = self._hardware = with_ripple_phases(self._hardware, self.n_dof, self.np_random)
+        streams = self._streams or {}
+        hw = self._hardware = with_ripple_phases(self._hardware, self.n_dof, streams.get("ripple_phase"))
         d = self.sim.data
         self._hw = hardware_buffers(hw, d.qpos, d.qvel, self.sim.joint_qpos, self.sim.joint_qvel,
                                     self._base_coordinates, self.dt_physics)  # fmt: skip
         self._noise = np.zeros((self.substeps, self.n_dof))
-        self._noise_rng = np.random.default_rng(self.np_random.integers(2**32)) if hw.encoder_noise > 0 else None
+        self._noise_rng = streams["noise"] if hw.encoder_noise > 0 else None
 
     def _start_task(self) -> None:
         raise NotImplementedError

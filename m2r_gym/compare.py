@@ -98,6 +98,16 @@ def _load_agents(methods, learned, agents, p: Protocol, reconfigure_prob: float 
     return loaded
 
 
+REPO = Path(__file__).resolve().parents[1]
+
+
+def agent_label(path: str | Path) -> str:
+    """An agent's folder as ``episodes.json`` records it: relative to the repository when inside it, so that
+    every clone writes the same file."""
+    p = Path(path).resolve()
+    return str(p.relative_to(REPO)) if p.is_relative_to(REPO) else str(path)
+
+
 def with_module_counts(p: Protocol, n_modules: tuple[int, int] | None) -> Protocol:
     """``p`` on the assemblies of ``n_modules[0]`` to ``n_modules[1]`` modules (same seeds and split per
     module count; ``None``: ``p`` itself)."""
@@ -216,7 +226,7 @@ def compare_locomotion(
     meta = {"protocol": p.version, "env": p.env, "set": "test", "assemblies": [a.to_dict() for a in assemblies],
             "seeds": seeds, "episode_seconds": p.episode_seconds, "cmaes_budget": budget if gaits else None,
             "gaits": [dataclasses.asdict(g) for g in gaits] if gaits else None,
-            "agents": {m: str((LOCOMOTION_AGENTS if agents is None else agents)[m]) for m in loaded},
+            "agents": {m: agent_label((LOCOMOTION_AGENTS if agents is None else agents)[m]) for m in loaded},
             "forward_speed": {m: v.tolist() for m, v in speeds.items()},
             "flipped": {m: [[ep.flipped for ep in row] for row in eps] for m, eps in results.items()}}  # fmt: skip
     (out / "episodes.json").write_text(json.dumps(meta, indent=1))
@@ -295,7 +305,7 @@ def compare(
     (out / "results.md").write_text(text)
     meta = {"protocol": p.version, "set": "test", "assemblies": [a.to_dict() for a in assemblies],
             "seeds": seeds, "episode_seconds": p.episode_seconds, "best_analytic": best,
-            "agents": {m: str(agents[m]) for m in loaded},
+            "agents": {m: agent_label(agents[m]) for m in loaded},
             "rms_error": {m: e.tolist() for m, e in errors.items()}}  # fmt: skip
     if reconfigure_prob > 0 or p.module_counts != default_protocol().module_counts:  # what differs from the protocol
         per_episode = {k: {m: [[getattr(ep, k) for ep in row] for row in eps] for m, eps in results.items()}

@@ -17,3 +17,13 @@ def test_gain_pairs_compare_learned_methods_with_the_best_and_the_adaptive_contr
     assert gain_pairs(methods, "pd") == [("residual_rl", "pd"), ("residual_rl", "adaptive"), ("adaptive", "pd"),
                                          ("adaptive", "pd_paper")]  # fmt: skip
     assert gain_pairs(methods, "adaptive")[0] == ("residual_rl", "adaptive")
+
+
+def test_episodes_json_names_the_shipped_agents_relative_to_the_repository(tmp_path):
+    """Every clone writes the same episodes.json for the shipped agents; other folders stay as given."""
+    from m2r_gym.compare import REPO, agent_label
+    from m2r_gym.evaluation.agent import DEFAULT_AGENTS
+
+    assert agent_label(DEFAULT_AGENTS["residual_rl"]) == "m2r_gym/agents/track_residual_ppo"
+    assert agent_label(REPO / "m2r_gym" / "agents" / "x") == "m2r_gym/agents/x"
+    assert agent_label(tmp_path / "run") == str(tmp_path / "run")

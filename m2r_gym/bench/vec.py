@@ -24,7 +24,7 @@ from numba import njit
 
 from m2r_gym.bench.envs import ENV_KWARGS
 from m2r_gym.bench.timing import env_steps_per_second, median_record
-from m2r_gym.envs.physics import run_substeps
+from m2r_gym.envs.physics import run_many, run_substeps
 
 IN_PROCESS = "one in-process env steps/s (the same assemblies in turn); ratio > 1: the vector env faster"
 TRACK = "m2r_gym/Track-v0"
@@ -81,25 +81,35 @@ def _physics_limit_steps_per_second(env, seeds: range, steps: int) -> float:
     return len(seeds) * steps / wall
 
 
-def _physics_in_threads(envs: list, steps: int, seed: int) -> tuple[float, float]:
-    """Steps/s of the compiled physics loops of ``len(envs)`` envs (:func:`_physics_limit_steps_per_second`'s
-    loop), one after the other and in one thread each: how far the physics alone scales over threads."""
+@njit(nogil=True)
+def _repeat_share(repeats: int, calls, unstable) -> None:
+    for _ in range(repeats):
+        run_many(calls, unstable)
+
+
+def _physics_in_threads(envs: list, steps: int, seed: int, threads: int) -> tuple[float, float]:
+    """Steps/s of the compiled physics of ``len(envs)`` envs' first steps split into ``threads`` shares as
+    :class:`~m2r_gym.envs.vector.M2rVectorEnv` splits them (:func:`~m2r_gym.envs.physics.run_many`, each
+    repeated ``steps`` times in compiled code): the shares one after the other, and in one thread each. The
+    vector env's physics with no Python around it: how far the physics alone scales over threads here."""
     import threading
 
     calls = []
     for k, env in enumerate(envs):
         env.reset(seed=seed + k)
         calls.append(env.unwrapped.begin_step(np.zeros(env.action_space.shape)))
-        _repeat_physics(1, calls[-1])
+    shares = [(tuple(calls[k::threads]), np.zeros(len(calls[k::threads]), bool)) for k in range(threads)]
+    for share in shares:
+        _repeat_share(1, *share)  # compiled on the first call
     t0 = time.perf_counter()
-    for args in calls:
-        _repeat_physics(steps, args)
+    for share in shares:
+        _repeat_share(steps, *share)
     serial = len(calls) * steps / (time.perf_counter() - t0)
-    threads = [threading.Thread(target=_repeat_physics, args=(steps, args)) for args in calls]
+    workers = [threading.Thread(target=_repeat_share, args=(steps, *share)) for share in shares]
     t0 = time.perf_counter()
-    for t in threads:
+    for t in workers:
         t.start()
-    for t in threads:
+    for t in workers:
         t.join()
     return serial, len(calls) * steps / (time.perf_counter() - t0)
 
@@ -138,7 +148,7 @@ def bench_vec(repeats: int = 5, steps: int = 160, n_envs: int = 8, workers: tupl
     for k in workers:
         procs[_processes("SB3 SubprocVecEnv", k)] = (SubprocVecEnv([_make_track] * k), k, True)
         procs[_processes("Gymnasium AsyncVectorEnv", k)] = (gym.vector.AsyncVectorEnv([_make_track] * k), k, False)
-    pair = [_make_track() for _ in range(threads)]
+    physics = [_make_track() for _ in range(n_envs)]
     rates: dict[str, list[float]] = {
         "single": [],
         "limit": [],
@@ -152,7 +162,7 @@ def bench_vec(repeats: int = 5, steps: int = 160, n_envs: int = 8, workers: tupl
             seeds = range(r * n_envs, (r + 1) * n_envs)
             rates["single"].append(_single_steps_per_second(single, seeds, steps))
             rates["limit"].append(_physics_limit_steps_per_second(single, seeds, steps))
-            serial, parallel = _physics_in_threads(pair, steps * n_envs // threads, seeds[0])
+            serial, parallel = _physics_in_threads(physics, steps, seeds[0], threads)
             rates["physics serial"].append(serial)
             rates["physics threads"].append(parallel)
             for k, venv in ours.items():
@@ -179,8 +189,8 @@ def bench_vec(repeats: int = 5, steps: int = 160, n_envs: int = 8, workers: tupl
     records.append(median_record("Track-v0 residual, one env vs its physics limit", rates["single"], "steps/s",
                                  "the physics limit steps/s (its compiled physics loop alone, repeated in compiled "
                                  "code); ratio ≤ 1, 1: no Python overhead", rates["limit"], details))  # fmt: skip
-    records.append(median_record(f"Track-v0 residual, the compiled physics loop alone, {threads} envs in one thread "
-                                 "each", rates["physics threads"], "steps/s", "the same loops one after the other; "
+    records.append(median_record(f"{name}, its compiled physics alone, {threads} shares in one thread each",
+                                 rates["physics threads"], "steps/s", "the same shares one after the other; "
                                  "ratio > 1: the threads faster", rates["physics serial"], details))  # fmt: skip
     records.append(_cartpole_pipe(repeats, steps * n_envs))
     return records

@@ -163,3 +163,24 @@ def test_bad_arguments_are_clear_errors():
         venv.reset(seed=[1, 2, 3])
     with pytest.raises(ValueError, match="SameStep"):
         SB3VecEnv(venv.unwrapped)
+
+
+def test_bench_physics_replay_steps_through_the_envs_own_states():
+    """``m2r bench vec``'s physics limit replays the env's own steps: afterwards the plant and the controller
+    are where the same number of ``env.step`` calls leave them (so the limit times the same work)."""
+    from m2r_gym.bench.vec import replay_physics
+
+    kwargs = {"n_modules": 4, "split": None, "disturbance_range": (0.1, 0.2)}
+    stepped, replayed = gym.make("m2r_gym/Track-v0", **kwargs), gym.make("m2r_gym/Track-v0", **kwargs)
+    stepped.reset(seed=3)
+    replayed.reset(seed=3)
+    start = stepped.unwrapped.sim.data.qpos.copy()
+    zero = np.zeros(stepped.action_space.shape, np.float32)
+    for _ in range(15):
+        stepped.step(zero)
+    assert replay_physics(replayed, 15) > 0
+    a, b = stepped.unwrapped, replayed.unwrapped
+    np.testing.assert_array_equal(b.sim.data.qpos, a.sim.data.qpos)
+    np.testing.assert_array_equal(b.sim.data.qvel, a.sim.data.qvel)
+    np.testing.assert_array_equal(b.controller.theta, a.controller.theta)
+    assert b.t == a.t and not np.array_equal(a.sim.data.qpos, start)  # the plant moved

@@ -6,9 +6,10 @@ envs (seeds ``r … r + n_envs − 1``) is timed against one in-process env step
 assemblies in turn, the same number of steps each. The worker-process vector envs (SB3 ``SubprocVecEnv``,
 Gymnasium ``AsyncVectorEnv``: one process per env) step the first 1 or 2 of those assemblies.
 
-The physics limit of one env step is its compiled physics loop alone (the same 20 ``mj_step`` and 20
-control-law evaluations, :func:`~m2r_gym.envs.physics.run_substeps`) repeated in a compiled loop from the
-same states: what an env step would cost with no Python around it.
+The physics limit of one env is the physics of the very steps it takes: each step's compiled loop (its
+20 ``mj_step`` and 20 control-law evaluations, :func:`~m2r_gym.envs.physics.run_substeps`), all of an
+episode's steps replayed in one compiled call through the same states (:func:`replay_physics`): what the
+env's steps would cost with no Python around them.
 
 CartPole-v1 in one worker process against CartPole in-process gives the pipe's round-trip cost on this
 machine, which a worker's env step must outweigh for multiprocessing to pay.
@@ -21,6 +22,7 @@ from typing import Any
 
 import numpy as np
 from numba import njit
+from numba.typed import List
 
 from m2r_gym.bench.envs import ENV_KWARGS
 from m2r_gym.bench.timing import env_steps_per_second, median_record
@@ -28,12 +30,6 @@ from m2r_gym.envs.physics import run_many, run_substeps
 
 IN_PROCESS = "one in-process env steps/s (the same assemblies in turn); ratio > 1: the vector env faster"
 TRACK = "m2r_gym/Track-v0"
-
-
-@njit(nogil=True)
-def _repeat_physics(repeats: int, args) -> None:
-    for _ in range(repeats):
-        run_substeps(*args)
 
 
 def _make_track():
@@ -54,31 +50,47 @@ def _make_cartpole():
     return gym.make("CartPole-v1")
 
 
-def _single_steps_per_second(env, seeds: range, steps: int) -> float:
-    """One env through the assemblies of ``seeds``, ``steps`` steps each, resets untimed."""
+def replay_physics(env, steps: int) -> float:
+    """Wall seconds of the physics of ``env``'s next ``steps`` zero-action steps, without the Python around it.
+
+    Each step's arguments come from :meth:`~m2r_gym.envs.base.M2rEnv.begin_step` (and
+    :meth:`~m2r_gym.envs.base.M2rEnv.finish_step`, run with the physics held back); with zero actions they do
+    not depend on the state, so running them afterwards in one compiled call
+    (a compiled loop over a numba typed list of them) steps the plant through exactly the states ``env.step`` would
+    (tested) and leaves the env where ``steps`` calls of ``env.step`` would."""
+    u = env.unwrapped
+    zero = np.zeros(env.action_space.shape)
+    calls = []
+    for _ in range(steps):
+        calls.append(u.begin_step(zero))
+        u.finish_step(False)
+    calls, unstable = List(calls), np.zeros(steps, bool)
+    t0 = time.perf_counter()
+    _replay(calls, unstable)
+    return time.perf_counter() - t0
+
+
+@njit(nogil=True)
+def _replay(calls, unstable) -> None:
+    for i in range(len(calls)):
+        unstable[i] = run_substeps(*calls[i])
+
+
+def _single_and_limit(env, seeds: range, steps: int) -> tuple[float, float]:
+    """Steps/s of one env through the assemblies of ``seeds`` (``steps`` zero-action steps each, resets
+    untimed), and of its physics limit: :func:`replay_physics` of the same steps, timed right after each
+    assembly's run so that the machine's load drifts little between the two."""
     action = np.zeros(env.action_space.shape, np.float32)
-    wall = 0.0
+    wall = limit = 0.0
     for seed in seeds:
         env.reset(seed=seed)
         t0 = time.perf_counter()
         for _ in range(steps):
             env.step(action)
         wall += time.perf_counter() - t0
-    return len(seeds) * steps / wall
-
-
-def _physics_limit_steps_per_second(env, seeds: range, steps: int) -> float:
-    """The compiled physics loop of each assembly's first step, repeated ``steps`` times in compiled code."""
-    u = env.unwrapped
-    wall = 0.0
-    for seed in seeds:
         env.reset(seed=seed)
-        args = u.begin_step(np.zeros(env.action_space.shape))
-        _repeat_physics(1, args)  # compiled on the first call
-        t0 = time.perf_counter()
-        _repeat_physics(steps, args)
-        wall += time.perf_counter() - t0
-    return len(seeds) * steps / wall
+        limit += replay_physics(env, steps)
+    return len(seeds) * steps / wall, len(seeds) * steps / limit
 
 
 @njit(nogil=True)
@@ -157,11 +169,13 @@ def bench_vec(repeats: int = 5, steps: int = 160, n_envs: int = 8, workers: tupl
         **{f"ours{k}": [] for k in ours},
         **{p: [] for p in procs},
     }
+    single.reset(seed=0)
+    replay_physics(single, steps)  # compiled on the first call
     try:
         for r in range(repeats):
             seeds = range(r * n_envs, (r + 1) * n_envs)
-            rates["single"].append(_single_steps_per_second(single, seeds, steps))
-            rates["limit"].append(_physics_limit_steps_per_second(single, seeds, steps))
+            for key, rate in zip(("single", "limit"), _single_and_limit(single, seeds, steps), strict=True):
+                rates[key].append(rate)
             serial, parallel = _physics_in_threads(physics, steps, seeds[0], threads)
             rates["physics serial"].append(serial)
             rates["physics threads"].append(parallel)
@@ -187,8 +201,8 @@ def bench_vec(repeats: int = 5, steps: int = 160, n_envs: int = 8, workers: tupl
     records.append(median_record("Track-v0 residual, one env (reference)", rates["single"], "steps/s", IN_PROCESS,
                                  rates["single"]))  # fmt: skip
     records.append(median_record("Track-v0 residual, one env vs its physics limit", rates["single"], "steps/s",
-                                 "the physics limit steps/s (its compiled physics loop alone, repeated in compiled "
-                                 "code); ratio ≤ 1, 1: no Python overhead", rates["limit"], details))  # fmt: skip
+                                 "the physics limit steps/s (the same steps' compiled physics loops alone, "
+                                 "replayed in one compiled call); ratio ≤ 1, 1: no Python overhead", rates["limit"], details))  # fmt: skip
     records.append(median_record(f"{name}, its compiled physics alone, {threads} shares in one thread each",
                                  rates["physics threads"], "steps/s", "the same shares one after the other; "
                                  "ratio > 1: the threads faster", rates["physics serial"], details))  # fmt: skip

@@ -202,7 +202,8 @@ def bench_vec(repeats: int = 5, steps: int = 160, n_envs: int = 8, workers: tupl
                                  rates["single"]))  # fmt: skip
     records.append(median_record("Track-v0 residual, one env vs its physics limit", rates["single"], "steps/s",
                                  "the physics limit steps/s (the same steps' compiled physics loops alone, "
-                                 "replayed in one compiled call); ratio ≤ 1, 1: no Python overhead", rates["limit"], details))  # fmt: skip
+                                 "replayed in one compiled call); ratio ≤ 1, 1: no Python overhead", rates["limit"],
+                                 details))  # fmt: skip
     records.append(median_record(f"{name}, its compiled physics alone, {threads} shares in one thread each",
                                  rates["physics threads"], "steps/s", "the same shares one after the other; "
                                  "ratio > 1: the threads faster", rates["physics serial"], details))  # fmt: skip

@@ -281,9 +281,18 @@ class M2rVectorEnv(gym.vector.VectorEnv):
         return results
 
     def _batch_obs(self, observations: Sequence[Any]):
-        if isinstance(self.single_observation_space, gym.spaces.Dict):
-            return {k: np.stack([o[k] for o in observations]) for k in self.single_observation_space}
-        return np.stack(observations)
+        space = self.single_observation_space
+        if isinstance(space, gym.spaces.Dict):
+            return {k: _rows([o[k] for o in observations], space[k]) for k in space}
+        return _rows(observations, space)
+
+
+def _rows(arrays: Sequence[np.ndarray], space: gym.spaces.Box) -> np.ndarray:
+    """``np.stack(arrays)`` in the space's dtype, filled row by row (twice as fast for a few small arrays)."""
+    out = np.empty((len(arrays), *space.shape), space.dtype)
+    for i, a in enumerate(arrays):
+        out[i] = a
+    return out
 
 
 def _autoreset(env: gym.Env, step: Step) -> Step:
@@ -306,24 +315,35 @@ def batch_infos(infos: Sequence[dict[str, Any] | None], num_envs: int) -> dict[s
     """
     out: dict[str, Any] = {}
     keys = dict.fromkeys(k for info in infos if info for k in info)
+    everyone = np.ones(num_envs, bool)
     for key in keys:
         idx = [i for i, info in enumerate(infos) if info and key in info]
         values = [infos[i][key] for i in idx]
-        first = values[0]
+        first, whole = values[0], len(idx) == num_envs  # whole: every env has the key (the usual case)
         if key != "final_obs" and isinstance(first, dict):
             array: Any = batch_infos([info.get(key) if info else None for info in infos], num_envs)
         elif key != "final_obs" and (type(first) in (int, float, bool) or isinstance(first, np.number)):
-            array = np.zeros(num_envs, dtype=type(first))
-            array[idx] = values
+            if whole:
+                array = np.array(values, dtype=type(first))
+            else:
+                array = np.zeros(num_envs, dtype=type(first))
+                array[idx] = values
         elif key != "final_obs" and isinstance(first, np.ndarray):
-            array = np.zeros((num_envs, *first.shape), dtype=first.dtype)
-            array[idx] = np.stack(values)
+            stacked = np.stack(values).astype(first.dtype, copy=False)
+            if whole:
+                array = stacked
+            else:
+                array = np.zeros((num_envs, *first.shape), dtype=first.dtype)
+                array[idx] = stacked
         else:
             array = np.full(num_envs, None, dtype=object)
             for i, v in zip(idx, values, strict=True):
                 array[i] = v
-        mask = np.zeros(num_envs, bool)
-        mask[idx] = True
+        if whole:
+            mask = everyone.copy()
+        else:
+            mask = np.zeros(num_envs, bool)
+            mask[idx] = True
         out[key], out[f"_{key}"] = array, mask
     return out
 

@@ -264,7 +264,7 @@ def cmd_tune(args: argparse.Namespace) -> None:
 
     from m2r_gym.control import CONTROLLERS, ControllerConfig, controller_config
     from m2r_gym.control.config import GAIN_SETS
-    from m2r_gym.tune import score, tune_controllers, tuning_table, with_gains
+    from m2r_gym.tune import MAX_TORQUE_RATE, score, tune_controllers, tuning_table, with_gains
 
     if args.controller == "cpg":
         from m2r_gym.control.cpg import GAIT_CONFIG
@@ -272,6 +272,9 @@ def cmd_tune(args: argparse.Namespace) -> None:
 
         if args.evaluate is not None:
             raise ValueError("--evaluate: scores controller gains; for a gait use m2r gait ASM.json")
+        if args.realism is not None:
+            raise ValueError("--realism: the gait is tuned on the ideal plant (Locomotion-v0's compare has no "
+                             "hardware effects yet)")  # fmt: skip
         gait, study = tune_gait(args.trials, args.seed)
         out = write_gait(gait, study, GAIT_CONFIG if args.out is None else args.out)
         print(f"gait {gait}: mean forward speed {study['forward_speed']:.4f} m/s on the tuning set (the default start: "
@@ -291,14 +294,18 @@ def cmd_tune(args: argparse.Namespace) -> None:
             if values[key] is None:
                 raise ValueError(f"--evaluate: expected NAME=NUMBER, got {item!r}")
         config = with_gains(controller_config(args.gains), args.controller, values)
-        s = score(args.controller, config)
+        s = score(args.controller, config, realism=args.realism)
         gains = dataclasses.asdict(config.gains(args.controller))
         print(f"- {args.controller} {gains}: mean RMS error {s.rms_error:.6f} rad on the tuning set, worst RMS torque "
               f"rate {s.max_torque_rate:.1f} N·m/s, {s.unstable} unstable episodes")  # fmt: skip
         return
     names = CONTROLLERS if args.controller == "all" else (args.controller,)
-    args.out = GAIN_SETS["tuned"] if args.out is None else args.out
-    tune_controllers(names, args.out, args.trials, args.seed, args.max_torque_rate)
+    if args.out is None:
+        args.out = GAIN_SETS["tuned_realism" if args.realism else "tuned"]
+    limit = args.max_torque_rate
+    if limit is None and args.realism is None:
+        limit = MAX_TORQUE_RATE
+    tune_controllers(names, args.out, args.trials, args.seed, limit, realism=args.realism)
     print("\n" + tuning_table(ControllerConfig.from_yaml(args.out)))
     print(f"wrote {args.out}")
 
@@ -466,14 +473,18 @@ def parser() -> argparse.ArgumentParser:
                    help="which controller (all: every one; cpg: Locomotion-v0's gait)")  # fmt: skip
     p.add_argument("--trials", type=int, default=TRIALS, help="Optuna trials per controller")
     p.add_argument("--seed", type=int, default=0, help="sampler seed (the same for every controller)")
-    p.add_argument("--max-torque-rate", type=float, default=MAX_TORQUE_RATE,
-                   help="chattering limit: RMS rate of change of the 1 kHz command [N·m/s]")  # fmt: skip
+    p.add_argument("--max-torque-rate", type=float,
+                   help=f"chattering limit: RMS rate of change of the 1 kHz command [N·m/s] (default "
+                   f"{MAX_TORQUE_RATE}; with --realism the paper gains' own rate on the same episodes)")  # fmt: skip
     p.add_argument("--out", type=out_file(".yaml", ".yml"),
-                   help="YAML file to write (default configs/tuned.yaml, other controllers kept; "
+                   help="YAML file to write (default configs/tuned.yaml, with --realism configs/tuned_realism.yaml; "
+                   "other controllers kept; "
                    "cpg: configs/gait.yaml)")  # fmt: skip
     p.add_argument("--evaluate", nargs="+", metavar="NAME=VALUE",
                    help="score these gains on the tuning set instead of tuning (others from --gains)")  # fmt: skip
     p.add_argument("--gains", choices=tuple(GAIN_SETS), default="paper", help="gain set that --evaluate starts from")
+    p.add_argument("--realism", choices=tuple(REALISM_PRESETS),
+                   help="tune (or --evaluate) with this hardware preset on (default out: configs/tuned_realism.yaml)")
     p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("soak", help="long run over random assemblies, actions and reconfigurations; counts failures")

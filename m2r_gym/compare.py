@@ -6,7 +6,9 @@
 Runs protocol v2's test set (``configs/protocol.yaml``: test-split assemblies stratified by module count,
 never used for development) for every method: PD, computed torque and the adaptive controller
 (model-based and model-free) with tuned gains (``configs/tuned.yaml``) and with the paper's
-(``*_paper``), pure RL, and residual RL over the tuned adaptive controller. Writes ``results.csv`` and
+(``*_paper``), pure RL, and residual RL over the tuned adaptive controller; on request (``--methods``) also
+with the gains tuned with the hardware effects on (``*_realism``, ``configs/tuned_realism.yaml``). Writes
+``results.csv`` and
 ``gains.csv`` (stratified bootstrap CIs over assemblies, rliable), ``results.md``, a bar chart,
 performance profiles and an example trajectory.
 
@@ -73,11 +75,12 @@ def best_analytic() -> str:
 
 
 def gain_pairs(methods: tuple[str, ...], best: str) -> list[tuple[str, str]]:
-    """Each learned method over the best analytic controller and over the adaptive one; the adaptive
-    controller over every other analytic method (the margins the paper claims)."""
+    """Each learned method over the best analytic controller, the adaptive one and the adaptive one tuned with
+    the hardware effects on (``adaptive_realism``); the adaptive controller over every other analytic method
+    (the margins the paper claims)."""
     pairs = []
     for m in (m for m in methods if m in LEARNED):
-        pairs += [(m, ref) for ref in dict.fromkeys((best, "adaptive")) if ref in methods]
+        pairs += [(m, ref) for ref in dict.fromkeys((best, "adaptive", "adaptive_realism")) if ref in methods]
     if "adaptive" in methods:
         pairs += [("adaptive", ref) for ref in methods if ref not in (*LEARNED, "adaptive")]
     return pairs

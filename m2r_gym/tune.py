@@ -75,11 +75,14 @@ def with_gains(config: ControllerConfig, controller: str, values: dict[str, floa
     return dataclasses.replace(config, **{controller: dataclasses.replace(gains, **values)})
 
 
-def score(controller: str, config: ControllerConfig, protocol: Protocol | None = None) -> Score:
-    """Run ``controller`` with ``config``'s gains on every episode of the protocol's tuning set."""
+def score(controller: str, config: ControllerConfig, protocol: Protocol | None = None,
+          realism: str | None = None) -> Score:  # fmt: skip
+    """Run ``controller`` with ``config``'s gains on every episode of the protocol's tuning set (with the
+    hardware preset ``realism``, if given)."""
     p = default_protocol() if protocol is None else protocol
     pairs = zip(p.assemblies("tuning"), p.seeds("tuning"), strict=True)
-    eps = [run_episode(asm, seed, p.episode_seconds, p.n_modules, controller, config) for asm, s in pairs for seed in s]
+    eps = [run_episode(asm, seed, p.episode_seconds, p.n_modules, controller, config, realism=realism)
+           for asm, s in pairs for seed in s]  # fmt: skip
     errors, rates = [ep.rms_error for ep in eps], [ep.rms_torque_rate for ep in eps]
     return Score(float(np.mean(errors)), float(np.max(rates)), sum(ep.unstable for ep in eps))
 
@@ -147,11 +150,17 @@ def tune(
     controller: str,
     trials: int = TRIALS,
     seed: int = 0,
-    max_torque_rate: float = MAX_TORQUE_RATE,
+    max_torque_rate: float | None = MAX_TORQUE_RATE,
     protocol: Protocol | None = None,
     progress: bool = True,
+    realism: str | None = None,
 ) -> tuple[ControllerConfig, dict[str, Any]]:
-    """Tune ``controller``: the paper config with its best feasible gains, and the study's summary."""
+    """Tune ``controller``: the paper config with its best feasible gains, and the study's summary. With
+    ``realism`` (a hardware preset, ``"paper"``) every tuning episode runs with those effects on.
+
+    ``max_torque_rate=None``: the chattering limit is the paper gains' own worst RMS torque rate on the same
+    episodes (no tuned gain set may chatter more than the paper's): with the encoders' quantisation and noise
+    every gain set's command changes at 1 kHz far beyond the ideal plant's 50 N·m/s (docs/tuning.md)."""
     if controller not in CONTROLLERS:
         raise ValueError(f"controller: expected one of {CONTROLLERS}, got {controller!r}")
     paper = controller_config("paper")
@@ -159,17 +168,20 @@ def tune(
     scores: list[Score] = []
 
     def evaluate(values: dict[str, float]) -> tuple[float, dict[str, float]]:
-        s = score(controller, with_gains(paper, controller, values), protocol)
+        s = score(controller, with_gains(paper, controller, values), protocol, realism)
         scores.append(s)
         return s.rms_error, {"torque_rate": s.max_torque_rate - max_torque_rate, "unstable": float(s.unstable)}
 
     start_gains = paper.gains(controller)
     start = {k: float(np.clip(getattr(start_gains, k), lo, hi)) for k, (lo, hi, _) in space.items()}
+    if max_torque_rate is None:
+        max_torque_rate = score(controller, with_gains(paper, controller, start), protocol, realism).max_torque_rate
     best, summary = run_study(controller, space, evaluate, start, "all chattered or blew up", trials, seed,
                               progress)  # fmt: skip
     b, first = scores[best.number], scores[0]
     summary |= {"max_torque_rate": max_torque_rate, "rms_error": b.rms_error, "torque_rate": b.max_torque_rate,
-                "paper_rms_error": first.rms_error, "paper_torque_rate": first.max_torque_rate}  # fmt: skip
+                "paper_rms_error": first.rms_error, "paper_torque_rate": first.max_torque_rate,
+                "realism": realism}  # fmt: skip
     return with_gains(paper, controller, best.params), summary
 
 
@@ -233,14 +245,16 @@ def write_gait(gait: CPG, study: dict[str, Any], path: str | Path = GAIT_CONFIG)
     return path
 
 
-def write_tuned(config: ControllerConfig, studies: dict[str, dict[str, Any]], path: str | Path) -> Path:
+def write_tuned(config: ControllerConfig, studies: dict[str, dict[str, Any]], path: str | Path,
+                realism: str | None = None) -> Path:  # fmt: skip
     """Write the tuned gains and each controller's study summary as YAML (``configs/tuned.yaml``'s format)."""
     doc: dict[str, Any] = {}
     for name in CONTROLLERS:
         doc[name] = dataclasses.asdict(config.gains(name))
     doc["study"] = studies
+    command = "m2r tune all" + (f" --realism {realism}" if realism else "")
     header = (
-        "# Tuned gains of every analytic controller, written by `m2r tune all` (docs/tuning.md).\n"
+        f"# Tuned gains of every analytic controller, written by `{command}` (docs/tuning.md).\n"
         "# The same budget for each: Optuna TPE, the same trials and seed, on the protocol's tuning set.\n"
     )
     path = Path(path)
@@ -253,19 +267,21 @@ def tune_controllers(
     out: str | Path = GAIN_SETS["tuned"],
     trials: int = TRIALS,
     seed: int = 0,
-    max_torque_rate: float = MAX_TORQUE_RATE,
+    max_torque_rate: float | None = MAX_TORQUE_RATE,
     protocol: Protocol | None = None,
     progress: bool = True,
+    realism: str | None = None,
 ) -> dict[str, dict[str, Any]]:
-    """Tune ``controllers`` and write them into ``out``; others keep their gains from ``out`` if it exists."""
+    """Tune ``controllers`` (with the hardware preset ``realism``, if given) and write them into ``out``; others
+    keep their gains from ``out`` if it exists."""
     out = Path(out)
     config = ControllerConfig.from_yaml(out) if out.exists() else controller_config("paper")
     studies = dict(config.study)
     for name in controllers:
-        tuned, studies[name] = tune(name, trials, seed, max_torque_rate, protocol, progress)
+        tuned, studies[name] = tune(name, trials, seed, max_torque_rate, protocol, progress, realism)
         config = dataclasses.replace(config, **{name: tuned.gains(name)})
     studies = {name: studies[name] for name in CONTROLLERS if name in studies}
-    write_tuned(config, studies, out)
+    write_tuned(config, studies, out, realism)
     return studies
 
 

@@ -17,6 +17,19 @@ def test_gain_pairs_compare_learned_methods_with_the_best_and_the_adaptive_contr
     assert gain_pairs(methods, "pd") == [("residual_rl", "pd"), ("residual_rl", "adaptive"), ("adaptive", "pd"),
                                          ("adaptive", "pd_paper")]  # fmt: skip
     assert gain_pairs(methods, "adaptive")[0] == ("residual_rl", "adaptive")
+    # the adaptive controller tuned with the hardware on is a reference of every learned method when compared
+    realism = ("adaptive", "adaptive_realism", "residual_rl")
+    assert gain_pairs(realism, "adaptive") == [("residual_rl", "adaptive"), ("residual_rl", "adaptive_realism"),
+                                               ("adaptive", "adaptive_realism")]  # fmt: skip
+
+
+def test_a_method_name_says_its_gain_set():
+    from m2r_gym.evaluation.episodes import METHODS, analytic_controller
+
+    assert analytic_controller("pd") == ("pd", "tuned")
+    assert analytic_controller("adaptive_model_free_paper") == ("adaptive_model_free", "paper")
+    assert analytic_controller("computed_torque_realism") == ("computed_torque", "tuned_realism")
+    assert {"adaptive_realism", "pd_paper", "residual_rl"} <= set(METHODS)
 
 
 def test_episodes_json_names_the_shipped_agents_relative_to_the_repository(tmp_path):

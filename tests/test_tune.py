@@ -56,6 +56,18 @@ def test_tune_starts_from_the_paper_gains_keeps_the_best_feasible_trial_and_is_d
         tune("pd", trials=2, seed=0, max_torque_rate=0.0, protocol=tiny, progress=False)
 
 
+def test_tuning_with_the_hardware_on_scores_realism_episodes_and_bounds_chattering_by_the_paper_gains(tiny):
+    paper = controller_config("paper")
+    ideal, real = score("pd", paper, tiny), score("pd", paper, tiny, realism="paper")
+    # the encoders' steps and noise reach the 1 kHz command: the ideal plant's chattering limit would reject all
+    assert real.rms_error != ideal.rms_error and real.max_torque_rate > 10 * ideal.max_torque_rate > 0
+    cfg, study = tune("pd", trials=3, seed=1, max_torque_rate=None, protocol=tiny, progress=False, realism="paper")
+    assert study["realism"] == "paper" and study["paper_rms_error"] == real.rms_error
+    assert study["max_torque_rate"] == study["paper_torque_rate"] == real.max_torque_rate
+    assert study["torque_rate"] <= study["max_torque_rate"]
+    assert score("pd", cfg, tiny, realism="paper").rms_error == study["rms_error"] <= real.rms_error
+
+
 def test_every_controller_gets_the_same_budget_and_the_file_loads(tiny, tmp_path):
     out = tmp_path / "tuned.yaml"
     studies = tune_controllers(CONTROLLERS, out, trials=2, seed=5, protocol=tiny, progress=False)
@@ -78,5 +90,18 @@ def test_the_shipped_tuned_gains_came_from_one_budget_for_all():
     for name in CONTROLLERS:
         s = tuned.study[name]
         assert s["feasible"] >= 1 and s["torque_rate"] <= s["max_torque_rate"]
+        for gain, (lo, hi, _) in SPACES[name].items():
+            assert lo <= getattr(tuned.gains(name), gain) <= hi
+
+
+def test_the_shipped_realism_gains_came_from_one_budget_for_all_with_the_preset_on():
+    tuned, ideal = controller_config("tuned_realism"), controller_config("tuned")
+    budgets = {(s["trials"], s["seed"], s["startup_trials"]) for s in (*tuned.study.values(), *ideal.study.values())}
+    assert len(budgets) == 1 and set(tuned.study) == set(CONTROLLERS)  # the same budget as the ideal plant's
+    for name in CONTROLLERS:
+        s = tuned.study[name]
+        assert s["realism"] == "paper" and s["max_torque_rate"] == s["paper_torque_rate"]  # the paper gains' rate
+        assert s["feasible"] >= 1 and s["torque_rate"] <= s["max_torque_rate"]
+        assert s["rms_error"] <= s["paper_rms_error"]
         for gain, (lo, hi, _) in SPACES[name].items():
             assert lo <= getattr(tuned.gains(name), gain) <= hi

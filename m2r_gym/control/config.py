@@ -18,7 +18,10 @@ from m2r_gym.control.gains import AdaptiveGains, ComputedTorqueGains, PDGains
 from m2r_gym.params import ConfigError
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
-GAIN_SETS = {"paper": CONFIGS / "controller.yaml", "tuned": CONFIGS / "tuned.yaml"}
+# the paper's gains, those tuned on the ideal plant, and those tuned with the paper's hardware effects on
+# (``m2r tune all --realism paper``)
+GAIN_SETS = {"paper": CONFIGS / "controller.yaml", "tuned": CONFIGS / "tuned.yaml",
+             "tuned_realism": CONFIGS / "tuned_realism.yaml"}  # fmt: skip
 DEFAULT_CONFIG = GAIN_SETS["paper"]
 SECTIONS = {"adaptive": AdaptiveGains, "adaptive_model_free": AdaptiveGains, "computed_torque": ComputedTorqueGains,
             "pd": PDGains}  # fmt: skip

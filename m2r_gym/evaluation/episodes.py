@@ -1,7 +1,8 @@
 """Episodes: one method on one assembly with one seed, on Track-v0, and the metrics of the run.
 
 A method is an analytic controller with a gain set (``"adaptive"`` = tuned gains, ``"adaptive_paper"`` =
-the paper's), or a learned agent (``"residual_rl"`` over the tuned adaptive controller, ``"pure_rl"``).
+the paper's, ``"adaptive_realism"`` = tuned with the paper's hardware effects on), or a learned agent
+(``"residual_rl"`` over the adaptive controller with the gains it trained over, ``"pure_rl"``).
 Every method of an evaluation sees the same assemblies, references, friction, disturbance, payload and
 mass errors: they depend only on the episode seed.
 """
@@ -16,17 +17,21 @@ from m2r_gym.assembly import Assembly
 from m2r_gym.control import CONTROLLERS, ControllerConfig
 from m2r_gym.envs.config import EnvConfig
 
-PAPER_SUFFIX = "_paper"
+GAIN_SUFFIXES = {"_paper": "paper", "_realism": "tuned_realism"}  # method-name suffix → gain set (none: "tuned")
 ANALYTIC = ("pd", "computed_torque", "adaptive_model_free", "adaptive")
-ANALYTIC_PAPER = tuple(m + PAPER_SUFFIX for m in ANALYTIC)
+ANALYTIC_PAPER = tuple(m + "_paper" for m in ANALYTIC)
+ANALYTIC_REALISM = tuple(m + "_realism" for m in ANALYTIC)
 LEARNED = ("pure_rl", "residual_rl")
-METHODS = (*ANALYTIC, *ANALYTIC_PAPER, *LEARNED)
+METHODS = (*ANALYTIC, *ANALYTIC_PAPER, *ANALYTIC_REALISM, *LEARNED)
 
 
 def analytic_controller(method: str) -> tuple[str, str]:
     """``(controller, gain set)`` of an analytic method: ``"pd"`` → ``("pd", "tuned")``, ``"pd_paper"`` →
-    ``("pd", "paper")``."""
-    name, gains = (method[: -len(PAPER_SUFFIX)], "paper") if method.endswith(PAPER_SUFFIX) else (method, "tuned")
+    ``("pd", "paper")``, ``"pd_realism"`` → ``("pd", "tuned_realism")``."""
+    name, gains = method, "tuned"
+    for suffix, gain_set in GAIN_SUFFIXES.items():
+        if method.endswith(suffix):
+            name, gains = method[: -len(suffix)], gain_set
     if name not in CONTROLLERS:
         raise ValueError(f"method: expected one of {METHODS}, got {method!r}")
     return name, gains

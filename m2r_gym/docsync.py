@@ -36,8 +36,9 @@ one function and one dict entry. The kinds:
       growth exponents, and a straight line (fixed + per-module cost) through it.
 ``file PATH``
     the text of a file (relative to the repository root), verbatim.
-``tuned table``
-    the tuning studies of ``configs/tuned.yaml`` (:func:`m2r_gym.tune.tuning_table`).
+``tuned table``, ``tuned realism-table``
+    the tuning studies of ``configs/tuned.yaml`` and ``configs/tuned_realism.yaml``
+    (:func:`m2r_gym.tune.tuning_table`).
 """
 
 from __future__ import annotations

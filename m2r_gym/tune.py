@@ -303,10 +303,12 @@ def tuning_table(config: ControllerConfig) -> str:
 
 
 def render_tuned(argument: str, root: Path) -> str:
-    """``m2r docs`` source ``tuned table``: :func:`tuning_table` of ``root / configs/tuned.yaml``."""
-    if argument != "table":
-        raise ValueError(f"tuned: expected the argument 'table', got {argument!r}")
-    return tuning_table(ControllerConfig.from_yaml(root / "configs" / "tuned.yaml"))
+    """``m2r docs`` source ``tuned table`` (``tuned realism-table``): :func:`tuning_table` of
+    ``root / configs/tuned.yaml`` (``tuned_realism.yaml``)."""
+    files = {"table": "tuned.yaml", "realism-table": "tuned_realism.yaml"}
+    if argument not in files:
+        raise ValueError(f"tuned: expected one of the arguments {tuple(files)}, got {argument!r}")
+    return tuning_table(ControllerConfig.from_yaml(root / "configs" / files[argument]))
 
 
 def gait_table(path: str | Path = GAIT_CONFIG) -> str:

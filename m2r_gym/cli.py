@@ -219,9 +219,9 @@ def cmd_compare(args: argparse.Namespace) -> None:
         raise ValueError("--reconfigure-prob: Locomotion-v0's free-base assemblies are not reconfigured")
     if locomotion and args.realism:
         raise ValueError("--realism: only Track-v0's comparison has the hardware effects yet")
-    valid = LOCOMOTION_METHODS if locomotion else DEFAULT_METHODS
-    methods = tuple(args.methods) if args.methods else valid
-    wrong = [m for m in methods if m not in (LOCOMOTION_METHODS if locomotion else METHODS)]
+    valid = LOCOMOTION_METHODS if locomotion else METHODS
+    methods = tuple(args.methods) if args.methods else (LOCOMOTION_METHODS if locomotion else DEFAULT_METHODS)
+    wrong = [m for m in methods if m not in valid]
     if wrong:
         raise ValueError(f"--methods: {', '.join(wrong)} not a method of {args.env} (expected some of {valid})")
     workers = {"use_ray": args.ray, "address": args.address}
@@ -408,7 +408,8 @@ def parser() -> argparse.ArgumentParser:
         "compare",
         help="the main job: analytic controllers and RL agents on the same held-out assemblies",
         description="Evaluate PD, computed torque, the adaptive controller (model-free and model-based; tuned gains, "
-        "and the paper's as *_paper), pure RL and residual RL on protocol v2's test set (configs/protocol.yaml). "
+        "the paper's as *_paper, and those tuned with the hardware effects on as *_realism), pure RL and residual RL "
+        "on protocol v2's test set (configs/protocol.yaml). "
         "WARNING: loading an agent unpickles code from its files; pass only --agent/--pure-agent folders you trust. "
         "Without them, only the agents shipped in m2r_gym/agents/ are loaded.",
     )
@@ -423,8 +424,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--pure-agent", help="pure-RL agent folder; runs pickled code")
     p.add_argument("--protocol", help="protocol YAML (default: configs/protocol.yaml)")
     p.add_argument("--methods", nargs="+", metavar="METHOD",
-                   help=f"methods to evaluate (default: all; Track-v0: {', '.join(METHODS)}; Locomotion-v0: "
-                   f"{', '.join(LOCOMOTION_METHODS)})")  # fmt: skip
+                   help=f"methods to evaluate (Track-v0: {', '.join(METHODS)}; default: all but the *_realism "
+                   f"ones; Locomotion-v0: {', '.join(LOCOMOTION_METHODS)}, default: all)")  # fmt: skip
     p.add_argument("--n-modules", nargs=2, type=int, metavar=("LO", "HI"),
                    help="test-split assemblies of LO to HI modules instead of the protocol's module counts (same "
                    "seeds per count), e.g. 7 10: zero-shot on sizes no agent trained on")  # fmt: skip

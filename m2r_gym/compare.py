@@ -39,7 +39,16 @@ from m2r_gym.control import CONTROLLERS, controller_config
 from m2r_gym.distributed import map_jobs, ray_session
 from m2r_gym.envs import EnvConfig, LocomotionEnv, TrackEnv
 from m2r_gym.evaluation.agent import DEFAULT_AGENTS, LOCOMOTION_AGENTS, Agent
-from m2r_gym.evaluation.episodes import ANALYTIC, ANALYTIC_PAPER, LEARNED, METHODS, Episode, padding, run_method
+from m2r_gym.evaluation.episodes import (
+    ANALYTIC,
+    ANALYTIC_PAPER,
+    ANALYTIC_REALISM,
+    LEARNED,
+    METHODS,
+    Episode,
+    padding,
+    run_method,
+)
 from m2r_gym.evaluation.locomotion import LOCOMOTION_LEARNED, LOCOMOTION_METHODS, run_locomotion_method
 from m2r_gym.evaluation.protocol import Protocol, default_protocol
 from m2r_gym.evaluation.report import (
@@ -64,25 +73,28 @@ LOCOMOTION = "m2r_gym/Locomotion-v0"
 LOCOMOTION_OUTPUTS = ("results.csv", "gains.csv", "results.md", "episodes.json", "forward_speed.png")
 
 
-def best_analytic() -> str:
-    """The tuned analytic controller with the lowest tuning-set error (``configs/tuned.yaml``'s studies):
-    chosen before any test episode is run."""
-    studies = controller_config("tuned").study
+def best_analytic(methods: tuple[str, ...] = ()) -> str:
+    """The tuned analytic method with the lowest tuning-set error: of the gains tuned with the hardware on
+    (``configs/tuned_realism.yaml``'s studies, a ``*_realism`` method) when ``methods`` has ``*_realism``
+    ones, else of ``configs/tuned.yaml``'s. Chosen before any test episode is run."""
+    realism = any(m in ANALYTIC_REALISM for m in methods)
+    studies = controller_config("tuned_realism" if realism else "tuned").study
     scored = {name: studies[name]["rms_error"] for name in CONTROLLERS if name in studies}
     if not scored:
-        raise ValueError("configs/tuned.yaml has no study summaries: run m2r tune all")
-    return min(scored, key=scored.get)
+        raise ValueError("the tuned gain set has no study summaries: run m2r tune all")
+    return min(scored, key=scored.get) + ("_realism" if realism else "")
 
 
 def gain_pairs(methods: tuple[str, ...], best: str) -> list[tuple[str, str]]:
     """Each learned method over the best analytic controller, the adaptive one and the adaptive one tuned with
-    the hardware effects on (``adaptive_realism``); the adaptive controller over every other analytic method
-    (the margins the paper claims)."""
+    the hardware effects on (``adaptive_realism``); each of those two adaptive controllers over every other
+    analytic method (the margins the paper claims)."""
     pairs = []
     for m in (m for m in methods if m in LEARNED):
         pairs += [(m, ref) for ref in dict.fromkeys((best, "adaptive", "adaptive_realism")) if ref in methods]
-    if "adaptive" in methods:
-        pairs += [("adaptive", ref) for ref in methods if ref not in (*LEARNED, "adaptive")]
+    for adaptive in (a for a in ("adaptive", "adaptive_realism") if a in methods):
+        pairs += [(adaptive, ref) for ref in methods
+                  if ref not in (*LEARNED, adaptive) and (ref, adaptive) not in pairs]  # fmt: skip
     return pairs
 
 
@@ -297,7 +309,7 @@ def compare(
     errors = {m: np.array([[ep.rms_error for ep in row] for row in eps]) for m, eps in results.items()}
     boot = p.bootstrap
     summary = statistics.summarize(errors, strata, **boot)
-    best = best_analytic()
+    best = best_analytic(tuple(methods))
     gains = statistics.gains(errors, strata, gain_pairs(tuple(methods), best), **boot)
     rows = result_rows(results, summary, p.env, p.success_rms)
     columns = (*COLUMNS, *EVENT_COLUMNS) if reconfigure_prob > 0 else COLUMNS

@@ -21,6 +21,18 @@ def test_gain_pairs_compare_learned_methods_with_the_best_and_the_adaptive_contr
     realism = ("adaptive", "adaptive_realism", "residual_rl")
     assert gain_pairs(realism, "adaptive") == [("residual_rl", "adaptive"), ("residual_rl", "adaptive_realism"),
                                                ("adaptive", "adaptive_realism")]  # fmt: skip
+    assert gain_pairs(("pd_realism", "adaptive_realism"), "pd_realism") == [("adaptive_realism", "pd_realism")]
+
+
+def test_the_best_analytic_method_comes_from_the_gain_set_being_compared():
+    from m2r_gym.compare import best_analytic
+    from m2r_gym.control import CONTROLLERS, controller_config
+
+    cases = (("tuned", ("pd", "adaptive"), ""), ("tuned_realism", ("pd_realism",), "_realism"))
+    for gain_set, methods, suffix in cases:
+        studies = controller_config(gain_set).study
+        want = min(CONTROLLERS, key=lambda c: studies[c]["rms_error"])
+        assert best_analytic(methods) == want + suffix
 
 
 def test_a_method_name_says_its_gain_set():

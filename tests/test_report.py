@@ -1,4 +1,8 @@
-"""Reporting of m2r compare: how gains read, which gains are reported."""
+"""Reporting of m2r compare: how gains read, which gains are reported, which gain set each method runs with."""
+
+import json
+
+import numpy as np
 
 
 def test_gain_text_switches_to_an_error_ratio_past_minus_100_percent():
@@ -52,3 +56,38 @@ def test_episodes_json_names_the_shipped_agents_relative_to_the_repository(tmp_p
     assert agent_label(DEFAULT_AGENTS["residual_rl"]) == "m2r_gym/agents/track_residual_ppo"
     assert agent_label(REPO / "m2r_gym" / "agents" / "x") == "m2r_gym/agents/x"
     assert agent_label(tmp_path / "run") == str(tmp_path / "run")
+
+
+class _ZeroResidual:
+    """A residual agent that always acts 0, with a shipped agent's run (so its base's gain set)."""
+
+    residual, any_size = True, True
+
+    def __init__(self, run: dict) -> None:
+        self.run = run
+
+    def reset(self) -> None:
+        pass
+
+    def predict(self, obs):
+        return np.zeros_like(obs["mask"])
+
+
+def test_a_residual_agent_runs_over_the_gains_it_trained_over():
+    """The shipped realism agent trained over the adaptive controller tuned with the hardware on: compare's
+    residual_rl runs it over those gains (a zero residual is adaptive_realism, not the ideal plant's adaptive)."""
+    from m2r_gym.compare import REPO
+    from m2r_gym.evaluation.episodes import run_method
+    from m2r_gym.evaluation.protocol import default_protocol
+
+    run = json.loads((REPO / "m2r_gym" / "agents" / "track_residual_realism_tuned_ppo" / "run.json").read_text())
+    assert run["env_kwargs"]["controller_gains"] == "tuned_realism" and run["env_kwargs"]["realism"] == "paper"
+    p = default_protocol()
+    asm = p.assemblies("tuning")[-1:]
+    args = (asm, [[3]], 1.0, p.n_modules)
+
+    def error(method, agent=None):
+        return run_method(method, *args, agent, realism="paper")[0][0].rms_error
+
+    zero = error("residual_rl", _ZeroResidual(run))
+    assert zero == error("adaptive_realism") != error("adaptive")

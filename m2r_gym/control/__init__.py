@@ -15,7 +15,8 @@ CONTROLLERS = ("adaptive", "adaptive_model_free", "computed_torque", "pd")
 
 def make_controller(name: str, gains: str | ControllerConfig = "tuned") -> Controller:
     """A controller by name (``"adaptive"``, ``"adaptive_model_free"``, ``"computed_torque"``, ``"pd"``) with
-    the gain set ``gains``: ``"tuned"`` (``configs/tuned.yaml``), ``"paper"`` or a :class:`ControllerConfig`."""
+    the gain set ``gains``: ``"tuned"`` (``configs/tuned.yaml``), ``"paper"``, ``"tuned_realism"``
+    (``configs/tuned_realism.yaml``: tuned with the paper's hardware effects on) or a :class:`ControllerConfig`."""
     cfg = gains if isinstance(gains, ControllerConfig) else controller_config(gains)
     if name not in CONTROLLERS:
         raise ValueError(f"controller: expected one of {CONTROLLERS}, got {name!r}")

@@ -108,7 +108,7 @@ class M2rEnv(gym.Env):
     ``max_dof``                   ``None``         joint slots of the spaces (default: the largest DOF drawn)
     ``max_modules``               ``None``         module slots of ``morphology`` (default: the largest assembly)
     ``base_controller``           ``"adaptive"``   analytic controller under the agent (``None``: pure RL)
-    ``controller_gains``          ``"tuned"``      ``"tuned"``, ``"paper"`` or a ``ControllerConfig``
+    ``controller_gains``          ``"tuned"``      ``"tuned"``, ``"paper"``, ``"tuned_realism"`` or a ControllerConfig
     ``residual_scale``            ``None``         action scale in units of ``τ_max`` (default 0.1 residual, 1 pure RL)
     ``friction_feedforward``      ``False``        add a learned friction feed-forward half to the action
     ``control_hz``                ``50``           agent rate; a divisor of the 1000 Hz physics rate

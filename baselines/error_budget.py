@@ -10,7 +10,10 @@ forward at the agents' 50 Hz, ``τ_res = c·sign(q̇_d) + b·q̇_d`` held over e
 not a method (it reads hidden parameters); it bounds what a learned residual can gain from friction alone.
 
 Then the same with the paper's hardware effects on (``realism="paper"``: delays, encoders, motor limits,
-docs/envs.md), each switched off in turn, against the error with all of them.
+compliant connectors, docs/envs.md), each switched off in turn, against the error with all of them: first
+with the gains tuned on the ideal plant, then with those tuned with the hardware on
+(``controller_gains="tuned_realism"``, docs/tuning.md), where the randomised plant effects and the oracle
+friction feed-forward are measured again: what a residual over that controller could remove.
 """
 
 from __future__ import annotations
@@ -57,6 +60,16 @@ HARDWARE_SETTINGS = {
     HARDWARE: PAPER_HARDWARE,
     **{f"paper hardware without {name}": {**PAPER_HARDWARE, o: (0, 0)} for o, name in HARDWARE_LABELS.items()},
 }
+TUNED_HARDWARE = {**PAPER_HARDWARE, "controller_gains": "tuned_realism"}
+REALISM = "adaptive_realism, paper hardware (all effects)"  # the gains tuned with the hardware on
+REALISM_SETTINGS = {
+    REALISM: TUNED_HARDWARE,
+    **{f"adaptive_realism without {name}": {**TUNED_HARDWARE, o: (0, 0)} for o, name in HARDWARE_LABELS.items()},
+    "adaptive_realism without friction, disturbance, payload, mass errors": {
+        **TUNED_HARDWARE,
+        **SETTINGS["without any of them"],
+    },
+}
 
 
 def oracle_friction(scale: float):
@@ -101,16 +114,20 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
 
     p = default_protocol()
-    runs = [(name, zero, kw) for name, kw in SETTINGS.items()]
-    runs += [(f"oracle friction feed-forward × {s:g} (50 Hz)", oracle_friction(s), {}) for s in (0.5, 1.0)]
-    runs += [(name, zero, kw) for name, kw in HARDWARE_SETTINGS.items()]
+    oracle = "oracle friction feed-forward × {:g} (50 Hz)"
+    # (setting, policy, env options, the setting it is compared with)
+    runs = [(name, zero, kw, "adaptive (all effects)") for name, kw in SETTINGS.items()]
+    runs += [(oracle.format(s), oracle_friction(s), {}, "adaptive (all effects)") for s in (0.5, 1.0)]
+    runs += [(name, zero, kw, HARDWARE) for name, kw in HARDWARE_SETTINGS.items()]
+    runs += [(name, zero, kw, REALISM) for name, kw in REALISM_SETTINGS.items()]
+    runs += [(f"adaptive_realism, {oracle.format(1.0)}", oracle_friction(1.0), TUNED_HARDWARE, REALISM)]
     n = len(p.assemblies("validation")) * p.episode_set("validation").episodes
     bar = tqdm(total=len(runs) * n, desc="error budget (validation set)")
-    results = {name: mean_rms(policy, kw, p, bar) for name, policy, kw in runs}
+    results = {name: mean_rms(policy, kw, p, bar) for name, policy, kw, _ in runs}
     bar.close()
     lines = ["| setting | mean RMS error [rad] | vs its reference (all effects) |", "|---|---:|---:|"]
-    for name, v in results.items():
-        base = results[HARDWARE if name in HARDWARE_SETTINGS else "adaptive (all effects)"]
+    for name, _, _, reference in runs:
+        v, base = results[name], results[reference]
         lines.append(f"| {name} | {v:.3g} | {100 * (1 - v / base):+.1f} % |")
     table = "\n".join(lines) + "\n"
     print(table)

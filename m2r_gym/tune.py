@@ -1,6 +1,7 @@
 """``m2r tune``: every analytic controller's gains, tuned with the same budget and procedure (Optuna).
 
     m2r tune all            # PD, computed torque, adaptive (model-based and model-free) → configs/tuned.yaml
+    m2r tune all --realism paper            # the same with the hardware effects on → configs/tuned_realism.yaml
     m2r tune pd --evaluate kp=270 kd=4.5    # one gain set on the tuning set, no tuning
     m2r tune cpg            # Locomotion-v0's one-for-all gait → configs/gait.yaml
 

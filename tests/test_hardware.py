@@ -154,6 +154,24 @@ def test_compliant_mates_are_hidden_springs_that_ring():
     assert np.abs(angles).max() < 0.05  # stiff: at most milliradians
 
 
+def test_reach_sees_where_the_compliant_plant_puts_its_tip():
+    """Reach-v0's tip (reward and observation) is the plant's: with compliant mates it is the deflected one,
+    an independent MuJoCo forward pass of the same state, millimetres from the nominal kinematics at the
+    joint angles; with rigid mates the two agree."""
+    for mates, far in (({}, False), ({"mate_frequency_range": (40.0, 40.0), "mate_damping_range": (0.3, 0.3)}, True)):
+        env = ReachEnv(n_modules=4, split=None, **mates)
+        env.reset(seed=2)
+        for _ in range(10):
+            obs, *_ = env.step(0.5 * np.ones(env.action_space.shape, np.float32))
+        probe = mujoco.MjData(env.sim.model)
+        probe.qpos[:], probe.qvel[:] = env.sim.data.qpos, env.sim.data.qvel
+        mujoco.mj_forward(env.sim.model, probe)
+        tip = obs["task"][3:6]
+        np.testing.assert_allclose(tip, probe.site(env._tip).xpos, atol=1e-6)  # float32 observation
+        nominal = env.sim.dynamics.frame_pose(env.sim.q, env._tip)[:3, 3]
+        assert (np.abs(tip - nominal).max() > 1e-4) == far
+
+
 def test_a_mate_rings_at_its_frequency_when_the_rest_is_held():
     """Free vibration of one mate hinge, every other coordinate held (a huge armature), no gravity: the period
     of its swing is that of ``mate_frequency`` (damped: ``f √(1 − ζ²)``)."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from m2r_gym.envs.base import M2rEnv
@@ -89,9 +90,15 @@ class ReachEnv(M2rEnv):
         self._q_d, self._qd_d = self._q_ref.copy(), np.zeros(self.n_dof)
 
     def _tip_now(self) -> np.ndarray:
-        """The tip's position at the current state, computed once per agent step (reward and observation)."""
+        """The tip's position at the current state, computed once per agent step (reward and observation).
+
+        It is the plant's own: MuJoCo's kinematics of the whole state, its connector site, so with compliant
+        mates (whose hidden hinges deflect) the reward and the observation see where the tip really is. On
+        rigid mates it equals the nominal kinematics at the joint angles (tested)."""
         if self._tip_cache[0] != self.t:
-            self._tip_cache = (self.t, self.sim.dynamics.frame_pose(self.sim.q, self._tip)[:3, 3])
+            sim = self.sim
+            mujoco.mj_kinematics(sim.model, sim.data)  # mj_step recomputes the kinematics it overwrites
+            self._tip_cache = (self.t, sim.data.site(self._tip).xpos.copy())
         return self._tip_cache[1]
 
     def _ik_step(self) -> None:

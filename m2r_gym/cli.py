@@ -217,8 +217,6 @@ def cmd_compare(args: argparse.Namespace) -> None:
     protocol = with_module_counts(protocol, args.n_modules)
     if locomotion and args.reconfigure_prob:
         raise ValueError("--reconfigure-prob: Locomotion-v0's free-base assemblies are not reconfigured")
-    if locomotion and args.realism:
-        raise ValueError("--realism: only Track-v0's comparison has the hardware effects yet")
     valid = LOCOMOTION_METHODS if locomotion else METHODS
     methods = tuple(args.methods) if args.methods else (LOCOMOTION_METHODS if locomotion else DEFAULT_METHODS)
     wrong = [m for m in methods if m not in valid]
@@ -226,7 +224,8 @@ def cmd_compare(args: argparse.Namespace) -> None:
         raise ValueError(f"--methods: {', '.join(wrong)} not a method of {args.env} (expected some of {valid})")
     workers = {"use_ray": args.ray, "address": args.address}
     if locomotion:
-        compare_locomotion(args.out, agents, methods, protocol, budget=args.cmaes_budget, **workers)
+        compare_locomotion(args.out, agents, methods, protocol, budget=args.cmaes_budget, realism=args.realism,
+                           **workers)  # fmt: skip
     else:
         compare(args.out, agents, methods=methods, protocol=protocol, reconfigure_prob=args.reconfigure_prob,
                 reconfigure_kinds=tuple(args.reconfigure_kinds), realism=args.realism, **workers)  # fmt: skip
@@ -436,8 +435,8 @@ def parser() -> argparse.ArgumentParser:
                    help=f"what the events attach and detach: {' or '.join(RECONFIGURE_KINDS)} modules (actuated: "
                    "joints appear and vanish mid-episode)")  # fmt: skip
     p.add_argument("--realism", choices=tuple(REALISM_PRESETS),
-                   help="Track-v0: a hardware preset for every method (paper: control and sensor delays, encoders, "
-                   "motor limits; docs/envs.md)")  # fmt: skip
+                   help="a hardware preset for every method (paper: control and sensor delays, encoders, "
+                   "motor limits, compliant connectors; docs/envs.md)")  # fmt: skip
     p.add_argument("--cmaes-budget", type=int, default=BUDGET,
                    help="Locomotion-v0: CMA-ES evaluations per test assembly for cpg_cmaes")  # fmt: skip
     p.add_argument("--ray", action="store_true",

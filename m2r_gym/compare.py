@@ -181,11 +181,13 @@ def compare_locomotion(
     progress: bool = True,
     use_ray: bool = False,
     address: str | None = None,
+    realism: str | None = None,
 ) -> list[dict]:
     """Evaluate locomotion ``methods`` on the locomotion protocol's test set; write the results into ``out``.
 
     ``cpg_cmaes`` first searches a gait for each test assembly (``budget`` evaluations on its own search
     seeds, :mod:`m2r_gym.gait_search`), then runs it on the test episodes like every other method.
+    ``realism`` turns on a hardware preset for every method and the gait searches (the same draws for all).
     ``use_ray``: the searches and episodes as Ray tasks, on a local Ray or the cluster at ``address``, with
     the same results.
     """
@@ -198,6 +200,7 @@ def compare_locomotion(
     unknown = [m for m in methods if m not in LOCOMOTION_METHODS]
     if unknown or not methods:
         raise ValueError(f"methods: unknown {unknown}; expected some of {LOCOMOTION_METHODS}")
+    EnvConfig(realism=realism)  # a clear error for a bad preset before any work
     session = _sessions(use_ray, address)  # entered once the inputs are checked
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -210,18 +213,19 @@ def compare_locomotion(
     gaits, budget = None, BUDGET if budget is None else budget
 
     def search(asm):
-        return search_gait(asm, budget, episode_seconds=p.episode_seconds, n_modules=p.n_modules)[0]
+        return search_gait(asm, budget, episode_seconds=p.episode_seconds, n_modules=p.n_modules, realism=realism)[0]
 
     def run(job: tuple[str, int]) -> list:
         method, a = job
         searched = [gaits[a]] if method == "cpg_cmaes" else None  # every other method runs the shipped gait
         return run_locomotion_method(method, assemblies[a : a + 1], seeds[a : a + 1], p.episode_seconds,
-                                     p.n_modules, loaded.get(method), searched)[0]  # fmt: skip
+                                     p.n_modules, loaded.get(method), searched, realism=realism)[0]  # fmt: skip
 
     if not use_ray:  # Ray's workers compile in their own processes
         one_step = 1.0 / LocomotionEnv.Config.control_hz
         _warm_up(tuple(m for m in methods if m != "cpg_cmaes"), lambda m: run_locomotion_method(
-            m, assemblies[:1], [seeds[0][:1]], one_step, p.n_modules, loaded.get(m)), progress)  # fmt: skip
+            m, assemblies[:1], [seeds[0][:1]], one_step, p.n_modules, loaded.get(m), realism=realism),
+            progress)  # fmt: skip
     with session:
         if "cpg_cmaes" in methods:
             with tqdm(total=len(assemblies), desc=f"CMA-ES gait search ({budget} evaluations each)",
@@ -244,6 +248,8 @@ def compare_locomotion(
             "agents": {m: agent_label((LOCOMOTION_AGENTS if agents is None else agents)[m]) for m in loaded},
             "forward_speed": {m: v.tolist() for m, v in speeds.items()},
             "flipped": {m: [[ep.flipped for ep in row] for row in eps] for m, eps in results.items()}}  # fmt: skip
+    if realism is not None:  # what differs from the protocol
+        meta["realism"] = realism
     (out / "episodes.json").write_text(json.dumps(meta, indent=1))
     plot_bars(rows, out / "forward_speed.png", f"Locomotion-v0, protocol v{p.version} test set (mean, 95 % CI)",
               key="forward_speed_mean", label="forward speed [m/s]", log=False)  # fmt: skip

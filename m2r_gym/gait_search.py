@@ -39,9 +39,10 @@ def search_gait(
     seed: int = 0,
     episode_seconds: float = 10.0,
     n_modules: tuple[int, int] | None = None,
+    realism: str | None = None,
 ) -> tuple[CPG, dict[str, Any]]:
-    """The best gait CMA-ES finds for ``asm`` in ``budget`` evaluations (each ``episodes`` episodes), and a
-    summary (best speed, the shipped gait's speed, evaluations)."""
+    """The best gait CMA-ES finds for ``asm`` in ``budget`` evaluations (each ``episodes`` episodes; with the
+    hardware preset ``realism``, if given), and a summary (best speed, the shipped gait's speed, evaluations)."""
     try:
         import cma
     except ImportError:
@@ -54,7 +55,9 @@ def search_gait(
     n_modules = (asm.n_modules, asm.n_modules) if n_modules is None else n_modules
 
     def speed(gait: CPG) -> float:
-        runs = [run_locomotion_episode(asm, SEARCH_SEED + k, episode_seconds, n_modules, gait) for k in range(episodes)]
+        hardware = {"realism": realism} if realism else {}
+        runs = [run_locomotion_episode(asm, SEARCH_SEED + k, episode_seconds, n_modules, gait, env_kwargs=hardware)
+                for k in range(episodes)]  # fmt: skip
         return float(np.mean([ep.forward_speed for ep in runs]))
 
     x0 = np.array([(getattr(start, k) - lo) / (hi - lo) for k, (lo, hi) in BOXES.items()])

@@ -194,6 +194,36 @@ def test_compare_locomotion_writes_every_output(tmp_path):
     assert rows[0]["forward_speed_mean"] == pytest.approx(np.mean([e.forward_speed for row in eps for e in row]))
 
 
+def test_compare_locomotion_with_the_hardware_on_runs_every_method_on_it(tmp_path):
+    """``realism="paper"`` reaches the episodes of every method and the gait search: the results are those
+    of running the method on the preset's env directly, and differ from the ideal plant's."""
+    import json
+
+    from m2r_gym.compare import compare_locomotion
+    from m2r_gym.gait_search import search_gait
+
+    p = default_protocol("m2r_gym/Locomotion-v0")
+    tiny = dataclasses.replace(
+        p, module_counts=(3, 3), episode_seconds=1.0,
+        sets={**p.sets, "test": dataclasses.replace(p.sets["test"], assemblies_per_count=2, episodes=1)},
+    )  # fmt: skip
+    rows = compare_locomotion(tmp_path, methods=("cpg", "cpg_cmaes"), protocol=tiny, budget=3, progress=False,
+                              realism="paper")  # fmt: skip
+    asms, seeds = tiny.assemblies("test"), tiny.seeds("test")
+    real = run_locomotion_method("cpg", asms, seeds, 1.0, tiny.n_modules, realism="paper")
+    ideal = run_locomotion_method("cpg", asms, seeds, 1.0, tiny.n_modules)
+    speeds = [e.forward_speed for row in real for e in row]
+    assert rows[0]["forward_speed_mean"] == pytest.approx(np.mean(speeds))
+    assert speeds != [e.forward_speed for row in ideal for e in row]
+    meta = json.loads((tmp_path / "episodes.json").read_text())
+    searched = [search_gait(a, 3, episode_seconds=1.0, n_modules=tiny.n_modules, realism="paper")[0] for a in asms]
+    assert meta["realism"] == "paper" and meta["gaits"] == [dataclasses.asdict(g) for g in searched]
+    kw = {"episode_seconds": 1.0, "n_modules": tiny.n_modules}
+    assert search_gait(asms[0], 3, realism="paper", **kw)[1] != search_gait(asms[0], 3, **kw)[1]  # it searched on it
+    with pytest.raises(ValueError, match="realism"):
+        compare_locomotion(tmp_path, methods=("cpg",), protocol=tiny, progress=False, realism="lab")
+
+
 def test_reference_residual_moves_the_gait_and_zero_is_the_gait():
     """``residual="reference"``: a zero action is the CPG itself (the same episode as the torque mode's zero
     action); a constant action shifts the tracked references by ``reference_scale · a``."""

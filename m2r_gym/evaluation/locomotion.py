@@ -96,11 +96,13 @@ def run_locomotion_method(
     agent=None,
     gaits: list[CPG] | None = None,
     progress: Callable[[], None] | None = None,
+    realism: str | None = None,
 ) -> list[list[LocomotionEpisode]]:
     """``method`` on every assembly with its seeds: episodes as ``[assembly][episode]``.
 
     ``agent`` is required for the learned methods, ``gaits`` (one per assembly) for ``cpg_cmaes``; for the
     other methods ``gaits`` replaces the shipped gait (``m2r tune cpg`` scores candidates this way).
+    ``realism``: the env's hardware preset (the same draws for every method).
     """
     if method not in LOCOMOTION_METHODS:
         raise ValueError(f"method: expected one of {LOCOMOTION_METHODS}, got {method!r}")
@@ -109,7 +111,7 @@ def run_locomotion_method(
     if method == "cpg_cmaes" and (gaits is None or len(gaits) != len(assemblies)):
         raise ValueError("method 'cpg_cmaes' needs one searched gait per assembly")
     controller = None if method == "pure_rl" else "adaptive"
-    env_kwargs = action_kwargs(agent)
+    env_kwargs = action_kwargs(agent) | ({"realism": realism} if realism else {})
     out = []
     for a, (asm, asm_seeds) in enumerate(zip(assemblies, seeds, strict=True)):
         gait = gaits[a] if gaits is not None else None

@@ -28,9 +28,7 @@ def ref_dmspt(way: int, q: float, d: float) -> np.ndarray:
     k, p = 2 + way // 4, way % 4
     tx = np.eye(4)
     tx[0, 3] = 2 * d
-    return (
-        expm(se3((0, 1, 0)) * q) @ tx @ expm(se3((0, 0, 1)) * REF_PHI[k]) @ expm(se3(REF_NORMAL[k]) * p * np.pi / 2)
-    )
+    return expm(se3((0, 1, 0)) * q) @ tx @ expm(se3((0, 0, 1)) * REF_PHI[k]) @ expm(se3(REF_NORMAL[k]) * p * np.pi / 2)
 
 
 def ref_module_frames(asm: Assembly, q: np.ndarray, d: float) -> np.ndarray:

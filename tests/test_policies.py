@@ -41,6 +41,7 @@ def test_tokens_follow_the_tree():
     env = TrackEnv(assembly=TREE, split=None)
     obs = env.reset(seed=0)[0]
     tokens = ModuleTokens(env.observation_space).eval()({k: torch.as_tensor(v)[None] for k, v in obs.items()})
+
     def path(m: int) -> tuple[int, ...]:  # base to m
         return (m,) if TREE.parent(m) is None else (*path(TREE.parent(m)), m)
 

@@ -122,8 +122,11 @@ def results_markdown(
            f"{success_rms * 1000:g} mrad. Best tuned analytic controller (chosen on the tuning set): {best_analytic}.",
            ""]  # fmt: skip
     if gain_rows:
-        out += ["Gain = 1 − mean RMS error / the reference's (> 0: lower error than the reference; paired bootstrap "
-                "over the same assemblies):", ""]
+        out += [
+            "Gain = 1 − mean RMS error / the reference's (> 0: lower error than the reference; paired bootstrap "
+            "over the same assemblies):",
+            "",
+        ]
         out += [f"- {_gain_sentence(g)}" for g in gain_rows]
         out.append("")
     out += ["Mean RMS error [rad] by module count (95 % CI):", "", _strata_table(strata, _err)]

@@ -483,11 +483,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--evaluate", nargs="+", metavar="NAME=VALUE",
                    help="score these gains on the tuning set instead of tuning (others from --gains)")  # fmt: skip
     p.add_argument("--gains", choices=tuple(GAIN_SETS), default="paper", help="gain set that --evaluate starts from")
-    p.add_argument(
-        "--realism",
-        choices=tuple(REALISM_PRESETS),
-        help="tune (or --evaluate) with this hardware preset on (default out: configs/tuned_realism.yaml)",
-    )
+    p.add_argument("--realism", choices=tuple(REALISM_PRESETS),
+                   help="tune (or --evaluate) with this hardware preset on (default out: "
+                   "configs/tuned_realism.yaml)")  # fmt: skip
     p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("soak", help="long run over random assemblies, actions and reconfigurations; counts failures")

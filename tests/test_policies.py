@@ -224,7 +224,10 @@ def test_compare_cli_takes_realism_and_kinds_only_where_they_exist(capsys):
 
     args = parser().parse_args(["compare", "--realism", "paper", "--reconfigure-kinds", "payload", "actuated"])
     assert args.realism == "paper" and args.reconfigure_kinds == ["payload", "actuated"]
-    assert main(["compare", "--env", "m2r_gym/Locomotion-v0", "--realism", "paper"]) == 2
-    assert "only Track-v0" in capsys.readouterr().err
+    # Locomotion-v0 takes the hardware (tests/test_locomotion.py runs it) but no reconfiguration events
+    assert main(["compare", "--env", "m2r_gym/Locomotion-v0", "--realism", "paper", "--methods", "pd"]) == 2
+    assert "--methods: pd not a method of m2r_gym/Locomotion-v0" in capsys.readouterr().err
+    assert main(["compare", "--env", "m2r_gym/Locomotion-v0", "--reconfigure-prob", "0.1"]) == 2
+    assert "are not reconfigured" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         parser().parse_args(["compare", "--reconfigure-kinds", "joints"])

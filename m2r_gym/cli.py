@@ -272,8 +272,8 @@ def cmd_tune(args: argparse.Namespace) -> None:
         if args.evaluate is not None:
             raise ValueError("--evaluate: scores controller gains; for a gait use m2r gait ASM.json")
         if args.realism is not None:
-            raise ValueError("--realism: the gait is tuned on the ideal plant (Locomotion-v0's compare has no "
-                             "hardware effects yet)")  # fmt: skip
+            raise ValueError("--realism: m2r tune cpg tunes the gait on the ideal plant only (the controllers' "
+                             "gains can be tuned with the hardware on)")  # fmt: skip
         gait, study = tune_gait(args.trials, args.seed)
         out = write_gait(gait, study, GAIT_CONFIG if args.out is None else args.out)
         print(f"gait {gait}: mean forward speed {study['forward_speed']:.4f} m/s on the tuning set (the default start: "

@@ -315,36 +315,31 @@ def batch_infos(infos: Sequence[dict[str, Any] | None], num_envs: int) -> dict[s
     """
     out: dict[str, Any] = {}
     keys = dict.fromkeys(k for info in infos if info for k in info)
-    everyone = np.ones(num_envs, bool)
     for key in keys:
         idx = [i for i, info in enumerate(infos) if info and key in info]
         values = [infos[i][key] for i in idx]
-        first, whole = values[0], len(idx) == num_envs  # whole: every env has the key (the usual case)
+        first = values[0]
         if key != "final_obs" and isinstance(first, dict):
             array: Any = batch_infos([info.get(key) if info else None for info in infos], num_envs)
         elif key != "final_obs" and (type(first) in (int, float, bool) or isinstance(first, np.number)):
-            if whole:
-                array = np.array(values, dtype=type(first))
-            else:
-                array = np.zeros(num_envs, dtype=type(first))
-                array[idx] = values
+            array = _spread(np.array(values, dtype=type(first)), idx, num_envs)
         elif key != "final_obs" and isinstance(first, np.ndarray):
-            stacked = np.stack(values).astype(first.dtype, copy=False)
-            if whole:
-                array = stacked
-            else:
-                array = np.zeros((num_envs, *first.shape), dtype=first.dtype)
-                array[idx] = stacked
+            array = _spread(np.stack(values).astype(first.dtype, copy=False), idx, num_envs)
         else:
             array = np.full(num_envs, None, dtype=object)
             for i, v in zip(idx, values, strict=True):
                 array[i] = v
-        if whole:
-            mask = everyone.copy()
-        else:
-            mask = np.zeros(num_envs, bool)
-            mask[idx] = True
-        out[key], out[f"_{key}"] = array, mask
+        out[key], out[f"_{key}"] = array, _spread(np.ones(len(idx), bool), idx, num_envs)
+    return out
+
+
+def _spread(rows: np.ndarray, idx: list[int], num_envs: int) -> np.ndarray:
+    """``rows`` (one per env of ``idx``) as an array over all ``num_envs`` envs, zeros for the others; ``rows``
+    itself when every env has one (the usual case: no copy)."""
+    if len(idx) == num_envs:
+        return rows
+    out = np.zeros((num_envs, *rows.shape[1:]), rows.dtype)
+    out[idx] = rows
     return out
 
 

@@ -59,16 +59,12 @@ class Sim:
         return np.array([self.model.joint(f"m{m}_joint").dofadr[0] for m in self.dynamics.dof_modules], np.int64)
 
     @cached_property
-    def _q_view(self) -> np.ndarray | None:  # a view: MuJoCo's arrays stay where they are for the life of the MjData
-        n = self.n_dof
-        last = np.arange(self.model.nq - n, self.model.nq)
-        return self.data.qpos[self.model.nq - n :] if np.array_equal(self.joint_qpos, last) else None
+    def _q_view(self) -> np.ndarray | None:
+        return _tail_view(self.data.qpos, self.joint_qpos)
 
     @cached_property
     def _qd_view(self) -> np.ndarray | None:
-        n = self.n_dof
-        last = np.arange(self.model.nv - n, self.model.nv)
-        return self.data.qvel[self.model.nv - n :] if np.array_equal(self.joint_qvel, last) else None
+        return _tail_view(self.data.qvel, self.joint_qvel)
 
     @property
     def q(self) -> np.ndarray:
@@ -100,6 +96,13 @@ class Sim:
     def timestep(self) -> float:
         """The plant's physics step [s]."""
         return float(self.model.opt.timestep)
+
+
+def _tail_view(array: np.ndarray, index: np.ndarray) -> np.ndarray | None:
+    """``array[index]`` as a view when ``index`` is ``array``'s last coordinates in order (MuJoCo's arrays stay
+    where they are for the life of the MjData), else ``None``."""
+    start = array.shape[0] - len(index)
+    return array[start:] if np.array_equal(index, np.arange(start, array.shape[0])) else None
 
 
 def build_sim(

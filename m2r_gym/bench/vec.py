@@ -26,7 +26,7 @@ from numba.typed import List
 
 from m2r_gym.bench.envs import ENV_KWARGS
 from m2r_gym.bench.timing import env_steps_per_second, median_record
-from m2r_gym.envs.physics import run_many, run_substeps
+from m2r_gym.envs.physics import run_many
 
 IN_PROCESS = "one in-process env steps/s (the same assemblies in turn); ratio > 1: the vector env faster"
 TRACK = "m2r_gym/Track-v0"
@@ -56,24 +56,18 @@ def replay_physics(env, steps: int) -> float:
     Each step's arguments come from :meth:`~m2r_gym.envs.base.M2rEnv.begin_step` (and
     :meth:`~m2r_gym.envs.base.M2rEnv.finish_step`, run with the physics held back); with zero actions they do
     not depend on the state, so running them afterwards in one compiled call
-    (a compiled loop over a numba typed list of them) steps the plant through exactly the states ``env.step`` would
-    (tested) and leaves the env where ``steps`` calls of ``env.step`` would."""
+    (:func:`~m2r_gym.envs.physics.run_many` over a numba typed list of them) steps the plant through exactly
+    the states ``env.step`` would (tested) and leaves the env where ``steps`` calls of ``env.step`` would."""
     u = env.unwrapped
     zero = np.zeros(env.action_space.shape)
     calls = []
     for _ in range(steps):
         calls.append(u.begin_step(zero))
         u.finish_step(False)
-    calls, unstable = List(calls), np.zeros(steps, bool)
+    calls, unstable = List(calls), np.zeros(steps, bool)  # a typed list: run_many compiles once for any length
     t0 = time.perf_counter()
-    _replay(calls, unstable)
+    run_many(calls, unstable)
     return time.perf_counter() - t0
-
-
-@njit(nogil=True)
-def _replay(calls, unstable) -> None:
-    for i in range(len(calls)):
-        unstable[i] = run_substeps(*calls[i])
 
 
 def _single_and_limit(env, seeds: range, steps: int) -> tuple[float, float]:

@@ -14,6 +14,12 @@ compliant connectors, docs/envs.md), each switched off in turn, against the erro
 with the gains tuned on the ideal plant, then with those tuned with the hardware on
 (``controller_gains="tuned_realism"``, docs/tuning.md), where the randomised plant effects and the oracle
 friction feed-forward are measured again: what a residual over that controller could remove.
+
+Last, a probe of delay compensation over that controller: it tracks the reference a fixed lead ahead
+(``LeadTrack``), with and without the randomised plant effects. A torque residual can express such a lead
+(about ``K·lead·q̇_d``, smooth at the agents' 50 Hz); the probe says what it is worth. Its errors are
+sampled at the agents' 50 Hz against the reference *now* (the env's own ``mse_error`` would use the led
+reference), and so are those of the zero-lead row it is compared with.
 """
 
 from __future__ import annotations
@@ -72,6 +78,40 @@ REALISM_SETTINGS = {
 }
 
 
+LEADS_MS = (1.0, 1.5, 2.0, 3.0)
+SAMPLED = "adaptive_realism, errors at 50 Hz"
+SAMPLED_OFF = "adaptive_realism without the plant effects, errors at 50 Hz"  # friction, disturbance, payload, mass
+
+
+class LeadTrack(TrackEnv):
+    """Track-v0 whose controller tracks the reference ``lead`` seconds ahead (a probe, not a method)."""
+
+    lead = 0.0
+
+    def _references(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return super()._references(times + self.lead)
+
+    def reference_now(self) -> np.ndarray:
+        """``q_d(t)`` without the lead: what the tracking error is measured against."""
+        return super()._references(np.array([self.t]))[0][0]
+
+
+def lead_env(lead_ms: float):
+    """A :class:`LeadTrack` maker with a ``lead_ms`` lead."""
+
+    def make(**kwargs) -> LeadTrack:
+        env = LeadTrack(**kwargs)
+        env.lead = lead_ms * 1e-3
+        return env
+
+    return make
+
+
+def sampled_error(env: LeadTrack, info: dict) -> float:
+    """Mean squared error of the joints now, against the reference without the lead."""
+    return float(np.mean((env.reference_now() - env.sim.q) ** 2))
+
+
 def oracle_friction(scale: float):
     """Residual action feeding forward ``scale`` × the plant's joint friction along the reference velocity."""
 
@@ -90,18 +130,19 @@ def zero(env: TrackEnv, obs: dict) -> np.ndarray:
     return np.zeros(env.action_space.shape, np.float32)
 
 
-def mean_rms(policy, env_kwargs: dict, protocol: Protocol, bar) -> float:
-    """Mean over the validation set's episodes of the RMS tracking error."""
+def mean_rms(policy, env_kwargs: dict, protocol: Protocol, bar, make=TrackEnv, error=None) -> float:
+    """Mean over the validation set's episodes of the RMS tracking error: of each step's ``mse_error`` (every
+    physics step's error), or of ``error(env, info)`` at each agent step."""
     rms = []
     hi = protocol.n_modules[1]
     for asm, seeds in zip(protocol.assemblies("validation"), protocol.seeds("validation"), strict=True):
         for seed in seeds:
-            env = TrackEnv(assembly=asm, split=None, max_dof=hi - 1, max_modules=hi, **env_kwargs)
+            env = make(assembly=asm, split=None, max_dof=hi - 1, max_modules=hi, **env_kwargs)
             obs, _ = env.reset(seed=seed)
             mse, done = [], False
             while not done:
                 obs, _, terminated, truncated, info = env.step(policy(env, obs))
-                mse.append(info["mse_error"])
+                mse.append(info["mse_error"] if error is None else error(env, info))
                 done = terminated or truncated
             rms.append(np.sqrt(np.mean(mse)))
             bar.update()
@@ -115,18 +156,24 @@ def main(argv: list[str] | None = None) -> None:
 
     p = default_protocol()
     oracle = "oracle friction feed-forward × {:g} (50 Hz)"
-    # (setting, policy, env options, the setting it is compared with)
+    # (setting, policy, env options, the setting it is compared with, env maker, error at 50 Hz or None)
     runs = [(name, zero, kw, "adaptive (all effects)") for name, kw in SETTINGS.items()]
     runs += [(oracle.format(s), oracle_friction(s), {}, "adaptive (all effects)") for s in (0.5, 1.0)]
     runs += [(name, zero, kw, HARDWARE) for name, kw in HARDWARE_SETTINGS.items()]
     runs += [(name, zero, kw, REALISM) for name, kw in REALISM_SETTINGS.items()]
     runs += [(f"adaptive_realism, {oracle.format(1.0)}", oracle_friction(1.0), TUNED_HARDWARE, REALISM)]
+    runs = [(*run, TrackEnv, None) for run in runs]
+    off = {**TUNED_HARDWARE, **SETTINGS["without any of them"]}
+    for label, kw in ((SAMPLED, TUNED_HARDWARE), (SAMPLED_OFF, off)):
+        runs += [(label, zero, kw, SAMPLED, lead_env(0.0), sampled_error)]
+        runs += [(f"{label}, reference lead {ms:g} ms", zero, kw, SAMPLED, lead_env(ms), sampled_error)
+                 for ms in LEADS_MS]  # fmt: skip
     n = len(p.assemblies("validation")) * p.episode_set("validation").episodes
     bar = tqdm(total=len(runs) * n, desc="error budget (validation set)")
-    results = {name: mean_rms(policy, kw, p, bar) for name, policy, kw, _ in runs}
+    results = {name: mean_rms(policy, kw, p, bar, make, error) for name, policy, kw, _, make, error in runs}
     bar.close()
     lines = ["| setting | mean RMS error [rad] | vs its reference (all effects) |", "|---|---:|---:|"]
-    for name, _, _, reference in runs:
+    for name, _, _, reference, _, _ in runs:
         v, base = results[name], results[reference]
         lines.append(f"| {name} | {v:.3g} | {100 * (1 - v / base):+.1f} % |")
     table = "\n".join(lines) + "\n"

@@ -250,6 +250,27 @@ def test_error_budget_switches_effects_off_and_feeds_the_hidden_friction_forward
                                rtol=1e-6)  # fmt: skip
 
 
+def test_the_lead_probe_leads_the_controller_and_measures_against_the_reference_now():
+    """On the ideal plant the tuned controller tracks what it is given: with a 20 ms lead the joints run
+    ``lead · q̇_d`` ahead of the reference now, which the probe's error sees and the env's own does not."""
+    sys.path.insert(0, str(ROOT / "baselines"))
+    import error_budget
+
+    from m2r_gym.evaluation.protocol import default_protocol
+
+    asm = default_protocol().assemblies("validation")[0]
+    lead = 0.02
+    env = error_budget.lead_env(1e3 * lead)(assembly=asm, split=None, coulomb_range=(0.0, 0.0),
+                                            viscous_range=(0.0, 0.0), disturbance_range=(0.0, 0.0))  # fmt: skip
+    env.reset(seed=3)
+    for _ in range(50):
+        obs, _, _, _, info = env.step(np.zeros(env.action_space.shape))
+    n = env.n_dof
+    expected = np.mean((lead * obs["joints"][:n, 3]) ** 2)  # q_d(t) − q_d(t + lead) ≈ −lead · q̇_d
+    assert info["mse_error"] < 1e-3 * expected
+    assert error_budget.sampled_error(env, info) == pytest.approx(expected, rel=0.1)
+
+
 def test_an_agent_is_evaluated_in_the_action_space_it_trained_with():
     """``--env-kwargs residual_scale:0.01`` changes what an action means: evaluation must use it too."""
     from m2r_gym.evaluation.episodes import action_kwargs, run_episode

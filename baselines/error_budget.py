@@ -88,8 +88,8 @@ class LeadTrack(TrackEnv):
 
     lead = 0.0
 
-    def _references(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return super()._references(times + self.lead)
+    def _references(self, times: np.ndarray, out: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+        return super()._references(times + self.lead, out)
 
     def reference_now(self) -> np.ndarray:
         """``q_d(t)`` without the lead: what the tracking error is measured against."""

@@ -753,8 +753,8 @@ def bench_device_law(
                 tic = time.perf_counter()
                 args = (*cpu_ctrl.kernel_args(), d.qpos, d.qvel, d.qacc, d.ctrl, d.qfrc_applied, q_d, qd_d, qdd_d)
                 run_substeps(MJ_STEP, m._address, d._address, True, *args, spec[0].torque(t), np.zeros(n),
-                             np.zeros(n), cpu_ctrl.tau_max, p.q_limit, ctrl_of[0], cpu_ctrl.tau, tau_base, False,
-                             np.zeros(5), hw, noise)  # fmt: skip
+                             np.zeros(n), cpu_ctrl.tau_max, p.q_limit, ctrl_of[0], cpu_ctrl.tau, tau_base,
+                             np.zeros(1, bool), np.zeros(5), hw, noise)  # fmt: skip
                 t_cpu += time.perf_counter() - tic
                 deviation = max(deviation, float(np.abs(batch.state()[0][0] - d.qpos).max()))
             dev_times.append(env_steps * S * dt * W / t_dev)

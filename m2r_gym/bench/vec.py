@@ -54,15 +54,18 @@ def replay_physics(env, steps: int) -> float:
     """Wall seconds of the physics of ``env``'s next ``steps`` zero-action steps, without the Python around it.
 
     Each step's arguments come from :meth:`~m2r_gym.envs.base.M2rEnv.begin_step` (and
-    :meth:`~m2r_gym.envs.base.M2rEnv.finish_step`, run with the physics held back); with zero actions they do
-    not depend on the state, so running them afterwards in one compiled call
-    (:func:`~m2r_gym.envs.physics.run_many` over a numba typed list of them) steps the plant through exactly
-    the states ``env.step`` would (tested) and leaves the env where ``steps`` calls of ``env.step`` would."""
+    :meth:`~m2r_gym.envs.base.M2rEnv.finish_step`, run with the physics held back), with a copy of its
+    :attr:`~m2r_gym.envs.base.M2rEnv.step_inputs`; with zero actions they do not depend on the state, so
+    running them afterwards in one compiled call (:func:`~m2r_gym.envs.physics.run_many` over a numba typed
+    list of them) steps the plant through exactly the states ``env.step`` would (tested) and leaves the env
+    where ``steps`` calls of ``env.step`` would."""
     u = env.unwrapped
     zero = np.zeros(env.action_space.shape)
     calls = []
     for _ in range(steps):
-        calls.append(u.begin_step(zero))
+        call = u.begin_step(zero)
+        inputs = {id(x) for x in u.step_inputs}  # rewritten by the next begin_step: this step's are copied
+        calls.append(tuple(x.copy() if id(x) in inputs else x for x in call))
         u.finish_step(False)
     calls, unstable = List(calls), np.zeros(steps, bool)  # a typed list: run_many compiles once for any length
     t0 = time.perf_counter()

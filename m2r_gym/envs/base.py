@@ -78,12 +78,28 @@ def _clipped(a):
 
 
 @njit(cache=True)
-def _sinusoid(amp, freq, phase, times):
-    """``amp · sin(2π · freq · t + phase)`` at each of ``times``."""
-    out = np.empty(times.shape[0])
+def _sinusoid(amp, freq, phase, times, out):
+    """``amp · sin(2π · freq · t + phase)`` at each of ``times``, into ``out``."""
     for i in range(times.shape[0]):
         out[i] = amp * np.sin(2 * np.pi * freq * times[i] + phase)
-    return out
+
+
+@njit(cache=True)
+def _scaled(a, scale, n, start, out) -> None:
+    """``scale · a[:n]`` into ``out[0]``, ``scale · a[start : start + n]`` into ``out[1]`` (zeros if ``start < 0``)."""
+    for j in range(n):
+        out[0, j] = scale * a[j]
+        out[1, j] = scale * a[start + j] if start >= 0 else 0.0
+
+
+def stored(out: np.ndarray | None, *refs: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``refs`` (``q_d, q̇_d, q̈_d``), written into ``out`` and returned as its views when ``out`` is given: what a
+    task's ``_references`` returns."""
+    if out is None:
+        return refs
+    for k, r in enumerate(refs):
+        out[k] = r
+    return tuple(out)
 
 
 class M2rEnv(gym.Env):
@@ -272,6 +288,7 @@ class M2rEnv(gym.Env):
             self._controller.reset(self.sim.dynamics, self.dt_physics)
         self._start_task()
         self._start_hardware()
+        self._start_call()
         if self.config.reconfigure_prob > 0:  # drawn last: the rest of the episode does not depend on it
             self._event_seed = int(self.np_random.integers(2**32))
         if self._viewer is not None:
@@ -282,27 +299,57 @@ class M2rEnv(gym.Env):
         return self.finish_step(run_substeps(*self.begin_step(action)))
 
     def begin_step(self, action) -> tuple:
-        """The first half of :meth:`step`: check the action and return the arguments of the compiled physics
-        loop (:func:`~m2r_gym.envs.physics.run_substeps`) of this step, without running it.
+        """The first half of :meth:`step`: check the action, write this step's inputs (references,
+        disturbance, action torques, encoder noise) into the env's buffers and return the arguments of the
+        compiled physics loop (:func:`~m2r_gym.envs.physics.run_substeps`), without running it.
 
         ``step(a)`` is ``finish_step(run_substeps(*begin_step(a)))``. The halves let a vector env run many
         envs' physics loops in one compiled call (:func:`~m2r_gym.envs.physics.run_many`) and ``m2r bench vec``
-        time one loop alone; the physics buffers in the call belong to the loaded assembly, so run it before
-        anything else touches the env."""
-        residual, feedforward = self._action_torques(self._check_action(action))
+        time one loop alone. The arguments are the same tuple at every step of an assembly (its arrays
+        refreshed in place: :attr:`step_inputs`), so run it before the env's next ``begin_step``."""
+        self._action_torques(self._check_action(action), self._torques)
         times = self.t + self._substep_offsets
-        q_d, qd_d, qdd_d = self._references(times)
+        refs = self._refs
+        self._references(times, refs)
+        self._disturbance(times, self._disturbance_now)
+        self._first[0] = self.steps == 0
+        self._sums.fill(0.0)
+        if self._noise_rng is not None:
+            self._noise[:] = self._noise_rng.normal(0.0, self._hardware.encoder_noise, self._noise.shape)
+        self._pending = (times, refs[0, -1].copy(), refs[1, -1].copy())
+        return self._call
+
+    @property
+    def step_inputs(self) -> tuple[np.ndarray, ...]:
+        """The arrays of :meth:`begin_step`'s arguments that it rewrites at every step (``q_d, q̇_d, q̈_d``, the
+        disturbance, the residual and feed-forward torques, the first-step flag, the encoder noise): a copy of
+        them keeps one step's inputs (``m2r bench vec`` replays steps so)."""
+        return self._inputs
+
+    def _start_call(self) -> None:
+        """New buffers of the per-step inputs for the loaded assembly, and the physics loop's arguments over them
+        (:meth:`_bind_call`). Made at reset and after a reconfiguration, the two places that replace the
+        plant's, the controller's or the hardware's arrays in them."""
+        n = self.n_dof
+        self._refs = np.zeros((3, self.substeps, n))  # q_d, q̇_d, q̈_d at each physics step
+        self._disturbance_now = np.zeros(self.substeps)
+        self._torques = np.zeros((2, n))  # residual, feed-forward
+        self._first = np.ones(1, np.bool_)
+        self._sums = np.zeros(5)  # Σ e², Σ ė², Σ τ², Σ Δτ², Σ |τ q̇| over the substeps
+        self._bind_call()
+
+    def _bind_call(self) -> None:
+        """The argument tuple itself, of the buffers as they are now (also after unpickling: its views and the
+        plant's addresses belong to one process's objects)."""
         ctrl, sim = self._controller, self.sim
+        self._inputs = (*self._refs, self._disturbance_now, *self._torques, self._first, self._noise)
+        q_d, qd_d, qdd_d, disturbance, residual, feedforward, first, noise = self._inputs
         m, d, *plant = sim.physics_buffers
         law = ctrl.kernel_args() if ctrl is not None else _NO_LAW
-        sums = np.zeros(5)  # Σ e², Σ ė², Σ τ², Σ Δτ², Σ |τ q̇| over the substeps
         tau = ctrl.tau if ctrl is not None else self._tau_base
-        if self._noise_rng is not None:
-            self._noise = self._noise_rng.normal(0.0, self._hardware.encoder_noise, self._noise.shape)
-        self._pending = (times, q_d[-1], qd_d[-1], sums)
-        return (MJ_STEP, m, d, ctrl is not None, *law, *plant, q_d, qd_d, qdd_d, self._disturbance(times), residual,
-                feedforward, self.tau_max, self.params.q_limit, sim.ctrl_of, tau, self._tau_base, self.steps == 0,
-                sums, self._hw, self._noise)  # fmt: skip
+        self._call = (MJ_STEP, m, d, ctrl is not None, *law, *plant, q_d, qd_d, qdd_d, disturbance, residual,
+                      feedforward, self.tau_max, self.params.q_limit, sim.ctrl_of, tau, self._tau_base, first,
+                      self._sums, self._hw, noise)  # fmt: skip
 
     def finish_step(self, unstable: bool) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         """The second half of :meth:`step`, after the physics loop of :meth:`begin_step` ran (``unstable``: it
@@ -310,7 +357,8 @@ class M2rEnv(gym.Env):
         if self._pending is None:
             raise RuntimeError("finish_step() without begin_step(): run the physics loop of a begin_step() first")
         cfg = self.config
-        times, self._q_d, self._qd_d, sums = self._pending
+        times, self._q_d, self._qd_d = self._pending
+        sums = self._sums
         self._pending = None
         self.t = float(times[-1] + self.dt_physics)
         self.steps += 1
@@ -336,14 +384,12 @@ class M2rEnv(gym.Env):
             self.render()
         return self._observation(), float(reward), terminated, truncated, info
 
-    def _action_torques(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(residual, feedforward)`` torques of an action: ``residual_scale · τ_max · a`` on the joints, and the
-        friction feed-forward magnitudes applied along ``sign(q̇_d)`` at every physics step (zero when off)."""
-        scale = self.config.action_scale * self.tau_max
-        residual = scale * a[: self.n_dof]
-        if not self.config.friction_feedforward:
-            return residual, 0 * residual
-        return residual, scale * a[self.max_dof : self.max_dof + self.n_dof]
+    def _action_torques(self, a: np.ndarray, out: np.ndarray) -> None:
+        """The torques of an action into ``out``: ``residual_scale · τ_max · a`` on the joints (``out[0]``), and
+        the friction feed-forward magnitudes applied along ``sign(q̇_d)`` at every physics step (``out[1]``;
+        zero when off)."""
+        start = self.max_dof if self.config.friction_feedforward else -1
+        _scaled(a, self.config.action_scale * self.tau_max, self.n_dof, start, out)
 
     def _check_action(self, action) -> np.ndarray:
         """Actions outside [-1, 1] are clipped; NaN, inf or a wrong shape is a ``ValueError``."""
@@ -436,14 +482,19 @@ class M2rEnv(gym.Env):
     def _after_reconfiguration(self, sim: Sim, rng: np.random.Generator) -> None:
         """Load ``sim``; when its joints differ (an actuated module came or went), every per-joint state follows
         by module: the controller's adaptive state, the hardware's, the task's references (a new joint's
-        start at its current angle, drawn from ``rng``)."""
+        start at its current angle, drawn from ``rng``); then the physics loop's arguments are rebuilt."""
         before = list(self.sim.dynamics.dof_modules)
         self._use(sim)
         if self._controller is not None:
             self._controller.set_model(sim.dynamics)
         after = list(sim.dynamics.dof_modules)
-        if after == before:
-            return
+        if after != before:
+            self._remap_joints(before, after, rng)
+        self._start_call()
+
+    def _remap_joints(self, before: list[int], after: list[int], rng: np.random.Generator) -> None:
+        """Every per-joint state after the joints changed from the modules ``before`` to ``after``."""
+        sim = self.sim
         keep = [before.index(m) if m in before else None for m in after]  # each new joint's old index, or None
         self._tau_base = np.array([self._tau_base[k] if k is not None else 0.0 for k in keep])
         q = sim.q
@@ -491,7 +542,14 @@ class M2rEnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None  # GL contexts do not pickle; a new one is made on the next render
         # (a HumanViewer pickles without its window: a copy opens its own)
+        state.pop("_call", None)  # views of the buffers and the plant's addresses: bound again on loading
+        state.pop("_inputs", None)
         return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        if "_refs" in state:  # reset at least once
+            self._bind_call()
 
     # ------------------------------------------------------------------ the task (subclasses)
     def _sample_episode(self) -> None:
@@ -525,11 +583,14 @@ class M2rEnv(gym.Env):
     def _start_task(self) -> None:
         raise NotImplementedError
 
-    def _references(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _references(self, times: np.ndarray, out: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+        """``(q_d, q̇_d, q̈_d)`` at each of ``times``, each ``(len(times), n_dof)``: views of ``out`` (shape
+        ``(3, len(times), n_dof)``) when given, new arrays otherwise."""
         raise NotImplementedError
 
-    def _disturbance(self, times: np.ndarray) -> np.ndarray:
-        return _sinusoid(*self._dist, times)
+    def _disturbance(self, times: np.ndarray, out: np.ndarray) -> None:
+        """The joint disturbance [N·m] at each of ``times``, into ``out``."""
+        _sinusoid(*self._dist, times, out)
 
     def _reward(self, stats: dict[str, float]) -> tuple[float, dict[str, float]]:
         raise NotImplementedError

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from m2r_gym.control.cpg import CPG
-from m2r_gym.envs.base import M2rEnv
+from m2r_gym.envs.base import M2rEnv, stored
 from m2r_gym.envs.config import EnvConfig, check_weights
 
 COMMANDS = ("distance", "heading")
@@ -151,14 +151,14 @@ class LocomotionEnv(M2rEnv):
         """The robot's centre of mass in the plane (MuJoCo's ``subtree_com`` of the world)."""
         return self.sim.data.subtree_com[0, :2]
 
-    def _action_torques(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _action_torques(self, a: np.ndarray, out: np.ndarray) -> None:
         if self.config.residual == "torque":
-            return super()._action_torques(a)
+            super()._action_torques(a, out)
+            return
         self._offset_prev, self._offset = self._offset, self.config.reference_scale * a[: self.n_dof]
-        zero = np.zeros(self.n_dof)
-        return zero, zero
+        out[:] = 0.0
 
-    def _references(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _references(self, times: np.ndarray, out: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         """The CPG's references, plus the agent's offset (``residual="reference"``) ramped over the step."""
         q, qd, qdd = self._cpg.references(times, self._phases)
         if self.config.residual == "reference":
@@ -167,7 +167,7 @@ class LocomotionEnv(M2rEnv):
             limit = 0.95 * self.params.q_limit
             q = np.clip(q + self._offset_prev + frac * step, -limit, limit)
             qd = qd + step / self.dt
-        return q, qd, qdd
+        return stored(out, q, qd, qdd)
 
     def _displacement(self, com: np.ndarray) -> float:
         """How far the CoM got from its start [m]: its distance, or its displacement along the heading."""

@@ -71,13 +71,15 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
     ``u = sat(τ_base + residual + feedforward·sign(q̇_d))``, what the motors make of it
     (:func:`~m2r_gym.hardware.actuate`) into ``ctrl``, the disturbance into ``qfrc_applied``, ``mj_step``.
     ``sums`` accumulates ``Σ e², Σ ė², Σ u²`` (true tracking errors), ``Σ (Δu)²``, the change of the command
-    from one physics step to the next (from the second step of an episode on: ``first`` marks the episode's
-    first call), for the chattering criterion of ``m2r tune``, and ``Σ |τ q̇|``, the motors' mechanical power.
+    from one physics step to the next (from the second step of an episode on: ``first[0]`` marks the episode's
+    first call; an array, so that an env can pass the same argument tuple at every step), for the chattering
+    criterion of ``m2r tune``, and ``Σ |τ q̇|``, the motors' mechanical power.
     """
     n = residual.shape[0]
     jq, jv = hw[8], hw[9]  # the joints' plant coordinates (hidden connector hinges may sit between them)
     hinges = qpos.shape[0] - (hw[5].shape[0] - n)  # every coordinate after the base: joints and mate hinges
     ideal = hw[0][IDEAL] > 0.5
+    first_call = first[0]
     for i in range(disturbance.shape[0]):
         if blown_up(qpos, qvel, qacc, hinges, q_limit):
             return True
@@ -88,7 +90,7 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
             base = min(max(tau[j], -tau_max), tau_max) if has_law else 0.0
             tau_base[j] = base
             u = min(max(base + residual[j] + feedforward[j] * np.sign(qd_d[i, j]), -tau_max), tau_max)
-            if not (first and i == 0):
+            if not (first_call and i == 0):
                 du = u - previous_command(hw, j)
                 sums[3] += du * du
             applied = actuate(hw, j, u, qpos[jq[j]], qvel[jv[j]], tau_max)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from m2r_gym.envs.base import M2rEnv
+from m2r_gym.envs.base import M2rEnv, stored
 from m2r_gym.envs.config import EnvConfig, check_weights
 from m2r_gym.plant import terminal_block
 
@@ -113,13 +113,13 @@ class ReachEnv(M2rEnv):
         self._q_prev = q
         self._q_ref = np.clip(q + dq, -0.95 * self.params.q_limit, 0.95 * self.params.q_limit)
 
-    def _references(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _references(self, times: np.ndarray, out: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         """``q_ref`` after an IK step, reached linearly over the agent step."""
         self._ik_step()
         frac = (np.arange(1, times.shape[0] + 1) / times.shape[0])[:, None]
         q = self._q_prev[None] + frac * (self._q_ref - self._q_prev)[None]
         qd = np.repeat(((self._q_ref - self._q_prev) / self.dt)[None], times.shape[0], axis=0)
-        return q, qd, np.zeros_like(q)
+        return stored(out, q, qd, np.zeros_like(q))
 
     def _reward(self, stats: dict[str, float]) -> tuple[float, dict[str, float]]:
         distance = float(np.linalg.norm(self._tip_now() - self._target))

@@ -129,10 +129,11 @@ class TrackEnv(M2rEnv):
                 return False
         return True
 
-    def _references(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _references(self, times: np.ndarray, out: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         """``q_d,i(t) = c_i + Σ_k a_ik sin(ω_ik t + φ_ik)`` and its derivatives, for each time in ``times``
         (``c_i = 0`` but for a joint that appeared mid-episode)."""
-        out = np.empty((3, times.shape[0], self.n_dof))
+        if out is None:
+            out = np.empty((3, times.shape[0], self.n_dof))
         _sum_of_sines(self._amp, self._omega, self._phase, self._offset, times, out)
         return out[0], out[1], out[2]
 

@@ -40,18 +40,23 @@ _NO_LAW = (0, np.zeros(1), np.zeros((3, 1), np.int64), np.zeros((1, 1)), np.zero
 
 
 @njit(cache=True)
-def _joint_features(joints, q, qd, q_d, qd_d, tau_base, tau_max) -> None:
-    """Rows ``q, q̇, q_d, q̇_d, q_d − q, τ_base/τ_max`` of the assembly's joints (the first ``len(q_d)`` slots).
+def _joint_features(q, qd, iq, iqd, q_d, qd_d, tau_base, tau_max, slots):
+    """A new ``(slots, 6)`` float32 array: rows ``q, q̇, q_d, q̇_d, q_d − q, τ_base/τ_max`` of the assembly's
+    joints (the first ``len(q_d)`` slots; zero padding), joint ``i``'s angle and velocity read as
+    ``q[iq[i]]``, ``qd[iqd[i]]``.
 
     After a blow-up, NaN becomes 0 and ±inf (or a float32 overflow) ±1e6, so observations stay finite.
     """
+    joints = np.zeros((slots, 6), np.float32)
     for i in range(q_d.shape[0]):
-        row = (q[i], qd[i], q_d[i], qd_d[i], q_d[i] - q[i], tau_base[i] / tau_max)
+        qi, qdi = q[iq[i]], qd[iqd[i]]
+        row = (qi, qdi, q_d[i], qd_d[i], q_d[i] - qi, tau_base[i] / tau_max)
         for k in range(6):
             joints[i, k] = row[k]
             x = joints[i, k]
             if not np.isfinite(x):
                 joints[i, k] = 0.0 if np.isnan(x) else (1e6 if x > 0 else -1e6)
+    return joints
 
 
 @njit(cache=True)
@@ -191,7 +196,9 @@ class M2rEnv(gym.Env):
         self._substep_offsets = np.arange(self.substeps) * self.dt_physics  # the physics steps' times in a step
         self.tau_max = self.params.torque_limit
 
-        n_actions = self.max_dof * (2 if cfg.friction_feedforward else 1)
+        n_actions = self._n_actions = self.max_dof * (2 if cfg.friction_feedforward else 1)
+        self._torque_scale = cfg.action_scale * self.tau_max  # [N·m] per unit of action
+        self._feedforward_start = self.max_dof if cfg.friction_feedforward else -1  # the action's second half
         self.action_space = spaces.Box(-1.0, 1.0, (n_actions,), np.float32)
         parts = {
             "joints": spaces.Box(-np.inf, np.inf, (self.max_dof, JOINT_FEATURES), np.float32),
@@ -239,10 +246,8 @@ class M2rEnv(gym.Env):
     def joint_readings(self) -> tuple[np.ndarray, np.ndarray]:
         """``(q, q̇)`` of the joints as the sensors last read them (what the controller and the observation
         see: the true state on ideal hardware)."""
-        if self._hardware.ideal:
-            return self.sim.q, self.sim.qd
-        reading = self._hw[4]
-        return reading[0], reading[2]
+        q, qd, iq, iqd = self._readings
+        return q[iq], qd[iqd]
 
     # ------------------------------------------------------------------ assemblies and models
     def _draw_assembly(self) -> Assembly:
@@ -336,12 +341,18 @@ class M2rEnv(gym.Env):
         self._torques = np.zeros((2, n))  # residual, feed-forward
         self._first = np.ones(1, np.bool_)
         self._sums = np.zeros(5)  # Σ e², Σ ė², Σ τ², Σ Δτ², Σ |τ q̇| over the substeps
+        self._samples = max(n, 1) * self.substeps  # the joints' samples in them
         self._bind_call()
 
     def _bind_call(self) -> None:
         """The argument tuple itself, of the buffers as they are now (also after unpickling: its views and the
         plant's addresses belong to one process's objects)."""
         ctrl, sim = self._controller, self.sim
+        if self._hardware.ideal:  # where the observation reads the joints: (q, q̇, index of q, index of q̇)
+            self._readings = (sim.data.qpos, sim.data.qvel, sim.joint_qpos, sim.joint_qvel)
+        else:
+            reading, joints = self._hw[4], np.arange(self.n_dof)
+            self._readings = (reading[0], reading[2], joints, joints)
         self._inputs = (*self._refs, self._disturbance_now, *self._torques, self._first, self._noise)
         q_d, qd_d, qdd_d, disturbance, residual, feedforward, first, noise = self._inputs
         m, d, *plant = sim.physics_buffers
@@ -358,15 +369,14 @@ class M2rEnv(gym.Env):
             raise RuntimeError("finish_step() without begin_step(): run the physics loop of a begin_step() first")
         cfg = self.config
         times, self._q_d, self._qd_d = self._pending
-        sums = self._sums
         self._pending = None
         self.t = float(times[-1] + self.dt_physics)
         self.steps += 1
         unstable = bool(unstable)
-        n = max(self.n_dof, 1) * self.substeps
-        stats = {"mse_error": sums[0] / n, "mse_velocity_error": sums[1] / n,
-                 "mse_torque": sums[2] / n / self.tau_max**2, "mse_torque_step": sums[3] / n,
-                 "power": sums[4] / self.substeps}  # fmt: skip
+        n = self._samples
+        e2, ed2, u2, du2, power = self._sums.tolist()
+        stats = {"mse_error": e2 / n, "mse_velocity_error": ed2 / n, "mse_torque": u2 / n / self.tau_max**2,
+                 "mse_torque_step": du2 / n, "power": power / self.substeps}  # fmt: skip
         if unstable:  # the state is garbage: no task term is computed from it
             reward = -cfg.unstable_penalty
             terms = {f"reward_{k}": 0.0 for k in self.reward_terms}
@@ -388,12 +398,11 @@ class M2rEnv(gym.Env):
         """The torques of an action into ``out``: ``residual_scale · τ_max · a`` on the joints (``out[0]``), and
         the friction feed-forward magnitudes applied along ``sign(q̇_d)`` at every physics step (``out[1]``;
         zero when off)."""
-        start = self.max_dof if self.config.friction_feedforward else -1
-        _scaled(a, self.config.action_scale * self.tau_max, self.n_dof, start, out)
+        _scaled(a, self._torque_scale, self.n_dof, self._feedforward_start, out)
 
     def _check_action(self, action) -> np.ndarray:
         """Actions outside [-1, 1] are clipped; NaN, inf or a wrong shape is a ``ValueError``."""
-        n = self.action_space.shape[0]
+        n = self._n_actions
         try:
             a = np.asarray(action, dtype=np.float64)
         except (TypeError, ValueError):
@@ -407,9 +416,7 @@ class M2rEnv(gym.Env):
 
     def _observation(self):
         sim = self.sim
-        joints = np.zeros((self.max_dof, JOINT_FEATURES), np.float32)
-        q, qd = self.joint_readings
-        _joint_features(joints, q, qd, self._q_d, self._qd_d, self._tau_base, self.tau_max)
+        joints = _joint_features(*self._readings, self._q_d, self._qd_d, self._tau_base, self.tau_max, self.max_dof)
         obs = {
             "joints": joints,
             "mask": sim.mask.copy(),

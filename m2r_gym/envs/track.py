@@ -161,8 +161,8 @@ class TrackEnv(M2rEnv):
         return sum(terms.values()), {**terms, "rms_error": math.sqrt(stats["mse_error"])}
 
     def _task_observation(self) -> np.ndarray:
-        w = 2 * np.pi * 0.25 * self.t
-        return np.array([self.t / self.config.episode_seconds, np.sin(w), np.cos(w)])
+        w = 2 * math.pi * 0.25 * self.t
+        return np.array([self.t / self.config.episode_seconds, math.sin(w), math.cos(w)])
 
 
 @njit(cache=True)

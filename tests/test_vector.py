@@ -1,6 +1,10 @@
 """The thread-stepped vector env against Gymnasium's SyncVectorEnv and SB3's DummyVecEnv: same trajectories,
 same infos, same autoreset conventions."""
 
+import gc
+import threading
+import time
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -68,6 +72,42 @@ def test_same_trajectories_as_sync_vector_env(env_id, kwargs, mode, threads):
     assert ends >= 3  # the autoreset path was taken
     ours.close()
     sync.close()
+
+
+def _physics_threads() -> list[threading.Thread]:
+    return [t for t in threading.enumerate() if t.name == "m2r-physics" and t.is_alive()]
+
+
+def _wait_until(condition, seconds: float = 5.0) -> bool:
+    deadline = time.monotonic() + seconds
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return condition()
+
+
+def test_physics_worker_wakes_from_its_idle_wait_and_stops_with_the_env():
+    """A worker thread idle long enough to leave its compiled loop (it waits on an event, using no CPU) steps
+    again on the next order, with the trajectories of SyncVectorEnv; ``close()`` stops it, and so does
+    dropping the env without closing it (Gymnasium's ``VectorEnv.__del__`` closes it)."""
+    before = len(_physics_threads())
+    ours, sync = make_pair("m2r_gym/Track-v0", AutoresetMode.NEXT_STEP, **SHORT)
+    worker = ours.unwrapped.workers[0]
+    assert_same(ours.reset(seed=2), sync.reset(seed=2), "reset")
+    action = np.zeros(ours.action_space.shape, np.float32)
+    for t in range(3):
+        assert_same(ours.step(action), sync.step(action), f"step {t}")
+        assert _wait_until(lambda: worker.asleep), "the idle worker never left its compiled loop"
+    assert len(_physics_threads()) == before + 1
+    ours.close()
+    sync.close()
+    assert len(_physics_threads()) == before
+    forgotten = gym.make_vec("m2r_gym/Track-v0", 3, vectorization_mode="vector_entry_point", num_threads=2, **SHORT)
+    forgotten.reset(seed=0)
+    forgotten.step(action)
+    assert len(_physics_threads()) == before + 1
+    del forgotten
+    gc.collect()
+    assert _wait_until(lambda: len(_physics_threads()) == before), "a dropped vector env left its worker running"
 
 
 def test_wrapped_envs_step_whole_and_match_sync():

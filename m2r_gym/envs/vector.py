@@ -30,14 +30,16 @@ from m2r_gym.envs.locomotion import LocomotionEnv
 from m2r_gym.envs.physics import run_many
 from m2r_gym.envs.reach import ReachEnv
 from m2r_gym.envs.track import TrackEnv
+from m2r_gym.envs.worker import WAITS, PhysicsWorker, typed_calls
 
 Step = tuple[Any, float, bool, bool, dict[str, Any]]
 
 
 def default_threads(num_envs: int) -> int:
-    """One thread per core this process may run on, at most one per env."""
+    """One thread per core this process may run on, at most one per env (one where worker threads are not
+    available: :data:`m2r_gym.envs.worker.WAITS`)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    return max(1, min(num_envs, cores))
+    return max(1, min(num_envs, cores)) if WAITS is not None else 1
 
 
 class M2rVectorEnv(gym.vector.VectorEnv):
@@ -77,7 +79,8 @@ class M2rVectorEnv(gym.vector.VectorEnv):
         **kwargs: Any,
     ) -> None:
         self.envs: list[gym.Env] = []
-        self._pool: ThreadPoolExecutor | None = None  # both set before any check: close() must work on a failed init
+        self._pool: ThreadPoolExecutor | None = None  # set before any check: close() must work on a failed init
+        self._workers: list[PhysicsWorker] = []
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs: expected a positive integer, got {num_envs!r}")
         threads = default_threads(num_envs) if num_threads is None else num_threads
@@ -104,8 +107,16 @@ class M2rVectorEnv(gym.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._pool = ThreadPoolExecutor(self.num_threads - 1) if self.num_threads > 1 else None
         self._compiled_steps = not env_wrappers  # a wrapper's step() must run: then each env steps whole
+        self._workers = [PhysicsWorker() for _ in range(self.num_threads - 1)] if self._compiled_steps else []
+        self._own_share: tuple = ((), None)  # this thread's share: its argument tuples, as a typed list
         self._needs_reset = np.zeros(self.num_envs, bool)  # NEXT_STEP: these envs reset at the next step
         self._last_obs: list[Any] = [None] * self.num_envs  # None: never reset
+
+    @property
+    def workers(self) -> tuple[PhysicsWorker, ...]:
+        """The threads that step the shares of the envs after the first (``num_threads − 1``; none for wrapped
+        envs, which step whole in a pool)."""
+        return tuple(self._workers)
 
     @property
     def config(self):
@@ -185,35 +196,46 @@ class M2rVectorEnv(gym.vector.VectorEnv):
         """:meth:`_step_task`'s results for unwrapped envs: each env's :meth:`~m2r_gym.envs.base.M2rEnv.begin_step`
         in this thread, then its physics loop in one compiled call per thread over that thread's envs
         (:func:`~m2r_gym.envs.physics.run_many`, the GIL released throughout), then each
-        :meth:`~m2r_gym.envs.base.M2rEnv.finish_step` here: no GIL handoff between the envs of a thread.
+        :meth:`~m2r_gym.envs.base.M2rEnv.finish_step` here.
 
-        A thread's share is built and started before the next one's is built, so the pool simulates while this
-        thread prepares its own share.
+        The other threads are :class:`~m2r_gym.envs.worker.PhysicsWorker` s, ordered first, so they simulate
+        while this thread prepares and simulates its own share; it then finishes its own envs while they may
+        still run.
         """
         stepping = np.flatnonzero(~resetting)
         if not np.isfinite(actions[stepping]).all():  # checked before any physics runs: no env is left half-stepped
             raise ValueError("actions: expected finite values, got NaN or inf")
         shares = [stepping[k :: self.num_threads] for k in range(self.num_threads)]
-        unstable = [np.zeros(len(share), bool) for share in shares]
-        running = []
-        for k in reversed(range(self.num_threads)):
-            if not len(shares[k]):
-                continue
-            calls = tuple(self.envs[i].begin_step(actions[i]) for i in shares[k])
-            if k > 0:
-                running.append(self._pool.submit(run_many, calls, unstable[k]))
-            else:
-                run_many(calls, unstable[k])
-        for f in running:
-            f.result()
         results: list[Any] = [None] * self.num_envs
-        for share, flags in zip(shares, unstable, strict=True):
-            for i, blew_up in zip(share, flags, strict=True):
+
+        def begin(share) -> tuple:
+            return tuple(self.envs[i].begin_step(actions[i]) for i in share)
+
+        def finish(share, unstable) -> None:
+            for i, blew_up in zip(share, unstable, strict=True):
                 step = self.envs[i].finish_step(blew_up)
                 results[i] = _autoreset(self.envs[i], step) if same_step else step
+
+        ordered = [(worker, share) for worker, share in zip(self._workers, shares[1:], strict=True) if len(share)]
+        for worker, share in ordered:
+            worker.start(begin(share))
+        if len(shares[0]):
+            finish(shares[0], self._run_own_share(begin(shares[0])))
+        for worker, share in ordered:
+            finish(share, worker.wait())
         for i in np.flatnonzero(resetting):
             results[i] = self._step_task(i, None, True, False)()
         return results
+
+    def _run_own_share(self, calls: tuple) -> np.ndarray:
+        """Run this thread's share (argument tuples ``calls``) in one compiled call; which envs blew up."""
+        known, typed = self._own_share
+        if not (len(calls) == len(known) and all(a is b for a, b in zip(calls, known, strict=True))):
+            typed = typed_calls(calls)
+            self._own_share = (calls, typed)
+        unstable = np.zeros(len(calls), bool)
+        run_many(typed, unstable)
+        return unstable
 
     def render(self) -> tuple[Any, ...] | None:
         """Each env's frame (``render_mode="rgb_array"``), as ``SyncVectorEnv`` does."""
@@ -240,6 +262,8 @@ class M2rVectorEnv(gym.vector.VectorEnv):
     def close_extras(self, **kwargs: Any) -> None:
         if self._pool is not None:
             self._pool.shutdown()
+        for worker in self._workers:
+            worker.close()
         for env in self.envs:
             env.close()
 

@@ -338,9 +338,13 @@ def batch_infos(infos: Sequence[dict[str, Any] | None], num_envs: int) -> dict[s
     rather than env by env (several times cheaper).
     """
     out: dict[str, Any] = {}
-    keys = dict.fromkeys(k for info in infos if info for k in info)
+    first_info = infos[0] if len(infos) == num_envs else None
+    if first_info and all(info and info.keys() == first_info.keys() for info in infos):  # the usual case
+        keys, everyone, present = first_info.keys(), list(range(num_envs)), np.ones(num_envs, bool)
+    else:
+        keys, everyone, present = dict.fromkeys(k for info in infos if info for k in info), None, None
     for key in keys:
-        idx = [i for i, info in enumerate(infos) if info and key in info]
+        idx = everyone or [i for i, info in enumerate(infos) if info and key in info]
         values = [infos[i][key] for i in idx]
         first = values[0]
         if key != "final_obs" and isinstance(first, dict):
@@ -353,7 +357,8 @@ def batch_infos(infos: Sequence[dict[str, Any] | None], num_envs: int) -> dict[s
             array = np.full(num_envs, None, dtype=object)
             for i, v in zip(idx, values, strict=True):
                 array[i] = v
-        out[key], out[f"_{key}"] = array, _spread(np.ones(len(idx), bool), idx, num_envs)
+        mask = present.copy() if present is not None else _spread(np.ones(len(idx), bool), idx, num_envs)
+        out[key], out[f"_{key}"] = array, mask
     return out
 
 

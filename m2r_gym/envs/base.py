@@ -71,18 +71,6 @@ def finite(x: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _clipped(a):
-    """``(clip(a, −1, 1), True)``, or ``(a, False)`` if ``a`` holds NaN or ±inf."""
-    out = np.empty_like(a)
-    for i in range(a.shape[0]):
-        x = a[i]
-        if not np.isfinite(x):
-            return a, False
-        out[i] = min(max(x, -1.0), 1.0)
-    return out, True
-
-
-@njit(cache=True)
 def _sinusoid(amp, freq, phase, times, out):
     """``amp · sin(2π · freq · t + phase)`` at each of ``times``, into ``out``."""
     for i in range(times.shape[0]):
@@ -90,11 +78,16 @@ def _sinusoid(amp, freq, phase, times, out):
 
 
 @njit(cache=True)
-def _scaled(a, scale, n, start, out) -> None:
-    """``scale · a[:n]`` into ``out[0]``, ``scale · a[start : start + n]`` into ``out[1]`` (zeros if ``start < 0``)."""
+def _scaled(a, scale, n, start, out) -> bool:
+    """With ``c = clip(a, −1, 1)``: ``scale · c[:n]`` into ``out[0]``, ``scale · c[start : start + n]`` into
+    ``out[1]`` (zeros if ``start < 0``). ``False``, with nothing written, if ``a`` holds NaN or ±inf."""
+    for x in a:
+        if not np.isfinite(x):
+            return False
     for j in range(n):
-        out[0, j] = scale * a[j]
-        out[1, j] = scale * a[start + j] if start >= 0 else 0.0
+        out[0, j] = scale * min(max(a[j], -1.0), 1.0)
+        out[1, j] = scale * min(max(a[start + j], -1.0), 1.0) if start >= 0 else 0.0
+    return True
 
 
 def stored(out: np.ndarray | None, *refs: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -312,7 +305,8 @@ class M2rEnv(gym.Env):
         envs' physics loops in one compiled call (:func:`~m2r_gym.envs.physics.run_many`) and ``m2r bench vec``
         time one loop alone. The arguments are the same tuple at every step of an assembly (its arrays
         refreshed in place: :attr:`step_inputs`), so run it before the env's next ``begin_step``."""
-        self._action_torques(self._check_action(action), self._torques)
+        if not self._action_torques(self._check_action(action), self._torques):
+            raise ValueError("action: expected finite values, got NaN or inf")
         times = self.t + self._substep_offsets
         refs = self._refs
         self._references(times, refs)
@@ -321,7 +315,7 @@ class M2rEnv(gym.Env):
         self._sums.fill(0.0)
         if self._noise_rng is not None:
             self._noise[:] = self._noise_rng.normal(0.0, self._hardware.encoder_noise, self._noise.shape)
-        self._pending = (times, refs[0, -1].copy(), refs[1, -1].copy())
+        self._pending = (times, *refs[:2, -1].copy())  # the last q_d, q̇_d: the next observation's
         return self._call
 
     @property
@@ -370,7 +364,7 @@ class M2rEnv(gym.Env):
         cfg = self.config
         times, self._q_d, self._qd_d = self._pending
         self._pending = None
-        self.t = float(times[-1] + self.dt_physics)
+        self.t = float(times[-1]) + self.dt_physics
         self.steps += 1
         unstable = bool(unstable)
         n = self._samples
@@ -394,14 +388,14 @@ class M2rEnv(gym.Env):
             self.render()
         return self._observation(), float(reward), terminated, truncated, info
 
-    def _action_torques(self, a: np.ndarray, out: np.ndarray) -> None:
-        """The torques of an action into ``out``: ``residual_scale · τ_max · a`` on the joints (``out[0]``), and
-        the friction feed-forward magnitudes applied along ``sign(q̇_d)`` at every physics step (``out[1]``;
-        zero when off)."""
-        _scaled(a, self._torque_scale, self.n_dof, self._feedforward_start, out)
+    def _action_torques(self, a: np.ndarray, out: np.ndarray) -> bool:
+        """The torques of action ``a``, clipped to [-1, 1], into ``out``: ``residual_scale · τ_max · a`` on the
+        joints (``out[0]``), and the friction feed-forward magnitudes applied along ``sign(q̇_d)`` at every
+        physics step (``out[1]``; zero when off). ``False`` if ``a`` holds NaN or ±inf."""
+        return _scaled(a, self._torque_scale, self.n_dof, self._feedforward_start, out)
 
     def _check_action(self, action) -> np.ndarray:
-        """Actions outside [-1, 1] are clipped; NaN, inf or a wrong shape is a ``ValueError``."""
+        """The action as a float array of the action space's shape (a wrong one is a ``ValueError``)."""
         n = self._n_actions
         try:
             a = np.asarray(action, dtype=np.float64)
@@ -409,9 +403,6 @@ class M2rEnv(gym.Env):
             raise ValueError(f"action: expected {n} numbers, got {type(action).__name__}") from None
         if a.shape != (n,):
             raise ValueError(f"action: expected shape ({n},), got {a.shape}")
-        a, ok = _clipped(a)
-        if not ok:
-            raise ValueError("action: expected finite values, got NaN or inf")
         return a
 
     def _observation(self):

@@ -151,12 +151,14 @@ class LocomotionEnv(M2rEnv):
         """The robot's centre of mass in the plane (MuJoCo's ``subtree_com`` of the world)."""
         return self.sim.data.subtree_com[0, :2]
 
-    def _action_torques(self, a: np.ndarray, out: np.ndarray) -> None:
-        if self.config.residual == "torque":
-            super()._action_torques(a, out)
-            return
-        self._offset_prev, self._offset = self._offset, self.config.reference_scale * a[: self.n_dof]
-        out[:] = 0.0
+    def _action_torques(self, a: np.ndarray, out: np.ndarray) -> bool:
+        if not super()._action_torques(a, out):  # NaN or inf
+            return False
+        if self.config.residual == "reference":  # the action moves the references instead
+            offset = self.config.reference_scale * np.clip(a[: self.n_dof], -1.0, 1.0)
+            self._offset_prev, self._offset = self._offset, offset
+            out[:] = 0.0
+        return True
 
     def _references(self, times: np.ndarray, out: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         """The CPG's references, plus the agent's offset (``residual="reference"``) ramped over the step."""

@@ -133,6 +133,27 @@ def test_non_finite_action_leaves_no_env_half_stepped():
     assert_same(ours.step(zero), sync.step(zero))  # the failed step changed nothing
 
 
+def test_an_error_in_the_calling_thread_leaves_no_worker_running():
+    """If this thread's share fails after the worker was ordered, the error waits for the worker's step: no
+    physics runs on after the error, on buffers the next step rewrites."""
+    ours = gym.make_vec("m2r_gym/Track-v0", 4, vectorization_mode="vector_entry_point", num_threads=2,
+                        n_modules=6, split=None)  # fmt: skip
+    ours.reset(seed=0)
+    envs = ours.unwrapped.envs  # shares: envs 0 and 2 in this thread, 1 and 3 in the worker
+
+    def fail(action):
+        raise RuntimeError("broken env")
+
+    envs[0].begin_step = fail
+    with pytest.raises(RuntimeError, match="broken env"):
+        ours.step(np.zeros(ours.action_space.shape, np.float32))
+    right_after = envs[3].sim.data.qpos.copy()
+    time.sleep(0.05)
+    np.testing.assert_array_equal(envs[3].sim.data.qpos, right_after)
+    assert envs[3].sim.data.time > 0  # the worker's share did step
+    ours.close()
+
+
 def test_reset_mask_and_seed_list():
     ours, sync = make_pair("m2r_gym/Track-v0", AutoresetMode.DISABLED, **SHORT)
     assert_same(ours.reset(seed=[3, 1, 4]), sync.reset(seed=[3, 1, 4]))

@@ -217,12 +217,17 @@ class M2rVectorEnv(gym.vector.VectorEnv):
                 results[i] = _autoreset(self.envs[i], step) if same_step else step
 
         ordered = [(worker, share) for worker, share in zip(self._workers, shares[1:], strict=True) if len(share)]
-        for worker, share in ordered:
-            worker.start(begin(share))
-        if len(shares[0]):
-            finish(shares[0], self._run_own_share(begin(shares[0])))
-        for worker, share in ordered:
-            finish(share, worker.wait())
+        running = []
+        try:
+            for worker, share in ordered:
+                worker.start(begin(share))
+                running.append(worker)
+            if len(shares[0]):
+                finish(shares[0], self._run_own_share(begin(shares[0])))
+        finally:  # no worker is left running on inputs that the next step rewrites
+            flags = [worker.wait() for worker in running]
+        for (_, share), unstable in zip(ordered, flags, strict=True):
+            finish(share, unstable)
         for i in np.flatnonzero(resetting):
             results[i] = self._step_task(i, None, True, False)()
         return results

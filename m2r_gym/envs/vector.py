@@ -3,8 +3,9 @@
 ``gym.make_vec("m2r_gym/Track-v0", num_envs=N, vectorization_mode="vector_entry_point")`` returns a
 :class:`M2rVectorEnv`. Each of its N envs draws its own assembly at every reset. An env step spends most of
 its time in the compiled physics loop (:func:`m2r_gym.envs.physics.run_substeps`), which releases the GIL,
-so the envs' steps run in a pool of threads: while one thread computes an observation in Python, the others
-simulate. No process boundary, no pipe, no pickling.
+so the envs' physics runs in threads: the calling thread runs the envs' Python and one share of their
+physics, and a :class:`~m2r_gym.envs.worker.PhysicsWorker` per other thread simulates its share meanwhile.
+No process boundary, no pipe, no pickling.
 
 The envs are the single-env classes themselves, stepped exactly as :class:`gymnasium.vector.SyncVectorEnv`
 steps them (seeds ``seed + i``, the same autoreset conventions), so a vector env's trajectories equal N
@@ -51,7 +52,9 @@ class M2rVectorEnv(gym.vector.VectorEnv):
     argument              default             meaning
     ===================== =================== =================================================================
     ``num_envs``          (required)          number of envs, each with its own random assembly
-    ``num_threads``       cores, ≤ num_envs   threads stepping them (1: in order, in the calling thread)
+    ``num_threads``       cores, ≤ num_envs   threads stepping them: this one and ``num_threads − 1`` physics
+                                              workers (1: in order, in the calling thread; 1 by default where
+                                              workers are not available, off POSIX)
     ``autoreset_mode``    ``"NextStep"``      Gymnasium's ``AutoresetMode``: ``NEXT_STEP`` (Gymnasium's
                                               default: the step after an episode's end resets that env),
                                               ``SAME_STEP`` (reset at once; the last observation and info in

@@ -108,11 +108,12 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
 
 @njit(cache=True, nogil=True)
 def run_many(calls, unstable) -> None:
-    """:func:`run_substeps` of each argument tuple in ``calls`` (a tuple of them, one per env, all of one
-    type), one after the other and without the GIL; ``unstable[i]``: whether call ``i`` blew up.
+    """:func:`run_substeps` of each argument tuple in ``calls`` (a tuple or a numba typed list of them, one
+    per env, all of one type), one after the other and without the GIL; ``unstable[i]``: whether call ``i``
+    blew up.
 
-    One thread of a vector env steps its share of the envs in one such call: no return to Python, no GIL
-    handoff between envs.
+    One thread of a vector env steps its share of the envs in one such call over a typed list
+    (:func:`m2r_gym.envs.worker.typed_calls`): no return to Python, no GIL handoff between envs.
     """
     for i in range(len(calls)):
         unstable[i] = run_substeps(*calls[i])

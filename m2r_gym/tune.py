@@ -166,17 +166,19 @@ def tune(
         raise ValueError(f"controller: expected one of {CONTROLLERS}, got {controller!r}")
     paper = controller_config("paper")
     space = SPACES[controller]
-    scores: list[Score] = []
+    start_gains = paper.gains(controller)
+    start = {k: float(np.clip(getattr(start_gains, k), lo, hi)) for k, (lo, hi, _) in space.items()}
+    paper_score = score(controller, with_gains(paper, controller, start), protocol, realism)  # trial 0's
+    if max_torque_rate is None:
+        max_torque_rate = paper_score.max_torque_rate
+    scores: list[Score] = []  # one per trial
 
     def evaluate(values: dict[str, float]) -> tuple[float, dict[str, float]]:
-        s = score(controller, with_gains(paper, controller, values), protocol, realism)
+        first = not scores and values == start
+        s = paper_score if first else score(controller, with_gains(paper, controller, values), protocol, realism)
         scores.append(s)
         return s.rms_error, {"torque_rate": s.max_torque_rate - max_torque_rate, "unstable": float(s.unstable)}
 
-    start_gains = paper.gains(controller)
-    start = {k: float(np.clip(getattr(start_gains, k), lo, hi)) for k, (lo, hi, _) in space.items()}
-    if max_torque_rate is None:
-        max_torque_rate = score(controller, with_gains(paper, controller, start), protocol, realism).max_torque_rate
     best, summary = run_study(controller, space, evaluate, start, "all chattered or blew up", trials, seed,
                               progress)  # fmt: skip
     b, first = scores[best.number], scores[0]

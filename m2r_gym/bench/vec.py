@@ -22,11 +22,11 @@ from typing import Any
 
 import numpy as np
 from numba import njit
-from numba.typed import List
 
 from m2r_gym.bench.envs import ENV_KWARGS
 from m2r_gym.bench.timing import env_steps_per_second, median_record
 from m2r_gym.envs.physics import run_many
+from m2r_gym.envs.worker import typed_calls
 
 IN_PROCESS = "one in-process env steps/s (the same assemblies in turn); ratio > 1: the vector env faster"
 TRACK = "m2r_gym/Track-v0"
@@ -67,7 +67,7 @@ def replay_physics(env, steps: int) -> float:
         inputs = {id(x) for x in u.step_inputs}  # rewritten by the next begin_step: this step's are copied
         calls.append(tuple(x.copy() if id(x) in inputs else x for x in call))
         u.finish_step(False)
-    calls, unstable = List(calls), np.zeros(steps, bool)  # a typed list: run_many compiles once for any length
+    calls, unstable = typed_calls(calls), np.zeros(steps, bool)  # a typed list: one compile for any length
     t0 = time.perf_counter()
     run_many(calls, unstable)
     return time.perf_counter() - t0
@@ -107,7 +107,7 @@ def _physics_in_threads(envs: list, steps: int, seed: int, threads: int) -> tupl
     for k, env in enumerate(envs):
         env.reset(seed=seed + k)
         calls.append(env.unwrapped.begin_step(np.zeros(env.action_space.shape)))
-    shares = [(tuple(calls[k::threads]), np.zeros(len(calls[k::threads]), bool)) for k in range(threads)]
+    shares = [(typed_calls(tuple(calls[k::threads])), np.zeros(len(calls[k::threads]), bool)) for k in range(threads)]
     for share in shares:
         _repeat_share(1, *share)  # compiled on the first call
     t0 = time.perf_counter()

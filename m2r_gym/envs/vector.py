@@ -31,7 +31,7 @@ from m2r_gym.envs.locomotion import LocomotionEnv
 from m2r_gym.envs.physics import run_many
 from m2r_gym.envs.reach import ReachEnv
 from m2r_gym.envs.track import TrackEnv
-from m2r_gym.envs.worker import WAITS, PhysicsWorker, typed_calls
+from m2r_gym.envs.worker import WAITS, PhysicsWorker, Share
 
 Step = tuple[Any, float, bool, bool, dict[str, Any]]
 
@@ -111,7 +111,7 @@ class M2rVectorEnv(gym.vector.VectorEnv):
         self._pool = ThreadPoolExecutor(self.num_threads - 1) if self.num_threads > 1 else None
         self._compiled_steps = not env_wrappers  # a wrapper's step() must run: then each env steps whole
         self._workers = [PhysicsWorker() for _ in range(self.num_threads - 1)] if self._compiled_steps else []
-        self._own_share: tuple = ((), None)  # this thread's share: its argument tuples, as a typed list
+        self._own_share = Share()  # this thread's share
         self._needs_reset = np.zeros(self.num_envs, bool)  # NEXT_STEP: these envs reset at the next step
         self._last_obs: list[Any] = [None] * self.num_envs  # None: never reset
 
@@ -237,12 +237,9 @@ class M2rVectorEnv(gym.vector.VectorEnv):
 
     def _run_own_share(self, calls: tuple) -> np.ndarray:
         """Run this thread's share (argument tuples ``calls``) in one compiled call; which envs blew up."""
-        known, typed = self._own_share
-        if not (len(calls) == len(known) and all(a is b for a, b in zip(calls, known, strict=True))):
-            typed = typed_calls(calls)
-            self._own_share = (calls, typed)
+        self._own_share.take(calls)
         unstable = np.zeros(len(calls), bool)
-        run_many(typed, unstable)
+        run_many(self._own_share.typed, unstable)
         return unstable
 
     def render(self) -> tuple[Any, ...] | None:

@@ -139,6 +139,22 @@ def typed_calls(calls: tuple) -> List:
     return typed
 
 
+class Share:
+    """One share's argument tuples and their typed list, built again only when the tuples change (an env of
+    the share reset or reconfigured: it has a new tuple)."""
+
+    def __init__(self) -> None:
+        self.calls: tuple = ()
+        self.typed: List | None = None
+
+    def take(self, calls: tuple) -> bool:
+        """Hold ``calls``; whether they are new tuples (then :attr:`typed` is a new list)."""
+        if len(calls) == len(self.calls) and all(a is b for a, b in zip(calls, self.calls, strict=True)):
+            return False
+        self.calls, self.typed = calls, typed_calls(calls)
+        return True
+
+
 class PhysicsWorker:
     """A thread running :func:`serve` on one share of envs' argument tuples: :meth:`start` a step, then
     :meth:`wait` for it. New tuples (an env reset or reconfigured) start a new thread on them."""
@@ -146,20 +162,20 @@ class PhysicsWorker:
     def __init__(self) -> None:
         if WAITS is None:
             raise RuntimeError("worker threads need the POSIX sched_yield and usleep; use num_threads=1")
-        self._calls: tuple = ()
+        self._share = Share()
         self._counters = np.zeros(3, np.int64)
         self._thread: threading.Thread | None = None
         self._step = 0
 
     def start(self, calls: tuple) -> None:
         """Order one step of the envs whose argument tuples are ``calls`` (their inputs already written)."""
-        if not (len(calls) == len(self._calls) and all(a is b for a, b in zip(calls, self._calls, strict=True))):
+        if self._share.take(calls):
             self.close()
-            self._calls, self._unstable = calls, np.zeros(len(calls), bool)
+            self._unstable = np.zeros(len(calls), bool)
             self._counters = counters = np.zeros(3, np.int64)  # order, done, waiting on the event
             self._step = 0
             self._wake = wake = threading.Event()
-            args = (typed_calls(calls), self._unstable, counters, wake)
+            args = (self._share.typed, self._unstable, counters, wake)
             self._thread = threading.Thread(target=_work, args=args, name="m2r-physics", daemon=True)
             self._thread.start()
         self._step += 1

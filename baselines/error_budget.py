@@ -68,13 +68,11 @@ HARDWARE_SETTINGS = {
 }
 TUNED_HARDWARE = {**PAPER_HARDWARE, "controller_gains": "tuned_realism"}
 REALISM = "adaptive_realism, paper hardware (all effects)"  # the gains tuned with the hardware on
+TUNED_HARDWARE_NO_PLANT = {**TUNED_HARDWARE, **SETTINGS["without any of them"]}  # no randomised plant effects
 REALISM_SETTINGS = {
     REALISM: TUNED_HARDWARE,
     **{f"adaptive_realism without {name}": {**TUNED_HARDWARE, o: (0, 0)} for o, name in HARDWARE_LABELS.items()},
-    "adaptive_realism without friction, disturbance, payload, mass errors": {
-        **TUNED_HARDWARE,
-        **SETTINGS["without any of them"],
-    },
+    "adaptive_realism without friction, disturbance, payload, mass errors": TUNED_HARDWARE_NO_PLANT,
 }
 
 
@@ -163,8 +161,7 @@ def main(argv: list[str] | None = None) -> None:
     runs += [(name, zero, kw, REALISM) for name, kw in REALISM_SETTINGS.items()]
     runs += [(f"adaptive_realism, {oracle.format(1.0)}", oracle_friction(1.0), TUNED_HARDWARE, REALISM)]
     runs = [(*run, TrackEnv, None) for run in runs]
-    off = {**TUNED_HARDWARE, **SETTINGS["without any of them"]}
-    for label, kw in ((SAMPLED, TUNED_HARDWARE), (SAMPLED_OFF, off)):
+    for label, kw in ((SAMPLED, TUNED_HARDWARE), (SAMPLED_OFF, TUNED_HARDWARE_NO_PLANT)):
         runs += [(label, zero, kw, SAMPLED, lead_env(0.0), sampled_error)]
         runs += [(f"{label}, reference lead {ms:g} ms", zero, kw, SAMPLED, lead_env(ms), sampled_error)
                  for ms in LEADS_MS]  # fmt: skip

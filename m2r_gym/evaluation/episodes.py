@@ -19,8 +19,7 @@ from m2r_gym.envs.config import EnvConfig
 
 GAIN_SUFFIXES = {"_paper": "paper", "_realism": "tuned_realism"}  # method-name suffix → gain set (none: "tuned")
 ANALYTIC = ("pd", "computed_torque", "adaptive_model_free", "adaptive")
-ANALYTIC_PAPER = tuple(m + "_paper" for m in ANALYTIC)
-ANALYTIC_REALISM = tuple(m + "_realism" for m in ANALYTIC)
+ANALYTIC_PAPER, ANALYTIC_REALISM = (tuple(m + suffix for m in ANALYTIC) for suffix in GAIN_SUFFIXES)
 LEARNED = ("pure_rl", "residual_rl")
 METHODS = (*ANALYTIC, *ANALYTIC_PAPER, *ANALYTIC_REALISM, *LEARNED)
 

@@ -1,8 +1,9 @@
 """Independent jobs run in this process or as Ray tasks, and the Ray session they run in (docs/scaling.md).
 
-Ray is optional (``pip install "m2r_gym[ray]"``) and imported only inside these functions, so the core
-package never needs it. :func:`map_jobs` is the one implementation of "run these jobs" for both paths:
-the same function runs every job, and the results come back in the order of the jobs either way.
+Ray is optional (``pip install "m2r_gym[ray]"``) and imported only inside these functions
+(:func:`m2r_gym.extras.require`), so the core package never needs it. :func:`map_jobs` is the one
+implementation of "run these jobs" for both paths: the same function runs every job, and the results come
+back in the order of the jobs either way.
 """
 
 from __future__ import annotations
@@ -10,22 +11,15 @@ from __future__ import annotations
 import os
 import socket
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from types import ModuleType
 from typing import TypeVar
+
+from m2r_gym.extras import require
 
 J = TypeVar("J")
 R = TypeVar("R")
 CONNECT_TIMEOUT_S = 5.0
-
-
-def import_ray() -> ModuleType:
-    """The ``ray`` module, or a :class:`RuntimeError` that says how to install it."""
-    try:
-        import ray
-    except ImportError:
-        raise RuntimeError('Ray is not installed: pip install "m2r_gym[ray]"') from None
-    return ray
 
 
 def check_reachable(address: str) -> None:
@@ -59,7 +53,7 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
     --head``), and without it a local Ray with ``num_cpus`` CPUs (default: :func:`local_cpus`) is started;
     either is shut down at the end.
     """
-    ray = import_ray()
+    ray = require("ray", "Ray workers")
     if ray.is_initialized():
         if address is not None:
             raise ValueError(f"--address {address}: Ray is already running in this process; leave the address out "
@@ -81,6 +75,13 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
         ray.shutdown()
 
 
+def workers_session(use_ray: bool, address: str | None = None) -> AbstractContextManager:
+    """The Ray session of a ``use_ray`` command (:func:`ray_session`); nothing otherwise."""
+    if address is not None and not use_ray:
+        raise ValueError("address: a Ray cluster address needs Ray (--ray --address ADDR)")
+    return ray_session(address) if use_ray else nullcontext()
+
+
 def map_jobs(
     fn: Callable[[J], R],
     jobs: Sequence[J],
@@ -100,7 +101,7 @@ def map_jobs(
             if on_result is not None:
                 on_result(job, results[-1])
         return results
-    ray = import_ray()
+    ray = require("ray", "Ray workers")
     if not ray.is_initialized():
         raise RuntimeError("map_jobs(remote=True): no Ray session (run inside ray_session())")
     task = ray.remote(num_cpus=1)(fn)

@@ -22,6 +22,7 @@ import numpy as np
 
 from m2r_gym.envs import ENV_IDS
 from m2r_gym.evaluation.agent import Agent, spaces_env
+from m2r_gym.extras import require
 
 CHECKPOINT = "checkpoint"  #: the RLlib algorithm checkpoint inside an agent folder (``Algorithm.save_to_path``)
 OBS_FILTER = "MeanStdFilter"  #: the env-to-module connector piece whose statistics normalise the observations
@@ -30,16 +31,6 @@ REWARD_CLIP = 10.0  #: SB3 VecNormalize's clip_reward, applied after the reward 
 if TYPE_CHECKING:
     from ray.rllib.algorithms.algorithm import Algorithm
     from ray.rllib.core.rl_module.rl_module import RLModule
-
-
-def require_rllib() -> None:
-    """A :class:`RuntimeError` that says how to install RLlib when ``ray[tune,rllib]`` is missing (a one-line
-    error in ``m2r``, as :func:`m2r_gym.distributed.import_ray` gives for Ray)."""
-    try:
-        import ray.rllib
-        import ray.tune  # noqa: F401
-    except ImportError as exc:
-        raise RuntimeError(f'RLlib agents need Ray RLlib ({exc}): pip install "m2r_gym[ray]"') from None
 
 
 def observation_connectors(env: Any = None, spaces: Any = None, device: Any = None, update_stats: bool = True) -> list:
@@ -95,7 +86,7 @@ def make_env(env_id: str, config: Mapping[str, Any] | None = None) -> gym.Env:
 def register_envs() -> tuple[str, ...]:
     """Register every m2r_gym env with RLlib (``ray.tune.registry.register_env``) under its Gymnasium id, with
     :func:`make_env` as the creator; returns the ids. Call before building an algorithm (idempotent)."""
-    require_rllib()
+    require("ray.rllib", "RLlib")
     from ray.tune.registry import register_env
 
     for env_id in ENV_IDS:
@@ -144,7 +135,7 @@ class RLlibAgent(Agent):
 
         Sets torch to one intra-op thread for the process, as :meth:`Agent.load` does.
         """
-        require_rllib()
+        require("ray.rllib", "RLlib agents")
         import torch
         from ray.rllib.connectors.env_to_module import EnvToModulePipeline
         from ray.rllib.core import (

@@ -36,6 +36,7 @@ from m2r_gym.evaluation.episodes import run_episode
 from m2r_gym.evaluation.locomotion import run_locomotion_method
 from m2r_gym.evaluation.protocol import Protocol, default_protocol
 from m2r_gym.evaluation.report import markdown_table
+from m2r_gym.extras import require
 
 LOCOMOTION = "m2r_gym/Locomotion-v0"
 MAX_TORQUE_RATE = 50.0  # [N·m/s]
@@ -106,10 +107,7 @@ def run_study(
     feasible when every constraint is ≤ 0 (``infeasible`` says what it means when none is). Returns the
     best feasible trial (an Optuna ``FrozenTrial``) and the summary every study shares: budget, sampler,
     feasible trials, best trial, searched space, wall time."""
-    try:
-        import optuna
-    except ImportError:
-        raise ValueError("tune: needs optuna: pip install 'm2r_gym[eval]'") from None
+    optuna = require("optuna", "tune")
     from tqdm import tqdm
 
     if trials < 1:
@@ -164,6 +162,7 @@ def tune(
     every gain set's command changes at 1 kHz far beyond the ideal plant's 50 N·m/s (docs/tuning.md)."""
     if controller not in CONTROLLERS:
         raise ValueError(f"controller: expected one of {CONTROLLERS}, got {controller!r}")
+    require("optuna", "tune")  # before the paper gains' episodes, not after them
     paper = controller_config("paper")
     space = SPACES[controller]
     start_gains = paper.gains(controller)

@@ -21,11 +21,9 @@ MODULES = 10
 
 def bench_policies(repeats: int = 20, inner: int = 50) -> list[dict[str, Any]]:
     """Median milliseconds per ``predict`` of each architecture, against the 1 ms target."""
-    try:
-        import torch
-        from stable_baselines3 import PPO
-    except ImportError:
-        raise ValueError("bench policies: needs stable-baselines3 and torch: pip install 'm2r_gym[train]'") from None
+    import torch
+    from stable_baselines3 import PPO
+
     from m2r_gym.envs import TrackEnv
     from m2r_gym.policies import ModularPolicy
 

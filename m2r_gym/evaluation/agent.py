@@ -1,21 +1,39 @@
 """Learned agents as evaluation methods: an SB3 model with its observation normalisation and frame stack.
 
+:meth:`Agent.load` is the one way to load an agent folder: by its ``run.json``'s ``algo``, an SB3 run of
+``baselines/train.py`` here, or another kind through the class that :data:`LOADERS` names (an RLlib run:
+:class:`m2r_gym.rllib.RLlibAgent`, docs/rllib.md). Such a class builds on :class:`Agent`, and this module
+imports it only to load such a run, so the dependency goes one way.
+
 Loading an agent unpickles code: only load agent files you trust. ``m2r compare`` loads the agents shipped
 in ``m2r_gym/agents/`` unless told otherwise.
 """
 
 from __future__ import annotations
 
+import importlib
 import json
 from pathlib import Path
 
 import numpy as np
+
+from m2r_gym.extras import require
 
 AGENTS = Path(__file__).resolve().parents[1] / "agents"
 DEFAULT_AGENTS = {"residual_rl": AGENTS / "track_residual_ppo", "pure_rl": AGENTS / "track_pure_ppo"}
 MODULAR_AGENT = AGENTS / "track_residual_transformer"  #: the architecture study's shipped agent (docs/policies.md)
 LOCOMOTION_AGENTS = {"residual_rl": AGENTS / "locomotion_residual_ppo", "pure_rl": AGENTS / "locomotion_pure_ppo"}
 RLLIB_ALGO = "rllib_ppo"  #: run.json's algo of an RLlib PPO agent (baselines/train_rllib.py, m2r_gym/rllib.py)
+#: run.json's algo → ``"module:Class"`` of the :class:`Agent` subclass whose ``load(path)`` reads such a run,
+#: imported when one is loaded; every other algo is an SB3 one (:data:`SB3_ALGOS`)
+LOADERS = {RLLIB_ALGO: "m2r_gym.rllib:RLlibAgent"}
+#: run.json's algo of a ``baselines/train.py`` run → ``(module, class)`` of its SB3 algorithm
+SB3_ALGOS = {
+    "ppo": ("stable_baselines3", "PPO"),
+    "recurrentppo": ("sb3_contrib", "RecurrentPPO"),
+    "sac": ("stable_baselines3", "SAC"),
+    "td3": ("stable_baselines3", "TD3"),
+}
 
 
 class Agent:
@@ -39,36 +57,31 @@ class Agent:
 
     @classmethod
     def load(cls, path: str | Path) -> Agent:
-        """The agent saved in run folder ``path`` (``model.zip``, ``run.json``, ``vecnormalize.pkl``), or the
-        :class:`~m2r_gym.rllib.RLlibAgent` of a ``baselines/train_rllib.py`` run (``run.json``'s algo
-        ``"rllib_ppo"``, docs/rllib.md).
+        """The agent saved in run folder ``path``: an SB3 run (``model.zip``, ``run.json``,
+        ``vecnormalize.pkl``) or one whose ``run.json``'s algo is in :data:`LOADERS` (``"rllib_ppo"``: a
+        :class:`~m2r_gym.rllib.RLlibAgent`), loaded by that class.
 
         Sets torch to one intra-op thread for the process (the fastest for these small policies).
         """
         path = Path(path)
-        if (path / "run.json").exists() and json.loads((path / "run.json").read_text()).get("algo") == RLLIB_ALGO:
-            from m2r_gym.rllib import RLlibAgent
-
-            return RLlibAgent.load(path)
-        try:
-            from sb3_contrib import RecurrentPPO
-            from stable_baselines3 import PPO, SAC, TD3
-            from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-        except ImportError:
-            raise ValueError(
-                "agent: loading agents needs stable-baselines3 and sb3-contrib: pip install 'm2r_gym[train]'"
-            ) from None
-
-        if not (path / "model.zip").exists() or not (path / "run.json").exists():
+        run = json.loads((path / "run.json").read_text()) if (path / "run.json").exists() else {}
+        if run.get("algo") in LOADERS:
+            module, _, name = LOADERS[run["algo"]].partition(":")
+            return getattr(importlib.import_module(module), name).load(path)
+        if not (path / "model.zip").exists() or not run:
             raise ValueError(f"agent: {path} has no model.zip and run.json (train one with baselines/train.py)")
-        run = json.loads((path / "run.json").read_text())
-        import torch
+        if run.get("algo") not in SB3_ALGOS:
+            raise ValueError(f"agent: {path}'s run.json has algo {run.get('algo')!r}; expected one of "
+                             f"{(*SB3_ALGOS, *LOADERS)}")  # fmt: skip
+        module, name = SB3_ALGOS[run["algo"]]
+        algo = getattr(require(module, "agent"), name)
+        torch = require("torch", "agent")
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
         # small networks, one observation at a time: intra-op threads only add synchronisation, which on a
         # loaded 2-core machine dominates each prediction; train.py does the same
         torch.set_num_threads(1)
-        algos = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3}
-        model = algos[run["algo"]].load(path / "model.zip", device="cpu")
+        model = algo.load(path / "model.zip", device="cpu")
         norm = None
         if (path / "vecnormalize.pkl").exists():
             env = spaces_env(run, _keys(model.observation_space))

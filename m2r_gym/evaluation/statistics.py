@@ -13,9 +13,10 @@ Design
   reflects only how the methods differ.
 * **Percentile CIs** from ``rliable.library.StratifiedBootstrap`` (default 95 %), with rliable's IQM and mean.
 
-rliable 1.x draws its resampling indices from numpy's *global* legacy RNG (``np.random.choice``) and ignores the
-``random_state`` it is given, so each bootstrap here runs under a scoped global seed that is restored afterwards;
-results are deterministic for a given ``seed`` and independent of which other methods are summarised.
+rliable (the ``eval`` extra) is imported on first use, through :func:`rliable`. rliable 1.x draws its resampling
+indices from numpy's *global* legacy RNG (``np.random.choice``) and ignores the ``random_state`` it is given, so
+each bootstrap here runs under a scoped global seed that is restored afterwards; results are deterministic for a
+given ``seed`` and independent of which other methods are summarised.
 
 Reference: R. Agarwal, M. Schwarzer, P. S. Castro, A. Courville, M. G. Bellemare, "Deep Reinforcement Learning at
 the Edge of the Statistical Precipice", NeurIPS 2021 (the ``rliable`` library).
@@ -27,11 +28,19 @@ import contextlib
 import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
-from rliable import library, metrics
 
-__all__ = ["Estimate", "gains", "per_stratum", "performance_profiles", "score_matrix", "summarize"]
+from m2r_gym.extras import require
+
+__all__ = ["Estimate", "gains", "per_stratum", "performance_profiles", "rliable", "score_matrix", "summarize"]
+
+
+def rliable() -> tuple[ModuleType, ModuleType]:
+    """rliable's ``library`` and ``metrics`` modules, or a :class:`~m2r_gym.extras.MissingExtra` naming the
+    ``eval`` extra (``m2r compare`` calls it before any episode, so a missing extra fails at once)."""
+    return require("rliable.library", "statistics"), require("rliable.metrics", "statistics")
 
 
 @dataclass(frozen=True)
@@ -81,6 +90,7 @@ def summarize(
     """
     matrices = _matrices(errors, strata)
     _check_bootstrap_args(reps, confidence)
+    metrics = rliable()[1]
 
     def stats(m: np.ndarray) -> np.ndarray:
         return np.array([metrics.aggregate_mean(m), metrics.aggregate_iqm(m), np.median(m)])
@@ -113,6 +123,7 @@ def gains(
     sign = -1.0 if higher_is_better else 1.0
     matrices = _matrices(errors, strata)
     _check_bootstrap_args(reps, confidence)
+    metrics = rliable()[1]
     rows = []
     for method, reference in pairs:
         for name in (method, reference):
@@ -142,6 +153,7 @@ def gains(
 
 def _iqm_gain(m: np.ndarray, r: np.ndarray, sign: float) -> float:
     """The gain of IQMs (NaN when the reference's IQM is 0: a quarter of assemblies or more score 0)."""
+    metrics = rliable()[1]
     iqm_r = metrics.aggregate_iqm(r)
     return float(sign * (1.0 - metrics.aggregate_iqm(m) / iqm_r)) if iqm_r > 0 else float("nan")
 
@@ -178,6 +190,7 @@ def performance_profiles(
         raise ValueError(f"taus: expected a non-empty 1-D array of finite thresholds, got shape {taus.shape}")
     matrices = _matrices(errors, strata)
     _check_bootstrap_args(reps, confidence)
+    library = rliable()[0]
 
     def fraction_at_most(scores: np.ndarray, tau_list: np.ndarray) -> np.ndarray:
         return np.mean(scores[..., None] <= tau_list, axis=(0, 1))
@@ -234,6 +247,7 @@ def _bootstrap(
     func: Callable[..., np.ndarray], data: tuple[np.ndarray, ...], reps: int, seed: int, confidence: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(func(*data), percentile CI of shape (2, k))``; several arrays share resampling indices (paired)."""
+    library = rliable()[0]
     with _global_seed(seed), warnings.catch_warnings():
         # random_state is passed in case a later rliable honours it; arch warns that it is deprecated.
         warnings.simplefilter("ignore", FutureWarning)

@@ -14,6 +14,7 @@ scaling    cost per dynamics call and per env step for n = 2 … 16 modules, gro
 vec        M2rVectorEnv (threads), 1 and 2 worker processes vs one in-process env; its physics limit (:mod:`.vec`)
 memory     RSS per env vs Ant-v5, RSS growth over 10 000 resets (:mod:`.memory`)
 policies   inference per agent step at 10 modules: Transformer, GNN and MLP policies vs 1 ms (:mod:`.policies`)
+startup    import m2r_gym, the first Track-v0 step: cold (empty numba cache), warm; vs import mujoco (:mod:`.startup`)
 ========== ==========================================================================================
 """
 
@@ -27,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from m2r_gym.bench.timing import record, rss_mb, timeit
+from m2r_gym.extras import require
 
 __all__ = ["SUITES", "markdown_table", "record", "rss_mb", "run", "timeit"]
 
@@ -40,6 +42,14 @@ SUITES: dict[str, tuple[str, str, dict[str, Any], dict[str, Any]]] = {
     "vec": ("vec", "bench_vec", {}, {"repeats": 1, "steps": 100}),
     "memory": ("memory", "bench_memory", {}, {"count": 3, "resets": 300}),
     "policies": ("policies", "bench_policies", {}, {"repeats": 3, "inner": 10}),
+    "startup": ("startup", "bench_startup", {}, {"repeats": 2, "cold_repeats": 1}),
+}
+#: suite → the optional libraries it measures against or with (:data:`m2r_gym.extras.INSTALLS`), checked
+#: before any suite runs
+NEEDS: dict[str, tuple[str, ...]] = {
+    "dynamics": ("pinocchio",),
+    "vec": ("stable_baselines3",),
+    "policies": ("stable_baselines3", "torch"),
 }
 
 
@@ -71,8 +81,12 @@ def run(
             stored = {(r["suite"], r["name"]): r["ratio"] for r in json.loads(Path(baseline).read_text())}
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise ValueError(f"baseline: cannot read benchmark records from {baseline}: {exc}") from None
+    names = tuple(SUITES) if suite == "all" else (suite,)
+    for name in names:
+        for module in NEEDS.get(name, ()):
+            require(module, f"bench {name}")
     records: list[dict[str, Any]] = []
-    for name in SUITES if suite == "all" else (suite,):
+    for name in names:
         module, function, full, fast = SUITES[name]
         fn: Callable[..., list[dict[str, Any]]] = getattr(importlib.import_module(f"m2r_gym.bench.{module}"), function)
         kwargs = dict(fast if quick else full)

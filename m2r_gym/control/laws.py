@@ -21,6 +21,7 @@ from numba import njit
 
 from m2r_gym.control.fuzzy import basis
 from m2r_gym.dynamics import kernels as K
+from m2r_gym.dynamics.kernels import WANT_G  # a global, typed as a literal: K.WANT_G would be an int64
 
 ADAPTIVE, COMPUTED_TORQUE, PD = 0, 1, 2
 # adaptive gains: lam, kd, w, phi, gamma, theta_max, dt, w_q, w_qd, model_based, adapt, n_sets, c_q…, c_qd…
@@ -117,7 +118,8 @@ def _pd(g, topo, links, out, ws, q, qd, q_d, qd_d, tau):
     for i in range(n):
         tau[i] = kp * (q_d[i] - q[nqb + i]) + kd * (qd_d[i] - qd[nvb + i])
     if g[2] > 0.5:  # gravity compensation
-        G = _model_terms(topo, links, q, qd, out, ws, K.WANT_G)[2]
+        # the literal compiles G alone, the same kernel as gravity_into's (one compile less at first use)
+        G = _model_terms(topo, links, q, qd, out, ws, WANT_G)[2]
         for i in range(n):
             tau[i] += G[nvb + i]
 

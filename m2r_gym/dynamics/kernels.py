@@ -34,12 +34,20 @@ The ``*_into`` entry points take ``model``, the state vectors they read and ``da
 exactly their argument types; each term has its own (``mass_matrix_into``, ``coriolis_matrix_into``,
 ``gravity_into``), compiled without the others' work. Each array argument costs about 40 ns to pass from
 Python, a tenth of a call.
+
+Every kernel compiles at its first use, not at import, and then loads from numba's disk cache; the first
+compile in a process prints one line to stderr (docs/install.md: about half a minute for the first Track-v0
+step after an install).
 """
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 from numba import carray, njit, prange, types
+from numba.core import event
+from numba.core.compiler_lock import global_compiler_lock
 from numba.extending import intrinsic
 
 # error_model="numpy": no Python-style zero-division checks in the inner loops (inputs are checked first);
@@ -48,6 +56,30 @@ from numba.extending import intrinsic
 _FLAGS = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}}
 _jit = njit(**_FLAGS)
 _jit_inline = njit(**_FLAGS, inline="always")
+
+# Compiling is lazy (every kernel at its first use, then loaded from numba's disk cache); numba fires its
+# "numba:compile" event only when it has to compile, not when it loads from the cache.
+COMPILE_SECONDS = 30  #: the first Track-v0 step with an empty cache, measured (docs/install.md)
+
+
+class _CompileNotice(event.Listener):
+    """One line on stderr when numba first compiles one of the package's kernels in this process."""
+
+    def __init__(self) -> None:
+        self.printed = False
+
+    def on_start(self, ev: event.Event) -> None:
+        module = ev.data["dispatcher"].py_func.__module__ or ""  # None for a function made by exec()
+        if not self.printed and module.startswith("m2r_gym."):
+            self.printed = True
+            print(f"m2r_gym: compiling the dynamics kernels, once after an install: about {COMPILE_SECONDS} s",
+                  file=sys.stderr, flush=True)  # fmt: skip
+
+    def on_end(self, ev: event.Event) -> None:
+        pass
+
+
+event.register("numba:compile", _CompileNotice())
 
 ROT, POS, JOINT, MASS, ARMATURE, GRAVITY, LINK_SIZE = 0, 9, 12, 14, 27, 33, 36
 WANT_M, WANT_C, WANT_G = 1, 2, 4
@@ -731,10 +763,33 @@ def _split(topo, data):
     return _view(data, 0, (o,)), _view(data, o, (nv,)), _view(data, o + nv, (n - o - nv,)), ok
 
 
-def _entry(signature: str):
-    """Compile for exactly ``signature``: other argument types raise ``TypeError`` instead of compiling a new
-    specialisation, so the Python methods can call an entry point without checking types first."""
-    return njit(signature, **_FLAGS)
+def _entry(signature: str, **options: object):
+    """Compile for exactly ``signature`` at the first use, not at import: other argument types then raise
+    ``TypeError`` instead of compiling a new specialisation, so the Python methods can call an entry point
+    without checking types first.
+
+    ``njit(signature)`` would compile at import (a minute with an empty cache). Here numba's dispatcher is
+    lazy, and its ``compile`` is replaced by one that, at the first call (from Python or from compiled code),
+    compiles (or loads from the disk cache) ``signature``, whatever the arguments, and then disables
+    compiling: what ``njit(signature)`` does at import. Threads that reach it together wait for the first
+    one's compile, then find it done (tests/test_startup.py)."""
+
+    def decorate(fn):
+        dispatcher = njit(**_FLAGS, **options)(fn)
+        numba_compile, compiled = dispatcher.compile, []
+
+        def compile_declared(sig):
+            with global_compiler_lock:  # numba's (reentrant): the lock a compile from compiled code holds
+                if not compiled:
+                    numba_compile(signature)
+                    dispatcher.disable_compile()
+                    compiled.append(signature)
+            return dispatcher  # a call from Python re-enters it: the compiled overload, or TypeError
+
+        dispatcher.compile = compile_declared
+        return dispatcher
+
+    return decorate
 
 
 _F1 = "float64[::1]"
@@ -794,7 +849,7 @@ def _batch_entry(signature: str):
     """:func:`_entry` for a batch kernel: its rows split into ``data.shape[0]`` chunks, one workspace (row of
     ``data``) each. One chunk runs in the calling thread; several run in numba's threads (``prange``, at most
     ``numba.get_num_threads()`` at once)."""
-    return njit(signature, parallel=True, **_FLAGS)
+    return _entry(signature, parallel=True)
 
 
 @_jit_inline

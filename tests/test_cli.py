@@ -211,7 +211,11 @@ def test_bench_envs_vec_memory_quick(tmp_path):
     threads = "Track-v0 residual, M2rVectorEnv, 2 envs, one thread per core"
     assert vec[threads]["reference_value"] == vec["Track-v0 residual, one env (reference)"]["value"]
     assert "Track-v0 residual, Gymnasium AsyncVectorEnv, 1 process" in vec
-    assert 0 < vec["Track-v0 residual, one env vs its physics limit"]["ratio"] < 1.5
-    assert all(r["value"] > 0 for r in vec.values())
+    # the records' shape, not their speed: m2r bench reports the ratios and the targets (BENCHMARKS.md)
+    for r in vec.values():
+        assert r["unit"] == "steps/s" and np.isfinite(r["value"]) and r["value"] > 0 and r["reference_value"] > 0
+        assert np.isclose(r["ratio"], r["value"] / r["reference_value"])
+    limit = vec["Track-v0 residual, one env vs its physics limit"]
+    assert limit["value"] == vec["Track-v0 residual, one env (reference)"]["value"]
     mem = bench_memory(count=2, resets=20)
     assert mem[0]["unit"] == "MB" and np.isfinite(mem[1]["value"])

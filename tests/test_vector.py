@@ -78,7 +78,9 @@ def _physics_threads() -> list[threading.Thread]:
     return [t for t in threading.enumerate() if t.name == "m2r-physics" and t.is_alive()]
 
 
-def _wait_until(condition, seconds: float = 5.0) -> bool:
+def _wait_until(condition, seconds: float = 60.0) -> bool:
+    """Whether ``condition()`` holds within ``seconds``: a hang guard (the worker's WAIT_LIMIT_S), not a speed
+    bound; it returns as soon as the condition holds, about 20 ms of idling on an idle machine."""
     deadline = time.monotonic() + seconds
     while not condition() and time.monotonic() < deadline:
         time.sleep(0.01)

@@ -17,7 +17,7 @@ else
 $(error TORCH=$(TORCH): use TORCH=cpu (the default) or TORCH=cuda)
 endif
 
-.PHONY: compare demo test lint setup bench bench-docs zoo
+.PHONY: compare demo test lint setup bench bench-docs zoo docs package
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -55,3 +55,13 @@ test: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check m2r_gym tests baselines
 	$(BIN)/ruff format --check m2r_gym tests baselines
+
+# the docs site into site/ (mkdocs.yml; tests/test_docs_site.py builds it the same way in CI)
+docs: $(STAMP)
+	$(BIN)/mkdocs build --strict
+
+# the sdist and the wheel into dist/, their metadata checked (tests/test_package.py does the same in CI)
+package: $(STAMP)
+	rm -rf dist
+	$(BIN)/python -m build --no-isolation --outdir dist .
+	$(BIN)/twine check --strict dist/*

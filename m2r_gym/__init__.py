@@ -17,7 +17,7 @@ from m2r_gym.params import ConfigError, ModuleParams, default_params
 from m2r_gym.sampling import count_assemblies, enumerate_assemblies, sample_assembly
 from m2r_gym.split import dynamics_signature, split_of
 
-__version__ = "0.1.0"
+__version__ = "0.1.0"  # the one place: pyproject.toml reads it, m2r --version prints it
 
 __all__ = [
     "Assembly",

@@ -189,7 +189,7 @@ class M2rEnv(gym.Env):
         self._substep_offsets = np.arange(self.substeps) * self.dt_physics  # the physics steps' times in a step
         self.tau_max = self.params.torque_limit
 
-        n_actions = self._n_actions = self.max_dof * (2 if cfg.friction_feedforward else 1)
+        n_actions = self._n_actions = self._action_size()
         self._torque_scale = cfg.action_scale * self.tau_max  # [N·m] per unit of action
         self._feedforward_start = self.max_dof if cfg.friction_feedforward else -1  # the action's second half
         self.action_space = spaces.Box(-1.0, 1.0, (n_actions,), np.float32)
@@ -387,6 +387,11 @@ class M2rEnv(gym.Env):
         if self._viewer is not None:
             self.render()
         return self._observation(), float(reward), terminated, truncated, info
+
+    def _action_size(self) -> int:
+        """The action's length: a residual per joint slot, and as many friction feed-forward magnitudes when
+        ``friction_feedforward`` is on."""
+        return self.max_dof * (2 if self.config.friction_feedforward else 1)
 
     def _action_torques(self, a: np.ndarray, out: np.ndarray) -> bool:
         """The torques of action ``a``, clipped to [-1, 1], into ``out``: ``residual_scale · τ_max · a`` on the

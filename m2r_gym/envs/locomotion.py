@@ -7,12 +7,13 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from m2r_gym.control.cpg import CPG
+from m2r_gym.assembly import Assembly
+from m2r_gym.control.cpg import CPG, ModuleGait, ramp_profile, waves
 from m2r_gym.envs.base import M2rEnv, stored
 from m2r_gym.envs.config import EnvConfig, check_weights
 
 COMMANDS = ("distance", "heading")
-RESIDUALS = ("torque", "reference")
+RESIDUALS = ("torque", "reference", "gait")
 
 
 @dataclass(frozen=True)
@@ -27,9 +28,12 @@ class LocomotionConfig(EnvConfig):
     torque_weight: float = 0.01
     flip_weight: float = 1.0
     flip_degrees: float = 90.0
-    gait: CPG | None = None
+    gait: CPG | ModuleGait | None = None
     residual: str = "torque"
     reference_scale: float = 0.3
+    amplitude_scale: float = 0.5
+    phase_scale: float = 1.0
+    frequency_scale: float = 0.5
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -39,22 +43,34 @@ class LocomotionConfig(EnvConfig):
                       flip_weight=self.flip_weight)  # fmt: skip
         if not 0.0 < self.flip_degrees <= 180.0:
             raise ValueError(f"flip_degrees: expected an angle in (0, 180], got {self.flip_degrees}")
-        if self.gait is not None and not isinstance(self.gait, CPG):
-            raise ValueError(f"gait: expected a CPG or None, got {type(self.gait).__name__}")
+        if self.gait is not None and not isinstance(self.gait, (CPG, ModuleGait)):
+            raise ValueError(f"gait: expected a CPG, a ModuleGait or None, got {type(self.gait).__name__}")
+        if isinstance(self.gait, ModuleGait) and self.assembly is None:
+            raise ValueError("gait: a ModuleGait is one assembly's gait: give the assembly too")
+        if isinstance(self.gait, ModuleGait) and self.gait.n_modules != self.assembly.n_modules:
+            raise ValueError(f"gait: a ModuleGait of {self.gait.n_modules} modules for an assembly of "
+                             f"{self.assembly.n_modules}")  # fmt: skip
         if self.residual not in RESIDUALS:
             raise ValueError(f"residual: expected one of {RESIDUALS}, got {self.residual!r}")
-        if self.residual == "reference" and (self.base_controller is None or self.friction_feedforward):
-            raise ValueError("residual='reference': needs a base controller to track the references, and no "
-                             "friction_feedforward")  # fmt: skip
+        if self.residual != "torque" and (self.base_controller is None or self.friction_feedforward):
+            raise ValueError(f"residual={self.residual!r}: needs a base controller to track the references, and "
+                             "no friction_feedforward")  # fmt: skip
         if not 0.0 < self.reference_scale < np.pi / 2:
             raise ValueError(f"reference_scale: expected an angle in (0, π/2), got {self.reference_scale}")
+        if not 0.0 <= self.amplitude_scale < 1.0:
+            raise ValueError(f"amplitude_scale: expected a value in [0, 1), got {self.amplitude_scale}")
+        if not 0.0 <= self.phase_scale <= np.pi:
+            raise ValueError(f"phase_scale: expected an angle in [0, π], got {self.phase_scale}")
+        if not 0.0 <= self.frequency_scale <= 2.0:
+            raise ValueError(f"frequency_scale: expected octaves in [0, 2], got {self.frequency_scale}")
         if self.reconfigure_prob > 0:
             raise ValueError("reconfigure_prob: reconfiguration events are not supported on a free base yet")
 
-    @property
-    def cpg(self) -> CPG:
-        """The gait: ``gait``, or the shipped one-for-all parameter set (``configs/gait.yaml``)."""
-        return CPG.from_yaml() if self.gait is None else self.gait
+    def gait_for(self, asm: Assembly) -> ModuleGait:
+        """The gait of ``asm``: ``gait`` (a :class:`ModuleGait` as it is, a :class:`CPG` on ``asm``), or the
+        shipped one-for-all parameter set (``configs/gait.yaml``) on ``asm``."""
+        gait = CPG.from_yaml() if self.gait is None else self.gait
+        return gait if isinstance(gait, ModuleGait) else gait.for_assembly(asm)
 
 
 class LocomotionEnv(M2rEnv):
@@ -77,6 +93,13 @@ class LocomotionEnv(M2rEnv):
     references instead, ``q_d ← q_d,CPG + reference_scale · a`` (reached linearly over the agent step, so
     the references stay continuous; clipped to 95 % of the joint limits), and the base controller tracks
     them — the agent modulates the pattern generator rather than fighting its controller.
+    ``residual="gait"``: ``Box(-1, 1, (3 · max_dof + 1,))`` modulates the gait itself
+    (:class:`~m2r_gym.control.cpg.ModuleGait`) every agent step: per joint slot an amplitude scale
+    ``A ← A · (1 + amplitude_scale · a)``, a phase shift ``φ ← φ + phase_scale · a`` and an offset
+    ``o ← o + reference_scale · a`` (the three blocks of ``max_dof``), and the frequency
+    ``f ← f · 2^(frequency_scale · a)`` (the last entry). The oscillator integrates the frequency, and the
+    per-joint values move linearly over the agent step, so the references stay continuous (clipped to
+    95 % of the joint limits). The zero action runs the gait as given.
 
     **Observation** — Track-v0's ``joints``, ``mask``, ``joint_module``, ``morphology`` (references from the
     CPG), and
@@ -114,9 +137,13 @@ class LocomotionEnv(M2rEnv):
     ``torque_weight``   ``0.01``    weight of the torque term
     ``flip_weight``     ``1.0``     share of the episode's progress reward a flip takes back
     ``flip_degrees``    ``90.0``    a base turned this far from its start has flipped
-    ``gait``            ``None``    a :class:`~m2r_gym.control.cpg.CPG` (default ``configs/gait.yaml``)
-    ``residual``        ``"torque"`` ``"torque"`` or ``"reference"``: what the action adds to
-    ``reference_scale`` ``0.3``     [rad]: the largest reference offset of ``residual="reference"``
+    ``gait``            ``None``    a :class:`~m2r_gym.control.cpg.CPG` (default ``configs/gait.yaml``), or
+                                    a :class:`~m2r_gym.control.cpg.ModuleGait` of the given ``assembly``
+    ``residual``        ``"torque"`` ``"torque"``, ``"reference"`` or ``"gait"``: what the action adds to
+    ``reference_scale`` ``0.3``     [rad]: the largest reference offset (``"reference"``, ``"gait"``)
+    ``amplitude_scale`` ``0.5``     the largest relative amplitude change of ``residual="gait"``
+    ``phase_scale``     ``1.0``     [rad]: the largest phase shift of ``residual="gait"``
+    ``frequency_scale`` ``0.5``     [octaves]: the largest frequency change of ``residual="gait"``
     =================== =========== =================================================================
     """
 
@@ -126,13 +153,18 @@ class LocomotionEnv(M2rEnv):
     task_dim = 4
     reward_terms = ("progress", "torque", "flip")
 
-    def __init__(self, config: LocomotionConfig | None = None, **kwargs) -> None:
-        super().__init__(config, **kwargs)
-        self._cpg = self.config.cpg
+    def _action_size(self) -> int:
+        if self.config.residual == "gait":  # amplitude, phase and offset per joint slot, and the frequency
+            return 3 * self.max_dof + 1
+        return super()._action_size()
 
     def _start_task(self) -> None:
         sim = self.sim
-        self._phases = self._cpg.phases(sim.assembly, sim.dynamics.dof_modules)
+        self._gait = self.config.gait_for(sim.assembly)
+        self._waves = self._gait.joint_waves(sim.dynamics.dof_modules)  # (A, φ, o) of each joint
+        self._omega = 2 * np.pi * self._gait.frequency
+        self._modulated = self._modulated_prev = self._waves  # this and the last agent step's (A, φ, o)
+        self._psi = self._psi_step = 0.0  # the oscillator's phase after and at the start of this step
         self._q_d, self._qd_d = np.zeros(self.n_dof), np.zeros(self.n_dof)
         self._offset = self._offset_prev = np.zeros(self.n_dof)
         theta = self.np_random.uniform(0, 2 * np.pi) if self.config.command == "heading" else 0.0
@@ -154,19 +186,40 @@ class LocomotionEnv(M2rEnv):
     def _action_torques(self, a: np.ndarray, out: np.ndarray) -> bool:
         if not super()._action_torques(a, out):  # NaN or inf
             return False
-        if self.config.residual == "reference":  # the action moves the references instead
-            offset = self.config.reference_scale * np.clip(a[: self.n_dof], -1.0, 1.0)
-            self._offset_prev, self._offset = self._offset, offset
-            out[:] = 0.0
+        cfg = self.config
+        if cfg.residual == "torque":
+            return True
+        out[:] = 0.0  # the action moves the references instead
+        n, slots, c = self.n_dof, self.max_dof, np.clip(a, -1.0, 1.0)
+        if cfg.residual == "reference":
+            self._offset_prev, self._offset = self._offset, cfg.reference_scale * c[:n]
+            return True
+        A, phi, o = self._waves
+        self._modulated_prev = self._modulated
+        self._modulated = (A * (1.0 + cfg.amplitude_scale * c[:n]), phi + cfg.phase_scale * c[slots : slots + n],
+                           o + cfg.reference_scale * c[2 * slots : 2 * slots + n])  # fmt: skip
+        self._omega = 2 * np.pi * self._gait.frequency * 2.0 ** (cfg.frequency_scale * c[-1])
+        self._psi_step, self._psi = self._psi, self._psi + self._omega * self.dt
         return True
 
     def _references(self, times: np.ndarray, out: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
-        """The CPG's references, plus the agent's offset (``residual="reference"``) ramped over the step."""
-        q, qd, qdd = self._cpg.references(times, self._phases)
-        if self.config.residual == "reference":
-            frac = (np.arange(1, times.shape[0] + 1) / times.shape[0])[:, None]
+        """The gait's references at ``times`` (those of one agent step), with the agent's modulation
+        (``residual="gait"``) or offset (``"reference"``) moved linearly over the step."""
+        cfg, ramp = self.config, ramp_profile(times, self._gait.ramp_seconds)
+        frac = (np.arange(1, times.shape[0] + 1) / times.shape[0])[:, None]  # the step's progress at each time
+        limit = 0.95 * self.params.q_limit
+        if cfg.residual == "gait":
+            pairs = tuple(zip(self._modulated_prev, self._modulated, strict=True))
+            A, phi, o = (p + frac * (c - p) for p, c in pairs)
+            A_rate, phi_rate, o_rate = ((c - p) / self.dt for p, c in pairs)
+            psi = self._psi_step + self._omega * (times - times[0])
+            q, qd, qdd = waves(psi, self._omega, A, A_rate, phi, phi_rate, o, o_rate, ramp)
+            return stored(out, np.clip(q, -limit, limit), qd, qdd)
+        A, phi, o = self._waves
+        zero = np.zeros_like(A)
+        q, qd, qdd = waves(self._omega * times, self._omega, A, zero, phi, zero, o, zero, ramp)
+        if cfg.residual == "reference":
             step = self._offset - self._offset_prev
-            limit = 0.95 * self.params.q_limit
             q = np.clip(q + self._offset_prev + frac * step, -limit, limit)
             qd = qd + step / self.dt
         return stored(out, q, qd, qdd)

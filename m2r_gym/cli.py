@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from m2r_gym import __version__
 from m2r_gym.assembly import Assembly
 from m2r_gym.bench import SUITES
 from m2r_gym.envs.config import RECONFIGURE_KINDS
@@ -225,7 +226,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
     workers = {"use_ray": args.ray, "address": args.address}
     if locomotion:
         compare_locomotion(args.out, agents, methods, protocol, budget=args.cmaes_budget, realism=args.realism,
-                           **workers)  # fmt: skip
+                           module_budget=args.module_budget, library=args.library, **workers)  # fmt: skip
     else:
         compare(args.out, agents, methods=methods, protocol=protocol, reconfigure_prob=args.reconfigure_prob,
                 reconfigure_kinds=tuple(args.reconfigure_kinds), realism=args.realism, **workers)  # fmt: skip
@@ -256,6 +257,27 @@ def cmd_gait(args: argparse.Namespace) -> None:
     speed, start = summary["forward_speed"], summary["start_forward_speed"]
     print(f"mean forward speed {speed:.4f} m/s over {args.episodes} search episode(s) (the shipped gait: "
           f"{start:.4f}) after {summary['evaluations']} evaluations")  # fmt: skip
+
+
+def cmd_experts(args: argparse.Namespace) -> None:
+    from tqdm import tqdm
+
+    from m2r_gym.experts import ENV, build_library, speed_table
+
+    if args.env != ENV:
+        raise ValueError(f"--env: the expert library is of {ENV}'s gaits, got {args.env!r}")
+    bars = []
+
+    def progress(done: int, total: int):
+        bars.append(tqdm(total=total, initial=done, desc=f"per-module gait searches ({args.budget} evaluations)"))
+        return bars[0].update
+
+    experts = build_library(args.out, args.assemblies, args.budget, args.episodes, args.seed, use_ray=args.ray,
+                            address=args.address, progress=progress)  # fmt: skip
+    for bar in bars:
+        bar.close()
+    print(speed_table(experts))
+    print(f"wrote {args.out} ({len(experts)} experts)")
 
 
 def cmd_tune(args: argparse.Namespace) -> None:
@@ -333,6 +355,7 @@ def cmd_docs(args: argparse.Namespace) -> None:
 
 def parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="m2r", description="M2rBot modular robot toolkit.")
+    ap.add_argument("--version", action="version", version=f"m2r_gym {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("sample", help="draw a random assembly and print or save it as JSON/YAML")
@@ -414,7 +437,7 @@ def parser() -> argparse.ArgumentParser:
     )
     from m2r_gym.evaluation.episodes import METHODS
     from m2r_gym.evaluation.locomotion import LOCOMOTION_METHODS
-    from m2r_gym.gait_search import BUDGET
+    from m2r_gym.gait_search import BUDGET, MODULE_BUDGET
 
     p.add_argument("--env", default="m2r_gym/Track-v0", help="m2r_gym/Track-v0 or m2r_gym/Locomotion-v0")
     p.add_argument("--out", default="out/compare", help="output folder")
@@ -439,6 +462,11 @@ def parser() -> argparse.ArgumentParser:
                    "motor limits, compliant connectors; docs/envs.md)")  # fmt: skip
     p.add_argument("--cmaes-budget", type=int, default=BUDGET,
                    help="Locomotion-v0: CMA-ES evaluations per test assembly for cpg_cmaes")  # fmt: skip
+    p.add_argument("--module-budget", type=int, default=MODULE_BUDGET,
+                   help="Locomotion-v0: CMA-ES evaluations per test assembly for cpg_cmaes_modules")  # fmt: skip
+    p.add_argument("--library", metavar="PATH",
+                   help="Locomotion-v0: the expert library of cpg_nearest (default: the shipped one; m2r "
+                   "experts)")  # fmt: skip
     p.add_argument("--ray", action="store_true",
                    help="spread the episodes over Ray workers (a local Ray unless --address); the same results "
                    "as without (docs/scaling.md; needs pip install \"m2r_gym[ray]\")")  # fmt: skip
@@ -461,6 +489,24 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=1, help="search episodes per evaluation")
     p.add_argument("--seed", type=int, default=0, help="CMA-ES seed")
     p.set_defaults(func=cmd_gait)
+
+    from m2r_gym.experts import DRAW_SEED, ENV
+    from m2r_gym.gait_search import MODULE_BUDGET
+
+    p = sub.add_parser("experts", help="the expert library: a per-module gait searched for each of N training "
+                       "assemblies (JSON Lines; resumable)", description="Search a per-module gait (an amplitude "
+                       "and a phase per module, the frequency; CMA-ES) for each of N training-split assemblies of "
+                       "3-8 modules, appending each to --out as it finishes: a rerun skips the finished ones "
+                       "(docs/experts.md).")  # fmt: skip
+    p.add_argument("--env", default=ENV, help="the env whose gaits are searched (Locomotion-v0 only)")
+    p.add_argument("--assemblies", type=int, default=300, help="how many assemblies (the module counts take turns)")
+    p.add_argument("--budget", type=int, default=MODULE_BUDGET, help="CMA-ES evaluations per assembly")
+    p.add_argument("--episodes", type=int, default=1, help="search episodes per evaluation")
+    p.add_argument("--seed", type=int, default=DRAW_SEED, help="seed of the assembly draw")
+    p.add_argument("--out", required=True, help="the library file (.jsonl); appended to, never overwritten")
+    p.add_argument("--ray", action="store_true", help="one Ray task per assembly (a local Ray unless --address)")
+    p.add_argument("--address", metavar="ADDR", help="with --ray: a running Ray cluster's HEAD:PORT")
+    p.set_defaults(func=cmd_experts)
 
     from m2r_gym.control import CONTROLLERS
     from m2r_gym.control.config import GAIN_SETS

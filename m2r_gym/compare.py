@@ -27,7 +27,6 @@ Loading an agent unpickles code: only load agent files you trust. By default the
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 from collections.abc import Callable
@@ -36,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from m2r_gym.control import CONTROLLERS, controller_config
-from m2r_gym.distributed import map_jobs, ray_session
+from m2r_gym.distributed import map_jobs, workers_session
 from m2r_gym.envs import EnvConfig, LocomotionEnv, TrackEnv
 from m2r_gym.evaluation.agent import DEFAULT_AGENTS, LOCOMOTION_AGENTS, Agent
 from m2r_gym.evaluation.episodes import (
@@ -49,7 +48,12 @@ from m2r_gym.evaluation.episodes import (
     padding,
     run_method,
 )
-from m2r_gym.evaluation.locomotion import LOCOMOTION_LEARNED, LOCOMOTION_METHODS, run_locomotion_method
+from m2r_gym.evaluation.locomotion import (
+    GAIT_METHODS,
+    LOCOMOTION_LEARNED,
+    LOCOMOTION_METHODS,
+    run_locomotion_method,
+)
 from m2r_gym.evaluation.protocol import Protocol, default_protocol
 from m2r_gym.evaluation.report import (
     COLUMNS,
@@ -65,6 +69,7 @@ from m2r_gym.evaluation.report import (
     results_markdown,
     write_csv,
 )
+from m2r_gym.extras import require
 
 DEFAULT_METHODS = (*ANALYTIC, *ANALYTIC_PAPER, *LEARNED)
 OUTPUTS = ("results.csv", "gains.csv", "results.md", "episodes.json", "rms_error.png", "performance_profile.png",
@@ -134,13 +139,6 @@ def with_module_counts(p: Protocol, n_modules: tuple[int, int] | None) -> Protoc
     return dataclasses.replace(p, module_counts=tuple(range(lo, hi + 1)))
 
 
-def _sessions(use_ray: bool, address: str | None) -> contextlib.AbstractContextManager:
-    """The Ray session of a ``use_ray`` evaluation (:func:`~m2r_gym.distributed.ray_session`); nothing otherwise."""
-    if address is not None and not use_ray:
-        raise ValueError("address: a Ray cluster address needs Ray (m2r compare --ray --address ADDR)")
-    return ray_session(address) if use_ray else contextlib.nullcontext()
-
-
 def _warm_up(methods: tuple[str, ...], step: Callable[[str], object], progress: bool) -> None:
     """``step(method)`` (one agent step of ``method``'s episode) for every method, before the evaluation's
     progress bar: numba compiles the simulation and control kernels at their first call, which takes a minute
@@ -182,26 +180,38 @@ def compare_locomotion(
     use_ray: bool = False,
     address: str | None = None,
     realism: str | None = None,
+    module_budget: int | None = None,
+    library: str | Path | None = None,
 ) -> list[dict]:
     """Evaluate locomotion ``methods`` on the locomotion protocol's test set; write the results into ``out``.
 
     ``cpg_cmaes`` first searches a gait for each test assembly (``budget`` evaluations on its own search
-    seeds, :mod:`m2r_gym.gait_search`), then runs it on the test episodes like every other method.
+    seeds, :mod:`m2r_gym.gait_search`), ``cpg_cmaes_modules`` a per-module gait (``module_budget``
+    evaluations), ``cpg_nearest`` takes the gait of the most similar assembly of the expert library
+    (``library``, default the shipped one); then each runs on the test episodes like every other method.
     ``realism`` turns on a hardware preset for every method and the gait searches (the same draws for all).
     ``use_ray``: the searches and episodes as Ray tasks, on a local Ray or the cluster at ``address``, with
     the same results.
     """
     from tqdm import tqdm
 
+    from m2r_gym import experts
     from m2r_gym.evaluation import statistics
-    from m2r_gym.gait_search import BUDGET, search_gait
+    from m2r_gym.gait_search import BUDGET, MODULE_BUDGET, search_gait, search_module_gait
 
     p = default_protocol(LOCOMOTION) if protocol is None else protocol
     unknown = [m for m in methods if m not in LOCOMOTION_METHODS]
     if unknown or not methods:
         raise ValueError(f"methods: unknown {unknown}; expected some of {LOCOMOTION_METHODS}")
+    statistics.rliable()  # a missing extra fails now, not after every episode
+    for method in {"cpg_cmaes", "cpg_cmaes_modules"} & set(methods):
+        require("cma", method)
+    library = experts.EXPERTS if library is None else Path(library)
+    shelf = experts.read_library(library) if "cpg_nearest" in methods else None
+    if shelf == []:
+        raise ValueError(f"library: {library} holds no experts (make one with m2r experts --out PATH)")
     EnvConfig(realism=realism)  # a clear error for a bad preset before any work
-    session = _sessions(use_ray, address)  # entered once the inputs are checked
+    session = workers_session(use_ray, address)  # entered once the inputs are checked
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     loaded = _load_agents(methods, LOCOMOTION_LEARNED, LOCOMOTION_AGENTS if agents is None else agents, p,
@@ -210,27 +220,33 @@ def compare_locomotion(
         print(f"drawing locomotion protocol v{p.version}'s test assemblies ...", flush=True)
     assemblies, strata = p.assemblies("test"), p.strata("test")
     n_eps, seeds = p.episode_set("test").episodes, p.seeds("test")
-    gaits, budget = None, BUDGET if budget is None else budget
-
-    def search(asm):
-        return search_gait(asm, budget, episode_seconds=p.episode_seconds, n_modules=p.n_modules, realism=realism)[0]
+    budget = BUDGET if budget is None else budget
+    module_budget = MODULE_BUDGET if module_budget is None else module_budget
+    search_kw = {"episode_seconds": p.episode_seconds, "n_modules": p.n_modules, "realism": realism}
+    searches = {"cpg_cmaes": (lambda asm: search_gait(asm, budget, **search_kw)[0], budget),
+                "cpg_cmaes_modules": (lambda asm: search_module_gait(asm, module_budget, **search_kw)[0],
+                                      module_budget)}  # fmt: skip
+    gaits: dict[str, list] = {}  # method → its gait on each test assembly
+    if shelf is not None:
+        gaits["cpg_nearest"] = [experts.transferred_gait(experts.nearest_expert(a, shelf), a) for a in assemblies]
 
     def run(job: tuple[str, int]) -> list:
         method, a = job
-        searched = [gaits[a]] if method == "cpg_cmaes" else None  # every other method runs the shipped gait
+        given = [gaits[method][a]] if method in gaits else None  # every other method runs the shipped gait
         return run_locomotion_method(method, assemblies[a : a + 1], seeds[a : a + 1], p.episode_seconds,
-                                     p.n_modules, loaded.get(method), searched, realism=realism)[0]  # fmt: skip
+                                     p.n_modules, loaded.get(method), given, realism=realism)[0]  # fmt: skip
 
     if not use_ray:  # Ray's workers compile in their own processes
         one_step = 1.0 / LocomotionEnv.Config.control_hz
-        _warm_up(tuple(m for m in methods if m != "cpg_cmaes"), lambda m: run_locomotion_method(
+        _warm_up(tuple(m for m in methods if m not in GAIT_METHODS), lambda m: run_locomotion_method(
             m, assemblies[:1], [seeds[0][:1]], one_step, p.n_modules, loaded.get(m), realism=realism),
             progress)  # fmt: skip
     with session:
-        if "cpg_cmaes" in methods:
-            with tqdm(total=len(assemblies), desc=f"CMA-ES gait search ({budget} evaluations each)",
+        for method in (m for m in methods if m in searches):
+            search, evaluations = searches[method]
+            with tqdm(total=len(assemblies), desc=f"{method} gait search ({evaluations} evaluations each)",
                       disable=not progress) as bar:  # fmt: skip
-                gaits = map_jobs(search, assemblies, use_ray, on_result=lambda job, gait: bar.update())
+                gaits[method] = map_jobs(search, assemblies, use_ray, on_result=lambda job, gait: bar.update())
         results = _run_methods(methods, seeds, run, progress, use_ray)
     speeds = {m: np.array([[ep.forward_speed for ep in row] for row in eps]) for m, eps in results.items()}
     boot = p.bootstrap
@@ -243,8 +259,9 @@ def compare_locomotion(
     per = statistics.per_stratum(speeds, strata, **boot)
     (out / "results.md").write_text(locomotion_markdown(rows, gains, per, len(assemblies), n_eps, p.success_speed))
     meta = {"protocol": p.version, "env": p.env, "set": "test", "assemblies": [a.to_dict() for a in assemblies],
-            "seeds": seeds, "episode_seconds": p.episode_seconds, "cmaes_budget": budget if gaits else None,
-            "gaits": [dataclasses.asdict(g) for g in gaits] if gaits else None,
+            "seeds": seeds, "episode_seconds": p.episode_seconds,
+            "cmaes_budget": {m: searches[m][1] for m in gaits if m in searches} or None,
+            "gaits": {m: [dataclasses.asdict(g) for g in gs] for m, gs in gaits.items()} or None,
             "agents": {m: agent_label((LOCOMOTION_AGENTS if agents is None else agents)[m]) for m in loaded},
             "forward_speed": {m: v.tolist() for m, v in speeds.items()},
             "flipped": {m: [[ep.flipped for ep in row] for row in eps] for m, eps in results.items()}}  # fmt: skip
@@ -283,7 +300,8 @@ def compare(
     unknown = [m for m in methods if m not in METHODS]
     if unknown or not methods:
         raise ValueError(f"methods: unknown {unknown}; expected some of {METHODS}")
-    session = _sessions(use_ray, address)  # entered once the inputs are checked
+    statistics.rliable()  # a missing extra fails now, not after every episode
+    session = workers_session(use_ray, address)  # entered once the inputs are checked
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     agents = DEFAULT_AGENTS if agents is None else agents

@@ -79,3 +79,14 @@ def test_ray_addresses_are_checked_before_any_episode(local_ray, tmp_path):
         compare(tmp_path, methods=("pd",), protocol=tiny("m2r_gym/Track-v0", (2,)), progress=False, use_ray=True,
                 address="127.0.0.1:6379")  # fmt: skip
     assert main(["compare", "--methods", "pd", "--address", "127.0.0.1:6379", "--out", str(tmp_path)]) == 2
+
+
+def test_the_expert_library_on_ray_workers_is_the_serial_one(tmp_path, local_ray, remote_calls):
+    from m2r_gym import experts
+
+    libraries = [experts.build_library(tmp_path / f"{ray_}.jsonl", 3, 2, use_ray=ray_) for ray_ in (False, True)]
+    assert len(remote_calls) == 1  # one remote function, a task per assembly
+    # the same experts; the file holds them in the order the searches finished
+    same = [sorted((e.assembly.canonical_hash(), e.gait, e.speed, e.cpg_speed, str(e.settings)) for e in lib)
+            for lib in libraries]  # fmt: skip
+    assert same[0] == same[1] and len(same[0]) == 3

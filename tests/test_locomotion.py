@@ -2,17 +2,21 @@
 and the locomotion comparison. (Gymnasium/SB3 checkers, determinism and pickling: tests/test_envs.py.)"""
 
 import dataclasses
+import json
 
 import mujoco
 import numpy as np
 import pytest
 
-from m2r_gym.control.cpg import CPG
+from m2r_gym import experts
+from m2r_gym.control import cpg
+from m2r_gym.control.cpg import CPG, ModuleGait
 from m2r_gym.envs import LocomotionEnv
 from m2r_gym.evaluation import statistics
 from m2r_gym.evaluation.locomotion import run_locomotion_episode, run_locomotion_method
 from m2r_gym.evaluation.protocol import default_protocol
 from m2r_gym.model import COLLISION_GROUP
+from m2r_gym.params import ConfigError
 
 STILL = CPG(amplitude=0.0)  # references stay at zero: the controller holds the start pose
 
@@ -125,6 +129,8 @@ def test_a_base_far_from_the_floor_is_a_blow_up_with_a_bounded_reward():
         ({"flip_degrees": 0.0}, "flip_degrees"),
         ({"progress_weight": -1.0}, "progress_weight"),
         ({"gait": "fast"}, "gait: expected a CPG"),
+        ({"residual": "gait", "amplitude_scale": 1.0}, "amplitude_scale"),
+        ({"residual": "gait", "frequency_scale": -0.1}, "frequency_scale"),
         ({"reconfigure_prob": 0.1}, "reconfigure_prob"),
         ({"progres_weight": 1.0}, "unknown option.*valid options: .*progress_weight"),
         ({"n_modules": 2.5}, "n_modules"),
@@ -137,20 +143,88 @@ def test_bad_options_are_one_line_value_errors(kwargs, match):
 
 def test_cpg_references_are_consistent_and_start_from_rest():
     gait = CPG(amplitude=0.7, frequency=1.3, phase_lag=0.9, ramp_seconds=0.8, phase_by="dfs")
-    phases = np.array([0.0, 0.9, 1.8])
+    asm = default_protocol("m2r_gym/Locomotion-v0").assemblies("tuning")[-1]
     t = np.linspace(0.0, 3.0, 3001)
-    q, qd, qdd = gait.references(t, phases)
+    q, qd, qdd = gait.for_assembly(asm).references(t, np.arange(asm.n_modules))
     h = t[1] - t[0]
     np.testing.assert_allclose(np.gradient(q, h, axis=0)[5:-5], qd[5:-5], atol=2e-3)
     smooth = (np.abs(t - gait.ramp_seconds) > 0.01)[5:-5]  # q̈_d jumps where the ramp ends (its r̈ does)
     np.testing.assert_allclose(np.gradient(qd, h, axis=0)[5:-5][smooth], qdd[5:-5][smooth], atol=0.2)
     assert np.all(q[0] == 0) and np.all(qd[0] == 0)  # the ramp starts from rest
     assert np.abs(q).max() <= gait.amplitude + 1e-12
-    asm = default_protocol("m2r_gym/Locomotion-v0").assemblies("tuning")[-1]
-    by_depth = CPG(phase_lag=0.5).phases(asm, np.arange(asm.n_modules))
-    np.testing.assert_allclose(by_depth, 0.5 * asm.depth())
+    dfs_rank = np.argsort(asm.traversal("dfs"))  # module m's position in the depth-first order
+    late = t > gait.ramp_seconds  # past the ramp: the travelling wave itself
+    np.testing.assert_allclose(q[late], 0.7 * np.sin(2 * np.pi * 1.3 * t[late, None] - 0.9 * dfs_rank), atol=1e-12)
+    by_depth = CPG(phase_lag=0.5).for_assembly(asm)
+    np.testing.assert_allclose(by_depth.phases, 0.5 * asm.depth())
+    assert by_depth.amplitudes == (0.6,) * asm.n_modules and by_depth.offsets == ()
     with pytest.raises(ValueError, match="amplitude"):
         CPG(amplitude=2.0)
+
+
+def test_modulated_waves_have_the_derivatives_of_their_moving_parameters():
+    """``waves`` with amplitudes, phases and offsets that move at constant rates (an agent's modulation over a
+    step): its q̇ and q̈ are the numerical derivatives of its q."""
+    t = np.linspace(0.0, 0.5, 5001)
+    rates = np.array([0.4, -0.3]), np.array([1.5, 0.2]), np.array([-0.2, 0.6])  # Ȧ, φ̇, ȯ
+    start = np.array([0.5, 0.3]), np.array([0.1, -1.0]), np.array([0.05, 0.0])
+    A, phi, o = (x0 + t[:, None] * rate for x0, rate in zip(start, rates, strict=True))
+    ramp = cpg.ramp_profile(t, 0.3)
+    q, qd, qdd = cpg.waves(7.0 * t, 7.0, A, rates[0], phi, rates[1], o, rates[2], ramp)
+    np.testing.assert_allclose(q, ramp[0][:, None] * (A * np.sin(7.0 * t[:, None] - phi) + o), atol=1e-15)
+    h = t[1] - t[0]
+    smooth = (np.abs(t - 0.3) > 0.002)[5:-5]  # away from the ends and from where the ramp ends (r̈ jumps)
+    np.testing.assert_allclose(np.gradient(q, h, axis=0)[5:-5][smooth], qd[5:-5][smooth], atol=1e-4)
+    np.testing.assert_allclose(np.gradient(qd, h, axis=0)[5:-5][smooth], qdd[5:-5][smooth], atol=2e-2)
+
+
+def test_a_module_gait_is_checked_and_round_trips_through_json():
+    gait = ModuleGait(1.5, (0.3, 0.4, 0.5), (0.0, 1.0, 2.0), (0.0, 0.1, -0.1))
+    assert ModuleGait.from_dict(json.loads(json.dumps(gait.to_dict()))) == gait
+    for kwargs, match in [({"amplitudes": (0.3, 2.0, 0.1)}, "amplitudes"), ({"phases": (0.0,)}, "one amplitude"),
+                          ({"frequency": -1.0}, "frequency"), ({"offsets": (0.0, np.nan, 0.0)}, "finite")]:  # fmt: skip
+        with pytest.raises(ValueError, match=match):
+            dataclasses.replace(gait, **kwargs)
+    with pytest.raises(ConfigError, match="gait: unknown key 'amplitude'"):
+        ModuleGait.from_dict({"frequency": 1.0, "amplitude": [0.1], "phases": [0.0]})
+    with pytest.raises(ValueError, match="give the assembly"):
+        LocomotionEnv(gait=gait)
+
+
+def test_gait_residual_zero_is_the_gait_and_an_action_modulates_it():
+    """``residual="gait"``: the zero action runs the gait as given (the torque mode's zero-action episode); a
+    constant action gives the references of the modulated gait, here checked against the :class:`ModuleGait`
+    of the scaled amplitudes, shifted phases, offsets and frequency."""
+    runs = {}
+    for mode in ("torque", "gait"):
+        env = LocomotionEnv(n_modules=4, split=None, residual=mode)
+        env.reset(seed=6)
+        runs[mode] = np.array([env.step(np.zeros(env.action_space.shape))[0]["joints"] for _ in range(40)])
+    # the same episode up to the oscillator's rounding (it sums 2π f Δt per step), which contacts amplify later
+    np.testing.assert_allclose(runs["gait"][:20], runs["torque"][:20], atol=1e-6)
+    np.testing.assert_allclose(runs["gait"][..., 2], runs["torque"][..., 2], atol=1e-6)  # q_d, a function of t
+    asm = default_protocol("m2r_gym/Locomotion-v0").assemblies("tuning")[4]
+    base = ModuleGait(1.2, tuple(np.linspace(0.3, 0.6, asm.n_modules)), tuple(np.linspace(0, 2, asm.n_modules)))
+    env = LocomotionEnv(assembly=asm, split=None, residual="gait", gait=base, max_dof=8)
+    env.reset(seed=1)
+    n, slots = env.n_dof, env.max_dof
+    assert env.action_space.shape == (3 * slots + 1,)
+    a = np.zeros(3 * slots + 1)
+    a[:n], a[slots : slots + n], a[2 * slots : 2 * slots + n], a[-1] = 1.0, -0.5, 0.5, 1.0
+    for _ in range(30):
+        obs, *_ = env.step(a)
+    modulated = ModuleGait(1.2 * 2**0.5, tuple(1.5 * np.array(base.amplitudes)), tuple(np.array(base.phases) - 0.5),
+                           (0.15,) * asm.n_modules)  # fmt: skip
+    expected = modulated.references(np.array([env.t - env.dt_physics]), env.sim.dynamics.dof_modules)[0][0]
+    np.testing.assert_allclose(obs["joints"][:n, 2], expected, atol=1e-5)  # the last q_d of the step
+    with pytest.raises(ValueError, match="needs a base controller"):
+        LocomotionEnv(residual="gait", base_controller=None)
+
+
+def test_gait_residual_passes_the_gymnasium_checker():
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(LocomotionEnv(n_modules=(3, 4), residual="gait"), skip_render_check=True)
 
 
 def test_gait_search_is_reproducible_and_never_worse_than_its_start():
@@ -185,10 +259,20 @@ def test_compare_locomotion_writes_every_output(tmp_path):
         p, module_counts=(3, 4), episode_seconds=1.0,
         sets={**p.sets, "test": dataclasses.replace(p.sets["test"], assemblies_per_count=2, episodes=1)},
     )  # fmt: skip
-    rows = compare_locomotion(tmp_path, methods=("cpg", "cpg_cmaes"), protocol=tiny, budget=3, progress=False)
-    assert [r["method"] for r in rows] == ["cpg", "cpg_cmaes"]
+    library = experts.build_library(tmp_path / "lib.jsonl", 2, 2)  # an expert of 3 and one of 4 modules
+    methods = ("cpg", "cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest")
+    rows = compare_locomotion(tmp_path, methods=methods, protocol=tiny, budget=3, module_budget=3, progress=False,
+                              library=tmp_path / "lib.jsonl")  # fmt: skip
+    assert [r["method"] for r in rows] == list(methods)
     assert all((tmp_path / name).exists() for name in LOCOMOTION_OUTPUTS)
     assert "cpg_cmaes vs cpg" in (tmp_path / "results.md").read_text()
+    meta = json.loads((tmp_path / "episodes.json").read_text())
+    assert meta["cmaes_budget"] == {"cpg_cmaes": 3, "cpg_cmaes_modules": 3}
+    nearest = [next(e for e in library if e.assembly.n_modules == a.n_modules) for a in tiny.assemblies("test")]
+    assert meta["gaits"]["cpg_nearest"] == [experts.transferred_gait(e, a).to_dict()
+                                            for e, a in zip(nearest, tiny.assemblies("test"), strict=True)]  # fmt: skip
+    assert all(len(g["amplitudes"]) == a.n_modules for g, a in zip(meta["gaits"]["cpg_cmaes_modules"],
+                                                                   tiny.assemblies("test"), strict=True))  # fmt: skip
     # the same assemblies and seeds give the same episodes as running the method directly
     eps = run_locomotion_method("cpg", tiny.assemblies("test"), tiny.seeds("test"), 1.0, tiny.n_modules)
     assert rows[0]["forward_speed_mean"] == pytest.approx(np.mean([e.forward_speed for row in eps for e in row]))
@@ -217,7 +301,7 @@ def test_compare_locomotion_with_the_hardware_on_runs_every_method_on_it(tmp_pat
     assert speeds != [e.forward_speed for row in ideal for e in row]
     meta = json.loads((tmp_path / "episodes.json").read_text())
     searched = [search_gait(a, 3, episode_seconds=1.0, n_modules=tiny.n_modules, realism="paper")[0] for a in asms]
-    assert meta["realism"] == "paper" and meta["gaits"] == [dataclasses.asdict(g) for g in searched]
+    assert meta["realism"] == "paper" and meta["gaits"] == {"cpg_cmaes": [dataclasses.asdict(g) for g in searched]}
     kw = {"episode_seconds": 1.0, "n_modules": tiny.n_modules}
     assert search_gait(asms[0], 3, realism="paper", **kw)[1] != search_gait(asms[0], 3, **kw)[1]  # it searched on it
     with pytest.raises(ValueError, match="realism"):

@@ -2,7 +2,10 @@
 
 Methods: ``cpg`` (the one-for-all gait of ``configs/gait.yaml`` tracked by the tuned adaptive controller),
 ``cpg_cmaes`` (a gait searched for that assembly alone with CMA-ES, :mod:`m2r_gym.gait_search`: an
-upper reference no deployed controller has), ``residual_rl`` (an agent's residual torques over ``cpg``)
+upper reference no deployed controller has), ``cpg_cmaes_modules`` (the same with a per-module gait: the
+searches of the expert library, :mod:`m2r_gym.experts`), ``cpg_nearest`` (the expert library's gait of the
+most similar training assembly, :func:`m2r_gym.experts.nearest_expert`: retrieval, no search on the
+assembly), ``residual_rl`` (an agent's residual torques over ``cpg``)
 and ``pure_rl`` (an agent's torques alone). Every method of an evaluation sees the same assemblies,
 friction, disturbance, payload and mass errors: they depend only on the episode seed.
 
@@ -17,11 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from m2r_gym.assembly import Assembly
-from m2r_gym.control.cpg import CPG
+from m2r_gym.control.cpg import CPG, ModuleGait
 from m2r_gym.evaluation.episodes import action_kwargs, padding
 
 GRAVITY = 9.81  # [m/s²], for the cost of transport
-LOCOMOTION_ANALYTIC = ("cpg", "cpg_cmaes")
+GAIT_METHODS = ("cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest")  #: a gait per assembly, given to the method
+LOCOMOTION_ANALYTIC = ("cpg", *GAIT_METHODS)
 LOCOMOTION_LEARNED = ("pure_rl", "residual_rl")
 LOCOMOTION_METHODS = (*LOCOMOTION_ANALYTIC, *LOCOMOTION_LEARNED)
 
@@ -52,7 +56,7 @@ def run_locomotion_episode(
     seed: int,
     episode_seconds: float,
     n_modules: tuple[int, int],
-    gait: CPG | None = None,
+    gait: CPG | ModuleGait | None = None,
     controller: str | None = "adaptive",
     agent=None,
     env_kwargs: dict | None = None,
@@ -94,22 +98,22 @@ def run_locomotion_method(
     episode_seconds: float,
     n_modules: tuple[int, int],
     agent=None,
-    gaits: list[CPG] | None = None,
+    gaits: list[CPG | ModuleGait] | None = None,
     progress: Callable[[], None] | None = None,
     realism: str | None = None,
 ) -> list[list[LocomotionEpisode]]:
     """``method`` on every assembly with its seeds: episodes as ``[assembly][episode]``.
 
-    ``agent`` is required for the learned methods, ``gaits`` (one per assembly) for ``cpg_cmaes``; for the
-    other methods ``gaits`` replaces the shipped gait (``m2r tune cpg`` scores candidates this way).
+    ``agent`` is required for the learned methods, ``gaits`` (one per assembly) for :data:`GAIT_METHODS`; for
+    the other methods ``gaits`` replaces the shipped gait (``m2r tune cpg`` scores candidates this way).
     ``realism``: the env's hardware preset (the same draws for every method).
     """
     if method not in LOCOMOTION_METHODS:
         raise ValueError(f"method: expected one of {LOCOMOTION_METHODS}, got {method!r}")
     if method in LOCOMOTION_LEARNED and agent is None:
         raise ValueError(f"method {method!r} needs an agent")
-    if method == "cpg_cmaes" and (gaits is None or len(gaits) != len(assemblies)):
-        raise ValueError("method 'cpg_cmaes' needs one searched gait per assembly")
+    if method in GAIT_METHODS and (gaits is None or len(gaits) != len(assemblies)):
+        raise ValueError(f"method {method!r} needs one gait per assembly")
     controller = None if method == "pure_rl" else "adaptive"
     env_kwargs = action_kwargs(agent) | ({"realism": realism} if realism else {})
     out = []

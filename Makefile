@@ -46,7 +46,7 @@ demo: $(STAMP)
 
 # the shipped agents in rl_zoo3's layout, out/zoo/<agent>/ (symlinks to m2r_gym/agents/; docs/zoo.md)
 zoo: $(STAMP)
-	$(BIN)/python baselines/export_zoo.py m2r_gym/agents/* --out out/zoo
+	$(BIN)/python baselines/export_zoo.py $$(dirname m2r_gym/agents/*/model.zip) --out out/zoo  # the SB3 runs
 
 test: $(STAMP)
 	$(BIN)/ruff check m2r_gym tests baselines

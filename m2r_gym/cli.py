@@ -214,6 +214,8 @@ def cmd_compare(args: argparse.Namespace) -> None:
     locomotion = args.env == LOCOMOTION
     shipped = LOCOMOTION_AGENTS if locomotion else DEFAULT_AGENTS
     agents = {"residual_rl": args.agent or shipped["residual_rl"], "pure_rl": args.pure_agent or shipped["pure_rl"]}
+    if locomotion:
+        agents["cpg_distilled"] = args.student or shipped["cpg_distilled"]
     protocol = default_protocol(args.env) if args.protocol is None else Protocol.from_yaml(args.protocol)
     protocol = with_module_counts(protocol, args.n_modules)
     if locomotion and args.reconfigure_prob:
@@ -223,7 +225,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
     wrong = [m for m in methods if m not in valid]
     if wrong:
         raise ValueError(f"--methods: {', '.join(wrong)} not a method of {args.env} (expected some of {valid})")
-    workers = {"use_ray": args.ray, "address": args.address}
+    workers = {"use_ray": args.ray, "address": args.address, "episode_set": args.set}
     if locomotion:
         compare_locomotion(args.out, agents, methods, protocol, budget=args.cmaes_budget, realism=args.realism,
                            module_budget=args.module_budget, library=args.library, **workers)  # fmt: skip
@@ -464,6 +466,12 @@ def parser() -> argparse.ArgumentParser:
                    help="Locomotion-v0: CMA-ES evaluations per test assembly for cpg_cmaes")  # fmt: skip
     p.add_argument("--module-budget", type=int, default=MODULE_BUDGET,
                    help="Locomotion-v0: CMA-ES evaluations per test assembly for cpg_cmaes_modules")  # fmt: skip
+    p.add_argument("--set", choices=("test", "validation"), default="test",
+                   help="the protocol's set: test (once per shipped agent) or validation (train-split assemblies, "
+                   "for development)")  # fmt: skip
+    p.add_argument("--student", metavar="DIR",
+                   help="Locomotion-v0: the gait student of cpg_distilled (default: the shipped one; "
+                   "baselines/distill.py)")  # fmt: skip
     p.add_argument("--library", metavar="PATH",
                    help="Locomotion-v0: the expert library of cpg_nearest (default: the shipped one; m2r "
                    "experts)")  # fmt: skip

@@ -118,6 +118,14 @@ def _load_agents(methods, learned, agents, p: Protocol, reconfigure_prob: float 
     return loaded
 
 
+def _load_student(path: str | Path):
+    """The gait student of ``cpg_distilled`` (:class:`~m2r_gym.policies.gait_student.GaitStudent`)."""
+    require("torch", "cpg_distilled")
+    from m2r_gym.policies.gait_student import GaitStudent
+
+    return GaitStudent.load(path)
+
+
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -182,13 +190,16 @@ def compare_locomotion(
     realism: str | None = None,
     module_budget: int | None = None,
     library: str | Path | None = None,
+    episode_set: str = "test",
 ) -> list[dict]:
-    """Evaluate locomotion ``methods`` on the locomotion protocol's test set; write the results into ``out``.
+    """Evaluate locomotion ``methods`` on the locomotion protocol's test set (or ``episode_set``: the
+    validation set for development); write the results into ``out``.
 
     ``cpg_cmaes`` first searches a gait for each test assembly (``budget`` evaluations on its own search
     seeds, :mod:`m2r_gym.gait_search`), ``cpg_cmaes_modules`` a per-module gait (``module_budget``
     evaluations), ``cpg_nearest`` takes the gait of the most similar assembly of the expert library
-    (``library``, default the shipped one); then each runs on the test episodes like every other method.
+    (``library``, default the shipped one), ``cpg_distilled`` the gait student's (``agents["cpg_distilled"]``);
+    then each runs on the test episodes like every other method.
     ``realism`` turns on a hardware preset for every method and the gait searches (the same draws for all).
     ``use_ray``: the searches and episodes as Ray tasks, on a local Ray or the cluster at ``address``, with
     the same results.
@@ -206,6 +217,8 @@ def compare_locomotion(
     statistics.rliable()  # a missing extra fails now, not after every episode
     for method in {"cpg_cmaes", "cpg_cmaes_modules"} & set(methods):
         require("cma", method)
+    agents = {**LOCOMOTION_AGENTS, **(agents or {})}  # the shipped agents where none is given
+    student = _load_student(agents["cpg_distilled"]) if "cpg_distilled" in methods else None
     library = experts.EXPERTS if library is None else Path(library)
     shelf = experts.read_library(library) if "cpg_nearest" in methods else None
     if shelf == []:
@@ -214,12 +227,11 @@ def compare_locomotion(
     session = workers_session(use_ray, address)  # entered once the inputs are checked
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    loaded = _load_agents(methods, LOCOMOTION_LEARNED, LOCOMOTION_AGENTS if agents is None else agents, p,
-                          progress=progress)  # fmt: skip
+    loaded = _load_agents(methods, LOCOMOTION_LEARNED, agents, p, progress=progress)
     if progress:
         print(f"drawing locomotion protocol v{p.version}'s test assemblies ...", flush=True)
-    assemblies, strata = p.assemblies("test"), p.strata("test")
-    n_eps, seeds = p.episode_set("test").episodes, p.seeds("test")
+    assemblies, strata = p.assemblies(episode_set), p.strata(episode_set)
+    n_eps, seeds = p.episode_set(episode_set).episodes, p.seeds(episode_set)
     budget = BUDGET if budget is None else budget
     module_budget = MODULE_BUDGET if module_budget is None else module_budget
     search_kw = {"episode_seconds": p.episode_seconds, "n_modules": p.n_modules, "realism": realism}
@@ -229,6 +241,8 @@ def compare_locomotion(
     gaits: dict[str, list] = {}  # method → its gait on each test assembly
     if shelf is not None:
         gaits["cpg_nearest"] = [experts.transferred_gait(experts.nearest_expert(a, shelf), a) for a in assemblies]
+    if student is not None:
+        gaits["cpg_distilled"] = [student.predict_gait(a) for a in assemblies]
 
     def run(job: tuple[str, int]) -> list:
         method, a = job
@@ -258,18 +272,18 @@ def compare_locomotion(
     write_csv(out / "gains.csv", [{k: g[k] for k in GAIN_COLUMNS} for g in gains], GAIN_COLUMNS)
     per = statistics.per_stratum(speeds, strata, **boot)
     (out / "results.md").write_text(locomotion_markdown(rows, gains, per, len(assemblies), n_eps, p.success_speed))
-    meta = {"protocol": p.version, "env": p.env, "set": "test", "assemblies": [a.to_dict() for a in assemblies],
+    meta = {"protocol": p.version, "env": p.env, "set": episode_set, "assemblies": [a.to_dict() for a in assemblies],
             "seeds": seeds, "episode_seconds": p.episode_seconds,
             "cmaes_budget": {m: searches[m][1] for m in gaits if m in searches} or None,
             "gaits": {m: [dataclasses.asdict(g) for g in gs] for m, gs in gaits.items()} or None,
-            "agents": {m: agent_label((LOCOMOTION_AGENTS if agents is None else agents)[m]) for m in loaded},
+            "agents": {m: agent_label(agents[m]) for m in [*loaded, *(["cpg_distilled"] if student else [])]},
             "forward_speed": {m: v.tolist() for m, v in speeds.items()},
             "flipped": {m: [[ep.flipped for ep in row] for row in eps] for m, eps in results.items()}}  # fmt: skip
     if realism is not None:  # what differs from the protocol
         meta["realism"] = realism
     (out / "episodes.json").write_text(json.dumps(meta, indent=1))
-    plot_bars(rows, out / "forward_speed.png", f"Locomotion-v0, protocol v{p.version} test set (mean, 95 % CI)",
-              key="forward_speed_mean", label="forward speed [m/s]", log=False)  # fmt: skip
+    plot_bars(rows, out / "forward_speed.png", f"Locomotion-v0, protocol v{p.version} {episode_set} set (mean, "
+              "95 % CI)", key="forward_speed_mean", label="forward speed [m/s]", log=False)  # fmt: skip
     return rows
 
 
@@ -284,8 +298,10 @@ def compare(
     address: str | None = None,
     reconfigure_kinds: tuple[str, ...] = ("payload",),
     realism: str | None = None,
+    episode_set: str = "test",
 ) -> list[dict]:
-    """Evaluate ``methods`` on the protocol's test set; write the results into ``out``; return the rows.
+    """Evaluate ``methods`` on the protocol's test set (or ``episode_set``: the validation set for
+    development); write the results into ``out``; return the rows.
 
     With ``reconfigure_prob > 0`` every method meets the same attach/detach events of ``reconfigure_kinds``
     (payload modules, actuated ones: the episode seed's schedule), and the results add the events, the error
@@ -316,8 +332,8 @@ def compare(
     loaded = _load_agents(methods, LEARNED, agents, p, reconfigure_prob, progress, conditions["reconfigure_kinds"])
     if progress:
         print(f"drawing protocol v{p.version}'s test assemblies ...", flush=True)
-    assemblies, strata = p.assemblies("test"), p.strata("test")
-    n_eps, seeds = p.episode_set("test").episodes, p.seeds("test")
+    assemblies, strata = p.assemblies(episode_set), p.strata(episode_set)
+    n_eps, seeds = p.episode_set(episode_set).episodes, p.seeds(episode_set)
     if not use_ray:  # Ray's workers compile in their own processes
         one_step = 1.0 / TrackEnv.Config.control_hz
         _warm_up(methods, lambda m: run_method(m, assemblies[:1], [seeds[0][:1]], one_step, p.n_modules,
@@ -342,7 +358,7 @@ def compare(
     per = statistics.per_stratum(errors, strata, **boot)
     text = results_markdown(rows, gains, per, len(assemblies), n_eps, p.success_rms, best, events=reconfigure_prob > 0)
     (out / "results.md").write_text(text)
-    meta = {"protocol": p.version, "set": "test", "assemblies": [a.to_dict() for a in assemblies],
+    meta = {"protocol": p.version, "set": episode_set, "assemblies": [a.to_dict() for a in assemblies],
             "seeds": seeds, "episode_seconds": p.episode_seconds, "best_analytic": best,
             "agents": {m: agent_label(agents[m]) for m in loaded},
             "rms_error": {m: e.tolist() for m, e in errors.items()}}  # fmt: skip
@@ -358,7 +374,7 @@ def compare(
     kinds = "" if conditions["reconfigure_kinds"] == ("payload",) else f" ({'+'.join(conditions['reconfigure_kinds'])})"
     events = f", {reconfigure_prob:g} events/step{kinds}" if reconfigure_prob > 0 else ""
     events += f", realism={realism}" if realism else ""
-    title = f"Track-v0, protocol v{p.version} test set{sizes}{events} (mean, 95 % bootstrap CI)"
+    title = f"Track-v0, protocol v{p.version} {episode_set} set{sizes}{events} (mean, 95 % bootstrap CI)"
     plot_bars(rows, out / "rms_error.png", title)
     taus = np.geomspace(max(min(e.min() for e in errors.values()) * 0.8, 1e-8), 1.0, 200)
     plot_profiles(statistics.performance_profiles(errors, strata, taus, **boot), taus, out / "performance_profile.png")

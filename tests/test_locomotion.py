@@ -260,9 +260,15 @@ def test_compare_locomotion_writes_every_output(tmp_path):
         sets={**p.sets, "test": dataclasses.replace(p.sets["test"], assemblies_per_count=2, episodes=1)},
     )  # fmt: skip
     library = experts.build_library(tmp_path / "lib.jsonl", 2, 2)  # an expert of 3 and one of 4 modules
-    methods = ("cpg", "cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest")
-    rows = compare_locomotion(tmp_path, methods=methods, protocol=tiny, budget=3, module_budget=3, progress=False,
-                              library=tmp_path / "lib.jsonl")  # fmt: skip
+    torch = pytest.importorskip("torch")
+    from m2r_gym.policies.gait_student import GaitStudent
+
+    torch.manual_seed(0)
+    GaitStudent().save(tmp_path / "student")  # untrained: its gaits are what the method must run
+    student = GaitStudent.load(tmp_path / "student")
+    methods = ("cpg", "cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest", "cpg_distilled")
+    rows = compare_locomotion(tmp_path, {"cpg_distilled": tmp_path / "student"}, methods, tiny, budget=3,
+                              module_budget=3, progress=False, library=tmp_path / "lib.jsonl")  # fmt: skip
     assert [r["method"] for r in rows] == list(methods)
     assert all((tmp_path / name).exists() for name in LOCOMOTION_OUTPUTS)
     assert "cpg_cmaes vs cpg" in (tmp_path / "results.md").read_text()
@@ -271,6 +277,16 @@ def test_compare_locomotion_writes_every_output(tmp_path):
     nearest = [next(e for e in library if e.assembly.n_modules == a.n_modules) for a in tiny.assemblies("test")]
     assert meta["gaits"]["cpg_nearest"] == [experts.transferred_gait(e, a).to_dict()
                                             for e, a in zip(nearest, tiny.assemblies("test"), strict=True)]  # fmt: skip
+    assert meta["gaits"]["cpg_distilled"] == [student.predict_gait(a).to_dict() for a in tiny.assemblies("test")]
+    distilled = run_locomotion_method(
+        "cpg_distilled",
+        tiny.assemblies("test"),
+        tiny.seeds("test"),
+        1.0,
+        tiny.n_modules,
+        gaits=[student.predict_gait(a) for a in tiny.assemblies("test")],
+    )
+    assert rows[-1]["forward_speed_mean"] == pytest.approx(np.mean([e.forward_speed for r in distilled for e in r]))
     assert all(len(g["amplitudes"]) == a.n_modules for g, a in zip(meta["gaits"]["cpg_cmaes_modules"],
                                                                    tiny.assemblies("test"), strict=True))  # fmt: skip
     # the same assemblies and seeds give the same episodes as running the method directly

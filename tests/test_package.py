@@ -3,6 +3,7 @@ the package with its data and nothing of the repository around it, and its metad
 ``m2r_gym.__version__`` and pyproject.toml's classifiers; ``m2r --version`` prints the version."""
 
 import email
+import json
 import subprocess
 import sys
 import tarfile
@@ -71,9 +72,11 @@ def test_the_wheel_holds_the_package_and_its_data_only(dists):
     assert {"m2r_gym/configs/protocol.yaml", "m2r_gym/configs/protocol_locomotion.yaml"} <= data
     agents = sorted(p.name for p in (PACKAGE / "agents").iterdir() if p.is_dir())
     assert agents, "no shipped agents in the source tree"
-    for agent in agents:
-        files = {f"m2r_gym/agents/{agent}/{f}" for f in ("model.zip", "run.json", "vecnormalize.pkl")}
-        assert files <= names, f"agent {agent} incomplete in the wheel"
+    for agent in agents:  # an SB3 run, or a gait student (m2r_gym.policies.gait_student: its weights, no VecNormalize)
+        student = json.loads((PACKAGE / "agents" / agent / "run.json").read_text())["algo"] == "gait_student"
+        parts = ("model.pt", "run.json") if student else ("model.zip", "run.json", "vecnormalize.pkl")
+        assert {f"m2r_gym/agents/{agent}/{f}" for f in parts} <= names, f"agent {agent} incomplete in the wheel"
+    assert "m2r_gym/data/experts.jsonl" in names  # the expert library
     assert not [n for n in names if "/tests/" in n or "/docs/" in n or n.endswith(".pyc")]
 
 

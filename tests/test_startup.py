@@ -75,7 +75,8 @@ assert not blown_up(z, z, z, 3, 1.0) and blown_up(z, z + np.inf, z, 3, 1.0)
 def test_threads_that_first_call_a_kernel_together_all_get_its_result(tmp_path):
     """A vector env's or a training run's threads may reach an uncompiled kernel at once: one compiles, the
     others wait for it (they used to find compiling disabled and raise)."""
-    _python("""
+    _python(
+        """
 import threading
 import numpy as np
 from m2r_gym import Assembly
@@ -93,7 +94,9 @@ threads = [threading.Thread(target=call) for _ in range(4)]
 [t.join() for t in threads]
 assert all(isinstance(r, np.ndarray) for r in results), results
 assert all(np.array_equal(r, results[0]) for r in results)
-""", NUMBA_CACHE_DIR=str(tmp_path))
+""",
+        NUMBA_CACHE_DIR=str(tmp_path),
+    )
 
 
 def test_bench_startup_records():

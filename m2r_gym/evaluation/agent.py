@@ -22,7 +22,11 @@ from m2r_gym.extras import require
 AGENTS = Path(__file__).resolve().parents[1] / "agents"
 DEFAULT_AGENTS = {"residual_rl": AGENTS / "track_residual_ppo", "pure_rl": AGENTS / "track_pure_ppo"}
 MODULAR_AGENT = AGENTS / "track_residual_transformer"  #: the architecture study's shipped agent (docs/policies.md)
-LOCOMOTION_AGENTS = {"residual_rl": AGENTS / "locomotion_residual_ppo", "pure_rl": AGENTS / "locomotion_pure_ppo"}
+LOCOMOTION_AGENTS = {
+    "residual_rl": AGENTS / "locomotion_residual_ppo",
+    "pure_rl": AGENTS / "locomotion_pure_ppo",
+    "cpg_distilled": AGENTS / "locomotion_gait_distilled",
+}  # cpg_distilled: a GaitStudent (m2r_gym.policies.gait_student), not an SB3 agent
 RLLIB_ALGO = "rllib_ppo"  #: run.json's algo of an RLlib PPO agent (baselines/train_rllib.py, m2r_gym/rllib.py)
 #: run.json's algo → ``"module:Class"`` of the :class:`Agent` subclass whose ``load(path)`` reads such a run,
 #: imported when one is loaded; every other algo is an SB3 one (:data:`SB3_ALGOS`)

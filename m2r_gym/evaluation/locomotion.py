@@ -5,9 +5,11 @@ Methods: ``cpg`` (the one-for-all gait of ``configs/gait.yaml`` tracked by the t
 upper reference no deployed controller has), ``cpg_cmaes_modules`` (the same with a per-module gait: the
 searches of the expert library, :mod:`m2r_gym.experts`), ``cpg_nearest`` (the expert library's gait of the
 most similar training assembly, :func:`m2r_gym.experts.nearest_expert`: retrieval, no search on the
-assembly), ``residual_rl`` (an agent's residual torques over ``cpg``)
-and ``pure_rl`` (an agent's torques alone). Every method of an evaluation sees the same assemblies,
-friction, disturbance, payload and mass errors: they depend only on the episode seed.
+assembly), ``cpg_distilled`` (the gait a morphology-conditioned network distilled from the expert library
+gives the assembly, :class:`m2r_gym.policies.gait_student.GaitStudent`), ``residual_rl`` (an agent's
+residual torques over ``cpg``) and ``pure_rl`` (an agent's torques alone). Every method of an evaluation
+sees the same assemblies, friction, disturbance, payload and mass errors: they depend only on the episode
+seed.
 
 A flipped or blown-up episode travels nothing: its ``forward_speed`` is 0, whatever it covered before.
 """
@@ -24,10 +26,10 @@ from m2r_gym.control.cpg import CPG, ModuleGait
 from m2r_gym.evaluation.episodes import action_kwargs, padding
 
 GRAVITY = 9.81  # [m/s²], for the cost of transport
-GAIT_METHODS = ("cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest")  #: a gait per assembly, given to the method
-LOCOMOTION_ANALYTIC = ("cpg", *GAIT_METHODS)
-LOCOMOTION_LEARNED = ("pure_rl", "residual_rl")
-LOCOMOTION_METHODS = (*LOCOMOTION_ANALYTIC, *LOCOMOTION_LEARNED)
+LOCOMOTION_ANALYTIC = ("cpg", "cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest")
+LOCOMOTION_LEARNED = ("pure_rl", "residual_rl")  #: an agent acts in the episode
+GAIT_METHODS = ("cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest", "cpg_distilled")  #: a gait given per assembly
+LOCOMOTION_METHODS = (*LOCOMOTION_ANALYTIC, "cpg_distilled", *LOCOMOTION_LEARNED)
 
 
 @dataclass

@@ -32,7 +32,7 @@ import numpy as np
 import stable_baselines3 as sb3
 import torch
 import yaml
-from sb3_contrib import RecurrentPPO
+from sb3_contrib import TQC, CrossQ, RecurrentPPO
 from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
@@ -43,7 +43,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecFram
 import m2r_gym
 from m2r_gym.envs.sb3 import SB3VecEnv
 
-ALGOS = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3}
+ALGOS = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3, "tqc": TQC, "crossq": CrossQ}
 LOCOMOTION = "m2r_gym/Locomotion-v0"
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -101,7 +101,7 @@ def zero_residual(model) -> None:
     """Zero the actor's last layer: the initial policy's mean action is 0, i.e. the analytic baseline."""
     if isinstance(model, (PPO, RecurrentPPO)):
         layer = model.policy.action_net
-    elif isinstance(model, SAC):
+    elif isinstance(model, (SAC, TQC, CrossQ)):  # a squashed Gaussian actor whose mean is the Linear layer mu
         layer = model.policy.actor.mu
     else:  # TD3: mu is Linear layers ending in Linear, Tanh
         layer = [m for m in model.policy.actor.mu if isinstance(m, torch.nn.Linear)][-1]

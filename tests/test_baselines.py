@@ -96,17 +96,37 @@ def test_validation_keeps_a_checkpoint_scored_on_train_split_assemblies_only(age
 def test_residual_agents_start_from_a_zero_residual():
     sys.path.insert(0, str(ROOT / "baselines"))
     import train
+    from sb3_contrib import TQC, CrossQ
     from stable_baselines3 import PPO, SAC
 
     from m2r_gym.envs import TrackEnv
 
-    env = TrackEnv(n_modules=(2, 4))
-    obs, _ = env.reset(seed=0)
-    for algo in (PPO, SAC):
-        model = algo("MultiInputPolicy", env, seed=0)
+    for algo in (PPO, SAC, TQC, CrossQ):
+        flat = algo is CrossQ  # CrossQ's policy reads flat observations only
+        env = TrackEnv(n_modules=(2, 4), obs_mode="flat" if flat else "dict")
+        obs, _ = env.reset(seed=0)
+        model = algo("MlpPolicy" if flat else "MultiInputPolicy", env, seed=0)
         assert np.abs(model.predict(obs, deterministic=True)[0]).max() > 0
         train.zero_residual(model)
         assert np.all(model.predict(obs, deterministic=True)[0] == 0)
+
+
+@pytest.mark.parametrize(("algo", "extra"), [("tqc", ()), ("crossq", ("obs_mode:flat",))])
+def test_off_policy_gait_agents_train_and_are_evaluated_in_their_action_space(tmp_path, algo, extra):
+    """TQC and CrossQ (sb3-contrib) on Locomotion-v0's gait modulation: a tiny run loads as an agent whose
+    episodes run in the action space (and observation mode) it trained with, starting from the gait itself."""
+    from m2r_gym.evaluation.agent import Agent
+    from m2r_gym.evaluation.locomotion import run_locomotion_method
+    from m2r_gym.evaluation.protocol import default_protocol
+
+    out = _train(tmp_path / algo, "residual", "--algo", algo, "--env", "m2r_gym/Locomotion-v0", "--steps", "120",
+                 "--hyperparams", "learning_starts:100", "--env-kwargs", "residual:gait", *extra)  # fmt: skip
+    agent = Agent.load(out)
+    assert agent.run["algo"] == algo and agent.run["env_kwargs"]["residual"] == "gait"
+    p = default_protocol("m2r_gym/Locomotion-v0")
+    asm = p.assemblies("validation")[0]
+    [[ep]] = run_locomotion_method("residual_rl", [asm], [[5]], 0.2, p.n_modules, agent=agent)
+    assert np.isfinite(ep.distance) and not ep.unstable
 
 
 def test_compare_writes_well_formed_results_and_gains_and_is_deterministic(agents, tmp_path):

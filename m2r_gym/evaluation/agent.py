@@ -37,6 +37,8 @@ SB3_ALGOS = {
     "recurrentppo": ("sb3_contrib", "RecurrentPPO"),
     "sac": ("stable_baselines3", "SAC"),
     "td3": ("stable_baselines3", "TD3"),
+    "tqc": ("sb3_contrib", "TQC"),
+    "crossq": ("sb3_contrib", "CrossQ"),
 }
 
 
@@ -110,6 +112,9 @@ class Agent:
     def slots(self) -> tuple[int, int]:
         """``(joint slots, module slots)`` of the spaces the agent was trained on."""
         space = self.norm.observation_space if self.norm is not None else self.model.observation_space
+        if self.keys is None:  # a flat observation: the slots of the Dict one it flattens
+            space = spaces_env({**self.run, "env_kwargs": {**self.run["env_kwargs"], "obs_mode": "dict"}})
+            space = space.observation_space
         return space["mask"].shape[0], space["morphology"].shape[0]
 
     def predict(self, obs):
@@ -136,7 +141,7 @@ def _keys(space) -> tuple[str, ...] | None:
 
 
 # env options that shape the observation space
-SPACE_KWARGS = ("n_modules", "max_dof", "max_modules", "reconfigure_prob", "max_attached")
+SPACE_KWARGS = ("n_modules", "max_dof", "max_modules", "reconfigure_prob", "max_attached", "obs_mode")
 
 
 def spaces_env(run: dict, keys: tuple[str, ...] | None = None):

@@ -229,7 +229,7 @@ def compare_locomotion(
     out.mkdir(parents=True, exist_ok=True)
     loaded = _load_agents(methods, LOCOMOTION_LEARNED, agents, p, progress=progress)
     if progress:
-        print(f"drawing locomotion protocol v{p.version}'s test assemblies ...", flush=True)
+        print(f"drawing locomotion protocol v{p.version}'s {episode_set} assemblies ...", flush=True)
     assemblies, strata = p.assemblies(episode_set), p.strata(episode_set)
     n_eps, seeds = p.episode_set(episode_set).episodes, p.seeds(episode_set)
     budget = BUDGET if budget is None else budget
@@ -331,7 +331,7 @@ def compare(
     EnvConfig(**conditions)  # a clear error for a bad kind or preset before any work
     loaded = _load_agents(methods, LEARNED, agents, p, reconfigure_prob, progress, conditions["reconfigure_kinds"])
     if progress:
-        print(f"drawing protocol v{p.version}'s test assemblies ...", flush=True)
+        print(f"drawing protocol v{p.version}'s {episode_set} assemblies ...", flush=True)
     assemblies, strata = p.assemblies(episode_set), p.strata(episode_set)
     n_eps, seeds = p.episode_set(episode_set).episodes, p.seeds(episode_set)
     if not use_ray:  # Ray's workers compile in their own processes

@@ -111,3 +111,24 @@ def test_the_nearest_expert_is_the_assembly_itself_when_the_library_holds_it():
         assert moved.phases[mine] == near.gait.phases[theirs]
     with pytest.raises(ValueError, match="no expert of"):
         experts.nearest_expert(other, [e for e in library if e.assembly.n_modules != other.n_modules])
+
+
+def test_the_library_bound_runs_each_candidate_on_both_episodes(tmp_path):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "baselines"))
+    import library_bound
+
+    protocol = default_protocol(experts.ENV)
+    asm = protocol.assemblies("validation")[0]
+    settings = {**dict.fromkeys(experts.SETTINGS, 0), "format": experts.FORMAT}
+    candidates = [experts.Expert(a, CPG(phase_lag=k).for_assembly(a), 0.1, 0.0, 1.0, settings)
+                  for k, a in enumerate(experts.library_assemblies(12)) if a.n_modules == asm.n_modules]  # fmt: skip
+    row = library_bound.bound_of((0, asm.to_json(), [e.to_line() for e in candidates]))
+    seed, kw = protocol.seeds("validation")[0][0], {"episode_seconds": 10.0, "n_modules": protocol.n_modules}
+    assert row["cpg"] == run_locomotion_episode(asm, seed, gait=CPG.from_yaml(), **kw).forward_speed
+    moved = [experts.transferred_gait(e, asm) for e in candidates]
+    assert row["validation"] == [run_locomotion_episode(asm, seed, gait=g, **kw).forward_speed for g in moved]
+    selection = library_bound.SELECTION_SEED
+    assert row["selection"] == [run_locomotion_episode(asm, selection, gait=g, **kw).forward_speed for g in moved]

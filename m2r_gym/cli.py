@@ -216,6 +216,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
     agents = {"residual_rl": args.agent or shipped["residual_rl"], "pure_rl": args.pure_agent or shipped["pure_rl"]}
     if locomotion:
         agents["cpg_distilled"] = args.student or shipped["cpg_distilled"]
+        agents["gait_rl"] = args.gait_agent or shipped["gait_rl"]
     protocol = default_protocol(args.env) if args.protocol is None else Protocol.from_yaml(args.protocol)
     protocol = with_module_counts(protocol, args.n_modules)
     if locomotion and args.reconfigure_prob:
@@ -472,6 +473,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--student", metavar="DIR",
                    help="Locomotion-v0: the gait student of cpg_distilled (default: the shipped one; "
                    "baselines/distill.py)")  # fmt: skip
+    p.add_argument("--gait-agent", metavar="DIR",
+                   help="Locomotion-v0: the agent of gait_rl (default: the shipped one; baselines/train.py with "
+                   "--env-kwargs residual:gait gait_student:DIR)")  # fmt: skip
     p.add_argument("--library", metavar="PATH",
                    help="Locomotion-v0: the expert library of cpg_nearest (default: the shipped one; m2r "
                    "experts)")  # fmt: skip

@@ -221,6 +221,32 @@ def test_gait_residual_zero_is_the_gait_and_an_action_modulates_it():
         LocomotionEnv(residual="gait", base_controller=None)
 
 
+def test_a_gait_student_gives_each_assembly_its_predicted_gait(tmp_path):
+    """``gait_student``: each reset's gait is the student's prediction for the drawn assembly (the references
+    of that gait given explicitly); it excludes ``gait``, and a folder without a student is refused."""
+    torch = pytest.importorskip("torch")
+    from m2r_gym.policies.gait_student import GaitStudent
+
+    torch.manual_seed(3)
+    GaitStudent().save(tmp_path / "student")  # untrained: any gait of the student's will do
+    student = GaitStudent.load(tmp_path / "student")
+    env = LocomotionEnv(n_modules=(3, 5), split=None, residual="gait", gait_student=str(tmp_path / "student"),
+                        max_dof=8)  # fmt: skip
+    for seed in (2, 9):
+        env.reset(seed=seed)
+        asm = env.sim.assembly
+        given = LocomotionEnv(assembly=asm, split=None, residual="gait", gait=student.predict_gait(asm), max_dof=8)
+        given.reset(seed=seed)
+        zero = np.zeros(env.action_space.shape)
+        for _ in range(10):
+            obs, ref = env.step(zero)[0], given.step(zero)[0]
+        np.testing.assert_allclose(obs["joints"][: env.n_dof, 2], ref["joints"][: env.n_dof, 2], atol=1e-12)  # q_d
+    with pytest.raises(ValueError, match="gait or gait_student"):
+        LocomotionEnv(gait=CPG(), gait_student=str(tmp_path / "student"))
+    with pytest.raises(FileNotFoundError, match="no gait student"):
+        LocomotionEnv(gait_student=str(tmp_path / "nothing"))
+
+
 def test_gait_residual_passes_the_gymnasium_checker():
     from gymnasium.utils.env_checker import check_env
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import mujoco
@@ -11,9 +12,20 @@ from m2r_gym.assembly import Assembly
 from m2r_gym.control.cpg import CPG, ModuleGait, ramp_profile, waves
 from m2r_gym.envs.base import M2rEnv, stored
 from m2r_gym.envs.config import EnvConfig, check_weights
+from m2r_gym.extras import require
 
 COMMANDS = ("distance", "heading")
 RESIDUALS = ("torque", "reference", "gait")
+
+
+@functools.lru_cache(maxsize=4)
+def student_for(folder: str):
+    """The :class:`~m2r_gym.policies.gait_student.GaitStudent` saved in ``folder`` (a path, or the name of a
+    shipped agent under ``m2r_gym/agents/``), loaded once per process."""
+    require("torch", "gait_student")
+    from m2r_gym.policies.gait_student import GaitStudent
+
+    return GaitStudent.load(folder)
 
 
 @dataclass(frozen=True)
@@ -29,6 +41,7 @@ class LocomotionConfig(EnvConfig):
     flip_weight: float = 1.0
     flip_degrees: float = 90.0
     gait: CPG | ModuleGait | None = None
+    gait_student: str | None = None
     residual: str = "torque"
     reference_scale: float = 0.3
     amplitude_scale: float = 0.5
@@ -50,6 +63,10 @@ class LocomotionConfig(EnvConfig):
         if isinstance(self.gait, ModuleGait) and self.gait.n_modules != self.assembly.n_modules:
             raise ValueError(f"gait: a ModuleGait of {self.gait.n_modules} modules for an assembly of "
                              f"{self.assembly.n_modules}")  # fmt: skip
+        if self.gait_student is not None and self.gait is not None:
+            raise ValueError("gait_student: the gait comes from the student; give gait or gait_student, not both")
+        if self.gait_student is not None:
+            student_for(self.gait_student)  # a missing folder or extra fails here, not at the first reset
         if self.residual not in RESIDUALS:
             raise ValueError(f"residual: expected one of {RESIDUALS}, got {self.residual!r}")
         if self.residual != "torque" and (self.base_controller is None or self.friction_feedforward):
@@ -67,8 +84,11 @@ class LocomotionConfig(EnvConfig):
             raise ValueError("reconfigure_prob: reconfiguration events are not supported on a free base yet")
 
     def gait_for(self, asm: Assembly) -> ModuleGait:
-        """The gait of ``asm``: ``gait`` (a :class:`ModuleGait` as it is, a :class:`CPG` on ``asm``), or the
-        shipped one-for-all parameter set (``configs/gait.yaml``) on ``asm``."""
+        """The gait of ``asm``: ``gait`` (a :class:`ModuleGait` as it is, a :class:`CPG` on ``asm``), the
+        ``gait_student``'s prediction for ``asm``, or the shipped one-for-all parameter set
+        (``configs/gait.yaml``) on ``asm``."""
+        if self.gait_student is not None:
+            return student_for(self.gait_student).predict_gait(asm)
         gait = CPG.from_yaml() if self.gait is None else self.gait
         return gait if isinstance(gait, ModuleGait) else gait.for_assembly(asm)
 
@@ -139,6 +159,8 @@ class LocomotionEnv(M2rEnv):
     ``flip_degrees``    ``90.0``    a base turned this far from its start has flipped
     ``gait``            ``None``    a :class:`~m2r_gym.control.cpg.CPG` (default ``configs/gait.yaml``), or
                                     a :class:`~m2r_gym.control.cpg.ModuleGait` of the given ``assembly``
+    ``gait_student``    ``None``    a gait student's folder (or a shipped agent's name, e.g.
+                                    ``"locomotion_gait_distilled"``): each assembly's gait is its prediction
     ``residual``        ``"torque"`` ``"torque"``, ``"reference"`` or ``"gait"``: what the action adds to
     ``reference_scale`` ``0.3``     [rad]: the largest reference offset (``"reference"``, ``"gait"``)
     ``amplitude_scale`` ``0.5``     the largest relative amplitude change of ``residual="gait"``

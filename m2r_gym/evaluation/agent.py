@@ -26,6 +26,7 @@ LOCOMOTION_AGENTS = {
     "residual_rl": AGENTS / "locomotion_residual_ppo",
     "pure_rl": AGENTS / "locomotion_pure_ppo",
     "cpg_distilled": AGENTS / "locomotion_gait_distilled",
+    "gait_rl": AGENTS / "locomotion_gait_rl",
 }  # cpg_distilled: a GaitStudent (m2r_gym.policies.gait_student), not an SB3 agent
 RLLIB_ALGO = "rllib_ppo"  #: run.json's algo of an RLlib PPO agent (baselines/train_rllib.py, m2r_gym/rllib.py)
 #: run.json's algo → ``"module:Class"`` of the :class:`Agent` subclass whose ``load(path)`` reads such a run,

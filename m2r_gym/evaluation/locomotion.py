@@ -7,9 +7,10 @@ searches of the expert library, :mod:`m2r_gym.experts`), ``cpg_nearest`` (the ex
 most similar training assembly, :func:`m2r_gym.experts.nearest_expert`: retrieval, no search on the
 assembly), ``cpg_distilled`` (the gait a morphology-conditioned network distilled from the expert library
 gives the assembly, :class:`m2r_gym.policies.gait_student.GaitStudent`), ``residual_rl`` (an agent's
-residual torques over ``cpg``) and ``pure_rl`` (an agent's torques alone). Every method of an evaluation
-sees the same assemblies, friction, disturbance, payload and mass errors: they depend only on the episode
-seed.
+residual torques over ``cpg``), ``gait_rl`` (an agent modulating the gait student's gait in closed loop:
+Locomotion-v0's ``residual="gait"`` with ``gait_student``) and ``pure_rl`` (an agent's torques alone).
+Every method of an evaluation sees the same assemblies, friction, disturbance, payload and mass errors:
+they depend only on the episode seed.
 
 A flipped or blown-up episode travels nothing: its ``forward_speed`` is 0, whatever it covered before.
 """
@@ -27,7 +28,7 @@ from m2r_gym.evaluation.episodes import action_kwargs, padding
 
 GRAVITY = 9.81  # [m/s²], for the cost of transport
 LOCOMOTION_ANALYTIC = ("cpg", "cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest")
-LOCOMOTION_LEARNED = ("pure_rl", "residual_rl")  #: an agent acts in the episode
+LOCOMOTION_LEARNED = ("pure_rl", "residual_rl", "gait_rl")  #: an agent acts in the episode
 GAIT_METHODS = ("cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest", "cpg_distilled")  #: a gait given per assembly
 LOCOMOTION_METHODS = (*LOCOMOTION_ANALYTIC, "cpg_distilled", *LOCOMOTION_LEARNED)
 

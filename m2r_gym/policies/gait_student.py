@@ -33,6 +33,7 @@ from m2r_gym.gait_search import BOXES
 from m2r_gym.policies.encoders import TreeTransformer
 from m2r_gym.policies.tokens import ModuleTokens
 
+SHIPPED = Path(__file__).resolve().parents[1] / "agents"  #: the shipped agents' folder
 ALGO = "gait_student"  #: run.json's ``algo`` of a student's folder
 SLOTS = 8  #: joint and module slots of the observation: Locomotion-v0's largest assembly (8 modules)
 AMPLITUDE, FREQUENCY = BOXES["amplitude"], BOXES["frequency"]
@@ -146,8 +147,13 @@ class GaitStudent(nn.Module):
 
     @classmethod
     def load(cls, folder: str | Path) -> GaitStudent:
-        """The student saved in ``folder`` by :meth:`save`, in evaluation mode."""
+        """The student saved in ``folder`` by :meth:`save` (a path, or the name of a shipped agent under
+        ``m2r_gym/agents/``), in evaluation mode."""
         folder = Path(folder)
+        if not folder.exists() and (SHIPPED / folder).is_dir():
+            folder = SHIPPED / folder
+        if not (folder / "run.json").is_file():
+            raise FileNotFoundError(f"{folder}: no gait student here (baselines/distill.py --out {folder} makes one)")
         run = json.loads((folder / "run.json").read_text())
         if run.get("algo") != ALGO:
             raise ValueError(f"{folder}: run.json's algo is {run.get('algo')!r}, not a gait student ({ALGO!r})")

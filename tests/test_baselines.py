@@ -129,6 +129,33 @@ def test_off_policy_gait_agents_train_and_are_evaluated_in_their_action_space(tm
     assert np.isfinite(ep.distance) and not ep.unstable
 
 
+def test_gait_rl_starts_from_the_gait_students_gait(tmp_path):
+    """``gait_rl``: an agent trained on ``residual="gait"`` over a gait student, with its zero-residual start kept
+    (learning rate 0), runs exactly the student's gait: its episodes in ``m2r compare`` are cpg_distilled's."""
+    import dataclasses
+
+    import torch
+
+    from m2r_gym.compare import compare_locomotion
+    from m2r_gym.evaluation.protocol import default_protocol
+    from m2r_gym.policies.gait_student import GaitStudent
+
+    torch.manual_seed(1)
+    GaitStudent().save(tmp_path / "student")  # untrained: any gait of the student's will do
+    out = _train(tmp_path / "gait_rl", "residual", "--env", "m2r_gym/Locomotion-v0", "--steps", "16", "--val-freq", "0",
+                 "--hyperparams", "n_steps:8", "batch_size:8", "n_epochs:1", "learning_rate:0.0",
+                 "--env-kwargs", "residual:gait", f"gait_student:{tmp_path / 'student'}")  # fmt: skip
+    p = default_protocol("m2r_gym/Locomotion-v0")
+    tiny = dataclasses.replace(
+        p, module_counts=(3, 5), episode_seconds=1.0,
+        sets={**p.sets, "test": dataclasses.replace(p.sets["test"], assemblies_per_count=1, episodes=1)},
+    )  # fmt: skip
+    agents = {"cpg_distilled": tmp_path / "student", "gait_rl": out}
+    compare_locomotion(tmp_path / "cmp", agents, ("cpg", "cpg_distilled", "gait_rl"), tiny, progress=False)
+    speeds = json.loads((tmp_path / "cmp" / "episodes.json").read_text())["forward_speed"]
+    assert speeds["gait_rl"] == speeds["cpg_distilled"] != speeds["cpg"]
+
+
 def test_compare_writes_well_formed_results_and_gains_and_is_deterministic(agents, tmp_path):
     from m2r_gym.compare import DEFAULT_METHODS, OUTPUTS, compare
     from m2r_gym.evaluation.report import COLUMNS, GAIN_COLUMNS

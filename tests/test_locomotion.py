@@ -200,9 +200,7 @@ def test_gait_residual_zero_is_the_gait_and_an_action_modulates_it():
         env = LocomotionEnv(n_modules=4, split=None, residual=mode)
         env.reset(seed=6)
         runs[mode] = np.array([env.step(np.zeros(env.action_space.shape))[0]["joints"] for _ in range(40)])
-    # the same episode up to the oscillator's rounding (it sums 2π f Δt per step), which contacts amplify later
-    np.testing.assert_allclose(runs["gait"][:20], runs["torque"][:20], atol=1e-6)
-    np.testing.assert_allclose(runs["gait"][..., 2], runs["torque"][..., 2], atol=1e-6)  # q_d, a function of t
+    np.testing.assert_array_equal(runs["gait"], runs["torque"])  # the very same episode
     asm = default_protocol("m2r_gym/Locomotion-v0").assemblies("tuning")[4]
     base = ModuleGait(1.2, tuple(np.linspace(0.3, 0.6, asm.n_modules)), tuple(np.linspace(0, 2, asm.n_modules)))
     env = LocomotionEnv(assembly=asm, split=None, residual="gait", gait=base, max_dof=8)

@@ -184,9 +184,11 @@ class LocomotionEnv(M2rEnv):
         sim = self.sim
         self._gait = self.config.gait_for(sim.assembly)
         self._waves = self._gait.joint_waves(sim.dynamics.dof_modules)  # (A, φ, o) of each joint
-        self._omega = 2 * np.pi * self._gait.frequency
+        self._omega = self._omega_gait = 2 * np.pi * self._gait.frequency
         self._modulated = self._modulated_prev = self._waves  # this and the last agent step's (A, φ, o)
-        self._psi = self._psi_step = 0.0  # the oscillator's phase after and at the start of this step
+        # the oscillator's phase is ω₀t + δ (ω₀ the gait's own rate): δ after and at the start of this step,
+        # exactly 0 under the zero action, so that it runs the very references of the gait as given
+        self._delta = self._delta_step = 0.0
         self._q_d, self._qd_d = np.zeros(self.n_dof), np.zeros(self.n_dof)
         self._offset = self._offset_prev = np.zeros(self.n_dof)
         theta = self.np_random.uniform(0, 2 * np.pi) if self.config.command == "heading" else 0.0
@@ -220,8 +222,8 @@ class LocomotionEnv(M2rEnv):
         self._modulated_prev = self._modulated
         self._modulated = (A * (1.0 + cfg.amplitude_scale * c[:n]), phi + cfg.phase_scale * c[slots : slots + n],
                            o + cfg.reference_scale * c[2 * slots : 2 * slots + n])  # fmt: skip
-        self._omega = 2 * np.pi * self._gait.frequency * 2.0 ** (cfg.frequency_scale * c[-1])
-        self._psi_step, self._psi = self._psi, self._psi + self._omega * self.dt
+        self._omega = self._omega_gait * 2.0 ** (cfg.frequency_scale * c[-1])
+        self._delta_step, self._delta = self._delta, self._delta + (self._omega - self._omega_gait) * self.dt
         return True
 
     def _references(self, times: np.ndarray, out: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
@@ -234,7 +236,7 @@ class LocomotionEnv(M2rEnv):
             pairs = tuple(zip(self._modulated_prev, self._modulated, strict=True))
             A, phi, o = (p + frac * (c - p) for p, c in pairs)
             A_rate, phi_rate, o_rate = ((c - p) / self.dt for p, c in pairs)
-            psi = self._psi_step + self._omega * (times - times[0])
+            psi = self._omega_gait * times + (self._delta_step + (self._omega - self._omega_gait) * (times - times[0]))
             q, qd, qdd = waves(psi, self._omega, A, A_rate, phi, phi_rate, o, o_rate, ramp)
             return stored(out, np.clip(q, -limit, limit), qd, qdd)
         A, phi, o = self._waves

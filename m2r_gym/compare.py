@@ -178,6 +178,19 @@ def _run_methods(methods: tuple[str, ...], episodes: list[list[int]], run: Calla
     return {m: [next(rows) for _ in episodes] for m in methods}
 
 
+def locomotion_pairs(methods: tuple[str, ...]) -> list[tuple[str, str]]:
+    """The speed ratios a locomotion table reports: every method over the one-for-all ``cpg``; each
+    method that gives an unsearched assembly a gait (retrieval, the student, the agents) over the gaits
+    searched on that very assembly (``cpg_cmaes``, ``cpg_cmaes_modules``: the fraction of the upper
+    reference it reaches); the student over retrieval, and the closed loop over its student."""
+    deployable = [m for m in methods if m not in ("cpg", "cpg_cmaes", "cpg_cmaes_modules")]
+    pairs = [(m, "cpg") for m in methods if m != "cpg" and "cpg" in methods]
+    pairs += [(m, ref) for ref in ("cpg_cmaes", "cpg_cmaes_modules") if ref in methods for m in deployable]
+    pairs += [(m, ref) for m, ref in (("cpg_distilled", "cpg_nearest"), ("gait_rl", "cpg_distilled"))
+              if m in methods and ref in methods]  # fmt: skip
+    return pairs
+
+
 def compare_locomotion(
     out: str | Path,
     agents: dict[str, str | Path] | None = None,
@@ -265,8 +278,7 @@ def compare_locomotion(
     speeds = {m: np.array([[ep.forward_speed for ep in row] for row in eps]) for m, eps in results.items()}
     boot = p.bootstrap
     summary = statistics.summarize(speeds, strata, **boot)
-    pairs = [(m, "cpg") for m in methods if m != "cpg"] if "cpg" in methods else []
-    gains = statistics.gains(speeds, strata, pairs, **boot, higher_is_better=True)
+    gains = statistics.gains(speeds, strata, locomotion_pairs(methods), **boot, higher_is_better=True)
     rows = locomotion_rows(results, summary, p.env, p.success_speed)
     write_csv(out / "results.csv", rows, LOCOMOTION_COLUMNS)
     write_csv(out / "gains.csv", [{k: g[k] for k in GAIN_COLUMNS} for g in gains], GAIN_COLUMNS)

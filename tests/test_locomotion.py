@@ -295,7 +295,12 @@ def test_compare_locomotion_writes_every_output(tmp_path):
                               module_budget=3, progress=False, library=tmp_path / "lib.jsonl")  # fmt: skip
     assert [r["method"] for r in rows] == list(methods)
     assert all((tmp_path / name).exists() for name in LOCOMOTION_OUTPUTS)
-    assert "cpg_cmaes vs cpg" in (tmp_path / "results.md").read_text()
+    text = (tmp_path / "results.md").read_text()
+    # every method over the CPG; what an unsearched assembly gets over the searches on it; student over retrieval
+    for pair in ("cpg_cmaes vs cpg:", "cpg_nearest vs cpg_cmaes_modules:", "cpg_distilled vs cpg_cmaes:",
+                 "cpg_distilled vs cpg_nearest:"):  # fmt: skip
+        assert pair in text
+    assert "cpg vs" not in text and "cpg_cmaes vs cpg_cmaes_modules" not in text
     meta = json.loads((tmp_path / "episodes.json").read_text())
     assert meta["cmaes_budget"] == {"cpg_cmaes": 3, "cpg_cmaes_modules": 3}
     nearest = [next(e for e in library if e.assembly.n_modules == a.n_modules) for a in tiny.assemblies("test")]

@@ -94,6 +94,19 @@ def scored(student: GaitStudent, data: Dataset) -> tuple[float, dict[str, float]
     return loss.item(), terms
 
 
+def mean_gait(target: dict[str, torch.Tensor], size: int) -> GaitOutput:
+    """The best gait that ignores the morphology, for ``size`` assemblies: the training targets' mean amplitude
+    and log-frequency, and for each module slot the phase of the amplitude²-weighted mean of its targets'
+    phase vectors (what minimises the phase term), the base's (1, 0). A student's validation loss below this
+    one's is what it learned from the assemblies themselves."""
+    present = target["present"]
+    amplitude = (target["amplitude"] * present).sum() / present.sum()
+    weight = (target["amplitude"] ** 2 * present)[..., None]
+    phase = torch.nn.functional.normalize((weight * target["phase"]).sum(0), dim=-1)  # (SLOTS, 2)
+    return GaitOutput(amplitude.expand(size, present.shape[1]), phase.expand(size, -1, -1),
+                      target["log_frequency"].mean().expand(size))  # fmt: skip
+
+
 def batch(data: dict[str, torch.Tensor], rows: np.ndarray) -> dict[str, torch.Tensor]:
     return {k: v[rows] for k, v in data.items()}
 
@@ -197,6 +210,8 @@ def main(argv: list[str] | None = None) -> Path:
         "best_step": best["step"], "train_loss": train_loss, "train_terms": train_terms,
         "validation_loss": best["val_loss"],
         "validation_terms": {k[4:]: best[k] for k in best if k.startswith("val_") and k != "val_loss"},
+        "mean_gait_validation_loss": None if val_data is None else
+        distill_loss(mean_gait(train_target, len(val_experts)), val_data[1])[0].item(),
         "torch_threads": torch.get_num_threads(),
         "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
     }  # fmt: skip
@@ -210,7 +225,8 @@ def main(argv: list[str] | None = None) -> Path:
         writer.writeheader()
         writer.writerows(curve)
     print(f"{args.out}: best step {best['step']}, train loss {run['train_loss']:.4f}, validation loss "
-          f"{best['val_loss']}, {run['wall_time_s']} s")  # fmt: skip
+          f"{best['val_loss']} (the mean gait's: {run['mean_gait_validation_loss']}), "
+          f"{run['wall_time_s']} s")  # fmt: skip
     if "episodes" in run:
         print(f"held-out episodes, mean speed [m/s]: {run['episodes']['mean']}")
     return args.out

@@ -61,6 +61,7 @@ def test_training_lowers_the_losses_and_saves_a_loadable_student(tmp_path):
     assert float(curve[-1]["train_loss"]) < 0.2 * float(curve[0]["train_loss"])
     assert run["validation_loss"] < 0.05 * float(curve[0]["val_loss"])  # the rule holds on unseen assemblies
     assert run["validation_terms"]["phase"] < 0.05 * float(curve[0]["val_phase"])  # phases too, through the shifts
+    assert run["validation_loss"] < 0.2 * run["mean_gait_validation_loss"]  # it learned from the morphology
 
     student = GaitStudent.load(out)  # the kept checkpoint: it scores the validation loss run.json reports
     val = [Expert(a, g, 0.1, 0.0, 0.0, SETTINGS) for a, g in held]
@@ -100,3 +101,24 @@ def test_predictions_are_gaits_of_any_size_that_follow_a_relabelling():
         np.testing.assert_allclose(np.array(moved.amplitudes)[perm], gait.amplitudes, atol=1e-5)
         np.testing.assert_allclose(_wrapped(np.array(moved.phases)[perm] - gait.phases), 0.0, atol=1e-4)
         assert moved.frequency == pytest.approx(gait.frequency, rel=1e-5)
+
+
+def test_the_mean_gait_is_the_best_gait_that_ignores_the_morphology():
+    """``mean_gait``: no constant gait scores a lower loss on the targets it was computed from (each of its
+    amplitude, phases and frequency moved a little scores higher)."""
+    rng = np.random.default_rng(1)
+    pairs = []
+    for _ in range(12):
+        asm = sample_assembly(rng, (3, 6), random_base=True)
+        n = asm.n_modules
+        pairs.append((asm, ModuleGait(rng.uniform(0.5, 2.0), tuple(rng.uniform(0.2, 1.2, n)),
+                                      tuple(rng.uniform(-np.pi, np.pi, n)))))  # fmt: skip
+    experts = [Expert(a, g, 0.1, 0.0, 0.0, SETTINGS) for a, g in pairs]
+    _, target = distill.dataset(experts)
+    best = distill.mean_gait(target, len(experts))
+    loss = distill.distill_loss(best, target)[0].item()
+    rotation = torch.tensor([[np.cos(0.1), -np.sin(0.1)], [np.sin(0.1), np.cos(0.1)]], dtype=torch.float32)
+    for moved in (best._replace(amplitude=best.amplitude + 0.05), best._replace(amplitude=best.amplitude - 0.05),
+                  best._replace(phase=best.phase @ rotation), best._replace(phase=best.phase @ rotation.T),
+                  best._replace(log_frequency=best.log_frequency + 0.05)):  # fmt: skip
+        assert distill.distill_loss(moved, target)[0].item() > loss

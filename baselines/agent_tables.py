@@ -35,6 +35,10 @@ def validation_table(runs: list[Path]) -> str:
         kind = r["env_kwargs"].get("residual", "torque") if r["mode"] == "residual" else "—"
         if kind == "reference":  # the action scale is reference_scale [rad], not residual_scale
             scale = f"{r['env_kwargs'].get('reference_scale', 0.3)} rad"
+        if kind == "gait":  # amplitude ×(1 ± a), phase ± rad, frequency ± octaves, offset ± rad
+            e = r["env_kwargs"]
+            scale = (f"A ±{e.get('amplitude_scale', 0.5)}, φ ±{e.get('phase_scale', 1.0)} rad, "
+                     f"f ±{e.get('frequency_scale', 0.5)} oct")  # fmt: skip
         rows.append([run.name, r["env"].removeprefix("m2r_gym/"), r["mode"], kind, r["seed"], r["steps"], scale,
                      f"{start:.3g}", f"{v['history'][-1][1]:.3g}", f"{best:.3g}", v["best_step"],
                      f"{100 * gain:+.1f} %"])  # fmt: skip

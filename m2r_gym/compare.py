@@ -37,7 +37,7 @@ import numpy as np
 from m2r_gym.control import CONTROLLERS, controller_config
 from m2r_gym.distributed import map_jobs, workers_session
 from m2r_gym.envs import EnvConfig, LocomotionEnv, TrackEnv
-from m2r_gym.evaluation.agent import DEFAULT_AGENTS, LOCOMOTION_AGENTS, Agent
+from m2r_gym.evaluation.agent import LOCOMOTION_AGENTS, Agent, shipped_agents
 from m2r_gym.evaluation.episodes import (
     ANALYTIC,
     ANALYTIC_PAPER,
@@ -332,7 +332,7 @@ def compare(
     session = workers_session(use_ray, address)  # entered once the inputs are checked
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    agents = DEFAULT_AGENTS if agents is None else agents
+    agents = shipped_agents(realism) if agents is None else agents
     if not 0.0 <= reconfigure_prob <= 1.0:
         raise ValueError(f"reconfigure_prob: expected a probability, got {reconfigure_prob}")
     conditions = {

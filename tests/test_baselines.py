@@ -200,6 +200,15 @@ def test_compare_cli_loads_only_what_it_is_told(agents, tmp_path, capsys):
     assert meta["agents"] == {"pure_rl": str(agents["pure_rl"]), "residual_rl": str(agents["residual_rl"])}
     assert main(["compare", "--out", str(out), "--agent", str(tmp_path / "nothing")]) == 2
     assert "no model.zip" in capsys.readouterr().err
+    # on the paper's hardware, residual_rl is by default the agent trained on it (over its gains), and it says so
+    args = ["compare", "--out", str(out), "--protocol", str(tmp_path / "protocol.yaml"), "--realism", "paper",
+            "--methods", "adaptive_realism", "residual_rl"]  # fmt: skip
+    assert main(args) == 0
+    meta = json.loads((out / "episodes.json").read_text())
+    assert meta["agents"] == {"residual_rl": "m2r_gym/agents/track_residual_realism_tuned_ppo"}
+    run = json.loads((ROOT / meta["agents"]["residual_rl"] / "run.json").read_text())
+    assert run["env_kwargs"]["realism"] == "paper" and run["env_kwargs"]["controller_gains"] == "tuned_realism"
+    assert "the shipped agent trained on the 'paper' hardware" in capsys.readouterr().out
 
 
 def test_frame_stacked_agent_sees_what_vec_frame_stack_gave_it_in_training(tmp_path):

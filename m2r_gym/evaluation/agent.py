@@ -21,6 +21,9 @@ from m2r_gym.extras import require
 
 AGENTS = Path(__file__).resolve().parents[1] / "agents"
 DEFAULT_AGENTS = {"residual_rl": AGENTS / "track_residual_ppo", "pure_rl": AGENTS / "track_pure_ppo"}
+#: Track-v0 with a hardware preset: the residual trained on that hardware over the gains tuned with it
+#: (``configs/tuned_realism.yaml``, the gains of ``adaptive_realism``); no pure agent was trained there
+REALISM_AGENTS = {"paper": {"residual_rl": AGENTS / "track_residual_realism_tuned_ppo"}}
 MODULAR_AGENT = AGENTS / "track_residual_transformer"  #: the architecture study's shipped agent (docs/policies.md)
 LOCOMOTION_AGENTS = {
     "residual_rl": AGENTS / "locomotion_residual_ppo",
@@ -156,3 +159,9 @@ def spaces_env(run: dict, keys: tuple[str, ...] | None = None):
     kwargs["n_modules"] = tuple(kwargs.get("n_modules", (2, 6)))
     env = gym.make(run.get("env", "m2r_gym/Track-v0"), split=None, **kwargs)
     return gym.wrappers.FilterObservation(env, list(keys)) if keys is not None else env.unwrapped
+
+
+def shipped_agents(realism: str | None = None) -> dict[str, Path]:
+    """Track-v0's shipped agent of each learned method for a condition: those of :data:`DEFAULT_AGENTS`, with
+    the ones trained on the hardware of ``realism`` (:data:`REALISM_AGENTS`) in their place."""
+    return {**DEFAULT_AGENTS, **REALISM_AGENTS.get(realism, {})}

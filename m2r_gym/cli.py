@@ -212,7 +212,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
     if args.env not in PROTOCOLS:
         raise ValueError(f"--env: expected one of {tuple(PROTOCOLS)}, got {args.env!r}")
     locomotion = args.env == LOCOMOTION
-    shipped = LOCOMOTION_AGENTS if locomotion else shipped_agents(args.realism)
+    shipped = LOCOMOTION_AGENTS if locomotion else shipped_agents(args.realism, args.reconfigure_prob)
     agents = {"residual_rl": args.agent or shipped["residual_rl"], "pure_rl": args.pure_agent or shipped["pure_rl"]}
     if locomotion:
         agents["cpg_distilled"] = args.student or shipped["cpg_distilled"]
@@ -227,12 +227,15 @@ def cmd_compare(args: argparse.Namespace) -> None:
     if wrong:
         raise ValueError(f"--methods: {', '.join(wrong)} not a method of {args.env} (expected some of {valid})")
     workers = {"use_ray": args.ray, "address": args.address, "episode_set": args.set}
-    if args.realism and not locomotion:  # say which agent runs on the hardware, and why
-        if "residual_rl" in methods and not args.agent and args.realism in REALISM_AGENTS:
+    if not locomotion and "residual_rl" in methods and not args.agent:  # a condition's agent: say which, and why
+        if args.realism in REALISM_AGENTS:
             print(f"residual_rl: {agents['residual_rl']}, the shipped agent trained on the {args.realism!r} "
                   "hardware (--agent DIR for another)")  # fmt: skip
-        if "pure_rl" in methods and not args.pure_agent:
-            print(f"pure_rl: {agents['pure_rl']}, the ideal-plant agent (none was trained on that hardware)")
+        elif args.reconfigure_prob and not args.realism:
+            print(f"residual_rl: {agents['residual_rl']}, the shipped agent trained with events, of any assembly "
+                  "size (--agent DIR for another)")  # fmt: skip
+    if not locomotion and args.realism and "pure_rl" in methods and not args.pure_agent:
+        print(f"pure_rl: {agents['pure_rl']}, the ideal-plant agent (none was trained on that hardware)")
     if locomotion:
         compare_locomotion(args.out, agents, methods, protocol, budget=args.cmaes_budget, realism=args.realism,
                            module_budget=args.module_budget, library=args.library, **workers)  # fmt: skip

@@ -332,7 +332,7 @@ def compare(
     session = workers_session(use_ray, address)  # entered once the inputs are checked
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    agents = shipped_agents(realism) if agents is None else agents
+    agents = shipped_agents(realism, reconfigure_prob) if agents is None else agents
     if not 0.0 <= reconfigure_prob <= 1.0:
         raise ValueError(f"reconfigure_prob: expected a probability, got {reconfigure_prob}")
     conditions = {

@@ -161,7 +161,12 @@ def spaces_env(run: dict, keys: tuple[str, ...] | None = None):
     return gym.wrappers.FilterObservation(env, list(keys)) if keys is not None else env.unwrapped
 
 
-def shipped_agents(realism: str | None = None) -> dict[str, Path]:
+def shipped_agents(realism: str | None = None, reconfigure_prob: float = 0.0) -> dict[str, Path]:
     """Track-v0's shipped agent of each learned method for a condition: those of :data:`DEFAULT_AGENTS`, with
-    the ones trained on the hardware of ``realism`` (:data:`REALISM_AGENTS`) in their place."""
-    return {**DEFAULT_AGENTS, **REALISM_AGENTS.get(realism, {})}
+    the ones trained on the hardware of ``realism`` (:data:`REALISM_AGENTS`) in their place, and with events
+    (``reconfigure_prob > 0``) the residual trained with events, :data:`MODULAR_AGENT` (a morphology-aware
+    policy: any assembly size, so joints that join are in its reach)."""
+    agents = {**DEFAULT_AGENTS, **REALISM_AGENTS.get(realism, {})}
+    if reconfigure_prob > 0 and realism is None:
+        agents["residual_rl"] = MODULAR_AGENT
+    return agents

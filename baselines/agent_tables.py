@@ -39,12 +39,13 @@ def validation_table(runs: list[Path]) -> str:
             e = r["env_kwargs"]
             scale = (f"A ±{e.get('amplitude_scale', 0.5)}, φ ±{e.get('phase_scale', 1.0)} rad, "
                      f"f ±{e.get('frequency_scale', 0.5)} oct")  # fmt: skip
-        rows.append([run.name, r["env"].removeprefix("m2r_gym/"), r["mode"], kind, r["seed"], r["steps"], scale,
+        rows.append([run.name, r["env"].removeprefix("m2r_gym/"), r.get("algo", "ppo").upper(), r["mode"], kind,
+                     r["seed"], r["steps"], scale,
                      f"{start:.3g}", f"{v['history'][-1][1]:.3g}", f"{best:.3g}", v["best_step"],
                      f"{100 * gain:+.1f} %"])  # fmt: skip
-    header = ["run", "env", "mode", "residual", "seed", "steps", "action scale", "step 0", "final", "best",
-              "best step", "gain over step 0"]  # fmt: skip
-    return markdown_table(header, rows, "llllrrlrrrrr")
+    header = ["run", "env", "algorithm", "mode", "residual", "seed", "steps", "action scale", "step 0", "final",
+              "best", "best step", "gain over step 0"]  # fmt: skip
+    return markdown_table(header, rows, "lllllrrlrrrrr")
 
 
 def test_table(outs: list[Path]) -> str:
@@ -68,12 +69,12 @@ def test_table(outs: list[Path]) -> str:
                     else:
                         shown, ci = gain_text(gain, low, high)
                     r = results[g["method"]]
-                    rows.append([out.name, g["method"], run["seed"], run["steps"],
+                    rows.append([out.name, g["method"], run.get("algo", "ppo").upper(), run["seed"], run["steps"],
                                  f"{float(r[score]):.3g} ({float(r['ci_low']):.3g} … {float(r['ci_high']):.3g})",
                                  g["reference"], shown, ci])  # fmt: skip
-    header = ["evaluation", "method", "seed", "checkpoint step", "score, mean (95 % CI)", "reference",
+    header = ["evaluation", "method", "algorithm", "seed", "checkpoint step", "score, mean (95 % CI)", "reference",
               "gain (speed: ratio)", "95 % CI of the gain"]  # fmt: skip
-    return markdown_table(header, rows, "llrrrlrr")
+    return markdown_table(header, rows, "lllrrrlrr")
 
 
 def main(argv: list[str] | None = None) -> None:

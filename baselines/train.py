@@ -135,8 +135,10 @@ class Validation(BaseCallback):
     The validation set has train-split assemblies of every module count with their own seeds and the
     settings of ``m2r compare`` (and, on Track-v0, the reconfiguration events of the training env's
     ``reconfigure_prob`` and its hardware ``realism``), so selecting on it never looks at the test split.
-    Step 0 (the zero residual, i.e. the analytic baseline alone) is scored too. The score is the mean RMS tracking error
-    (Track-v0, lower is better) or the mean forward speed (Locomotion-v0, higher is better).
+    Step 0 (the zero residual, i.e. the analytic baseline alone) is scored, then each multiple of ``freq``
+    steps: the same steps for every algorithm and ``n_envs``, the last one too where ``steps`` is a
+    multiple. The score is the mean RMS tracking error (Track-v0, lower is better) or the mean forward
+    speed (Locomotion-v0, higher is better).
     ``on_score(step, score)``, if given, receives every score as it is computed (``m2r sweep`` reports them).
     """
 
@@ -178,7 +180,7 @@ class Validation(BaseCallback):
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
-            self._next = self.num_timesteps + self.freq
+            self._next = (self.num_timesteps // self.freq + 1) * self.freq
             value = self.score()
             self.history.append([self.num_timesteps, value])
             self.logger.record(f"val/{self.metric}", value)

@@ -43,8 +43,8 @@ def test_sweep_trials_report_their_validation_scores_into_the_table(local_ray, t
         run = json.loads((out / r["trial"] / "run.json").read_text())
         # what Tune received as the trial trained is every score of train.py's validation, in order
         history = run["validation"]["history"]
-        assert scores[r["trial"]] == history and len(history) == int(r["scores"]) == 2
-        assert [history[0][0], history[1][0]] == [2, 130]
+        assert scores[r["trial"]] == history and len(history) == int(r["scores"]) == 3
+        assert [step for step, _ in history] == [2, 128, 256]  # step 0, every multiple of val_freq, the last
         assert float(r["best_score"]) == min(s for _, s in history) == run["validation"]["best_rms_error"]
         assert int(r["best_step"]) == run["validation"]["best_step"] and float(r["last_score"]) == history[-1][1]
         assert run["seed"] == 3 and run["steps"] == 256

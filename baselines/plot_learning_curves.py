@@ -19,16 +19,15 @@ import matplotlib.pyplot as plt
 
 def curves(run: Path) -> dict[str, list[float]]:
     """Steps, mean episode return and the second panel's figure (RMS error, else episode length) of every
-    logged rollout of a run; its validation scores (RMS error or forward speed)."""
-    out: dict[str, list[float]] = {"steps": [], "return": [], "second": [], "val_steps": [], "val": []}
+    logged rollout of a run; its validation scores (RMS error or forward speed) at the steps they scored,
+    from its run.json (the CSV log records them at the next rollout's dump)."""
+    out: dict[str, list[float]] = {"steps": [], "return": [], "second": []}
+    history = json.loads((run / "run.json").read_text()).get("validation", {}).get("history", [])
+    out["val_steps"], out["val"] = [float(h[0]) for h in history], [float(h[1]) for h in history]
     with open(run / "logs" / "progress.csv") as f:
         rows = list(csv.DictReader(f))
     second = "rollout/rms_error" if any(r.get("rollout/rms_error") for r in rows) else "rollout/ep_len_mean"
     for row in rows:
-        val = row.get("val/rms_error") or row.get("val/forward_speed")
-        if val:
-            out["val_steps"].append(float(row["time/total_timesteps"]))
-            out["val"].append(float(val))
         if row.get(second):
             out["steps"].append(float(row["time/total_timesteps"]))
             out["return"].append(float(row["rollout/ep_rew_mean"] or "nan"))

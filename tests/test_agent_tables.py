@@ -28,7 +28,7 @@ def test_validation_rows_name_the_algorithm_and_the_gain_of_the_best_checkpoint(
     header, _, *rows = agent_tables.validation_table([ppo, tqc]).splitlines()
     cells = [[c.strip() for c in row.strip("|").split("|")] for row in (header, *rows)]
     columns = cells[0]
-    by_run = {row[0]: dict(zip(columns, row)) for row in cells[1:]}
+    by_run = {row[0]: dict(zip(columns, row, strict=True)) for row in cells[1:]}
     assert by_run["gait_rl_ppo_s2"]["algorithm"] == "PPO" and by_run["gait_rl_tqc_s2"]["algorithm"] == "TQC"
     # speed ratio − 1 of the best checkpoint over step 0: 0.05 / 0.04 − 1, and none where step 0 is the best
     assert by_run["gait_rl_ppo_s2"]["gain over step 0"] == "+25.0 %"

@@ -1,7 +1,7 @@
 """Tables of many trained agents for docs/results.md and docs/locomotion.md: every seed, never only the best.
 
     python baselines/agent_tables.py validation runs/residual_s0 runs/residual_s1 ...  # from each run.json
-    python baselines/agent_tables.py test out/seed_residual_s0 out/seed_residual_s1 ...  # from m2r compare outputs
+    python baselines/agent_tables.py test out/seed_residual_s0 ... [--methods M ...]  # from m2r compare outputs
 
 ``validation``: each run's validation history (its env's protocol's validation set, train split): the
 score of step 0 (for a residual agent: the base policy alone), the best score and its step, and the gain
@@ -48,9 +48,9 @@ def validation_table(runs: list[Path]) -> str:
     return markdown_table(header, rows, "lllllrrlrrrrr")
 
 
-def test_table(outs: list[Path]) -> str:
-    """Each ``m2r compare`` output's agents on the test set, with their gains (Track-v0: error reduction;
-    Locomotion-v0: speed ratio) and CIs."""
+def test_table(outs: list[Path], methods: list[str] | None = None) -> str:
+    """Each ``m2r compare`` output's agents on the test set (those of ``methods`` only, if given), with
+    their gains (Track-v0: error reduction; Locomotion-v0: speed ratio) and CIs."""
     rows = []
     for out in outs:
         meta = json.loads((out / "episodes.json").read_text())
@@ -61,7 +61,7 @@ def test_table(outs: list[Path]) -> str:
         score = "forward_speed_mean" if speed else "rms_error_mean"
         with open(out / "gains.csv") as f:
             for g in csv.DictReader(f):
-                if g["method"] in agents:
+                if g["method"] in agents and (methods is None or g["method"] in methods):
                     run = json.loads((Path(agents[g["method"]]) / "run.json").read_text())
                     gain, low, high = (float(g[k]) for k in ("gain_mean", "ci_low", "ci_high"))
                     if speed:
@@ -81,9 +81,13 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("kind", choices=("validation", "test"))
     ap.add_argument("folders", nargs="+", type=Path, help="run folders (validation) or m2r compare outputs (test)")
+    ap.add_argument("--methods", nargs="+", metavar="METHOD", help="test: only these methods' rows")
     ap.add_argument("--out", type=Path, help="also write the table to this markdown file")
     args = ap.parse_args(argv)
-    table = (validation_table if args.kind == "validation" else test_table)(args.folders)
+    if args.kind == "validation":
+        table = validation_table(args.folders)
+    else:
+        table = test_table(args.folders, args.methods)
     print(table)
     if args.out:
         args.out.write_text(table)

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import pickle
 import subprocess
 import sys
 from pathlib import Path
@@ -123,6 +124,10 @@ def test_off_policy_gait_agents_train_and_are_evaluated_in_their_action_space(tm
                  "--hyperparams", "learning_starts:100", "--env-kwargs", "residual:gait", *extra)  # fmt: skip
     agent = Agent.load(out)
     assert agent.run["algo"] == algo and agent.run["env_kwargs"]["residual"] == "gait"
+    # small enough to send to Ray workers: the saved weights, without the run's empty replay buffer of
+    # 200 000 observations (hundreds of MB)
+    assert agent.model.buffer_size == 1
+    assert len(pickle.dumps(agent)) < 2 * (out / "model.zip").stat().st_size + 1e6
     p = default_protocol("m2r_gym/Locomotion-v0")
     asm = p.assemblies("validation")[0]
     [[ep]] = run_locomotion_method("residual_rl", [asm], [[5]], 0.2, p.n_modules, agent=agent)

@@ -91,7 +91,9 @@ class Agent:
         # small networks, one observation at a time: intra-op threads only add synchronisation, which on a
         # loaded 2-core machine dominates each prediction; train.py does the same
         torch.set_num_threads(1)
-        model = algo.load(path / "model.zip", device="cpu")
+        # an agent only acts: an off-policy run's replay buffer (buffer_size observations, hundreds of MB,
+        # allocated empty at load) is left out, so the agent stays small enough to send to Ray workers
+        model = algo.load(path / "model.zip", device="cpu", custom_objects={"buffer_size": 1})
         norm = None
         if (path / "vecnormalize.pkl").exists():
             env = spaces_env(run, _keys(model.observation_space))

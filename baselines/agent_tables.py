@@ -17,7 +17,14 @@ import csv
 import json
 from pathlib import Path
 
+from m2r_gym.evaluation.agent import SB3_ALGOS
 from m2r_gym.evaluation.report import gain_text, markdown_table
+
+
+def _algorithm(run: dict) -> str:
+    """How a run learned: its SB3 algorithm in capitals (PPO, TQC), else its own name (gait_student)."""
+    algo = run.get("algo", "ppo")
+    return algo.upper() if algo in SB3_ALGOS else algo
 
 
 def validation_table(runs: list[Path]) -> str:
@@ -39,7 +46,7 @@ def validation_table(runs: list[Path]) -> str:
             e = r["env_kwargs"]
             scale = (f"A ±{e.get('amplitude_scale', 0.5)}, φ ±{e.get('phase_scale', 1.0)} rad, "
                      f"f ±{e.get('frequency_scale', 0.5)} oct")  # fmt: skip
-        rows.append([run.name, r["env"].removeprefix("m2r_gym/"), r.get("algo", "ppo").upper(), r["mode"], kind,
+        rows.append([run.name, r["env"].removeprefix("m2r_gym/"), _algorithm(r), r["mode"], kind,
                      r["seed"], r["steps"], scale,
                      f"{start:.3g}", f"{v['history'][-1][1]:.3g}", f"{best:.3g}", v["best_step"],
                      f"{100 * gain:+.1f} %"])  # fmt: skip
@@ -69,7 +76,8 @@ def test_table(outs: list[Path], methods: list[str] | None = None) -> str:
                     else:
                         shown, ci = gain_text(gain, low, high)
                     r = results[g["method"]]
-                    rows.append([out.name, g["method"], run.get("algo", "ppo").upper(), run["seed"], run["steps"],
+                    step = run.get("best_step", run["steps"])  # a gait student's: its best of the steps trained
+                    rows.append([out.name, g["method"], _algorithm(run), run["seed"], step,
                                  f"{float(r[score]):.3g} ({float(r['ci_low']):.3g} … {float(r['ci_high']):.3g})",
                                  g["reference"], shown, ci])  # fmt: skip
     header = ["evaluation", "method", "algorithm", "seed", "checkpoint step", "score, mean (95 % CI)", "reference",

@@ -20,7 +20,6 @@ import argparse
 import ast
 import importlib
 import json
-import platform
 import subprocess
 import sys
 import time
@@ -40,8 +39,8 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecFrameStack, VecNormalize
 
-import m2r_gym
 from m2r_gym.envs.sb3 import SB3VecEnv
+from m2r_gym.provenance import machine
 
 ALGOS = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3, "tqc": TQC, "crossq": CrossQ}
 LOCOMOTION = "m2r_gym/Locomotion-v0"
@@ -326,8 +325,8 @@ def main(argv: list[str] | None = None, on_validation: Callable[[int, float], No
         normalizer.save(str(out / "vecnormalize.pkl"))
     run.update({
         "wall_time_s": round(wall, 1), "git_commit": commit,
-        "versions": {"m2r_gym": m2r_gym.__version__, "stable_baselines3": sb3.__version__, "torch": torch.__version__,
-                     "numpy": np.__version__, "python": platform.python_version()},
+        "versions": {**machine()["versions"], "stable_baselines3": sb3.__version__, "torch": torch.__version__},
+        "cpu": machine()["cpu"],
         "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
     })  # fmt: skip
     save_run(out, run, validation)

@@ -70,6 +70,7 @@ from m2r_gym.evaluation.report import (
     write_csv,
 )
 from m2r_gym.extras import require
+from m2r_gym.provenance import machine
 
 DEFAULT_METHODS = (*ANALYTIC, *ANALYTIC_PAPER, *LEARNED)
 OUTPUTS = ("results.csv", "gains.csv", "results.md", "episodes.json", "rms_error.png", "performance_profile.png",
@@ -290,7 +291,8 @@ def compare_locomotion(
             "gaits": {m: [dataclasses.asdict(g) for g in gs] for m, gs in gaits.items()} or None,
             "agents": {m: agent_label(agents[m]) for m in [*loaded, *(["cpg_distilled"] if student else [])]},
             "forward_speed": {m: v.tolist() for m, v in speeds.items()},
-            "flipped": {m: [[ep.flipped for ep in row] for row in eps] for m, eps in results.items()}}  # fmt: skip
+            "flipped": {m: [[ep.flipped for ep in row] for row in eps] for m, eps in results.items()},
+            "machine": machine()}  # fmt: skip
     if realism is not None:  # what differs from the protocol
         meta["realism"] = realism
     (out / "episodes.json").write_text(json.dumps(meta, indent=1))
@@ -373,7 +375,7 @@ def compare(
     meta = {"protocol": p.version, "set": episode_set, "assemblies": [a.to_dict() for a in assemblies],
             "seeds": seeds, "episode_seconds": p.episode_seconds, "best_analytic": best,
             "agents": {m: agent_label(agents[m]) for m in loaded},
-            "rms_error": {m: e.tolist() for m, e in errors.items()}}  # fmt: skip
+            "rms_error": {m: e.tolist() for m, e in errors.items()}, "machine": machine()}  # fmt: skip
     if reconfigure_prob > 0 or p.module_counts != default_protocol().module_counts:  # what differs from the protocol
         per_episode = {k: {m: [[getattr(ep, k) for ep in row] for row in eps] for m, eps in results.items()}
                        for k in ("events", "post_event_rms", "unstable")}  # fmt: skip

@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -47,6 +48,7 @@ def test_tiny_training_run_saves_a_loadable_agent(agents):
         run = json.loads((path / "run.json").read_text())
         assert run["seed"] == 0 and run["algo"] == "ppo" and run["steps"] == 256 and len(run["git_commit"]) >= 7
         assert {"stable_baselines3", "torch", "m2r_gym"} <= set(run["versions"])
+        assert run["versions"]["mujoco"] == mujoco.__version__ and run["cpu"]["model"]  # the machine it ran on
         assert run["mode"] == ("residual" if method == "residual_rl" else "pure")
         agent = Agent.load(path)
         from m2r_gym.envs import TrackEnv

@@ -303,6 +303,7 @@ def test_compare_locomotion_writes_every_output(tmp_path):
     assert "cpg vs" not in text and "cpg_cmaes vs cpg_cmaes_modules" not in text
     meta = json.loads((tmp_path / "episodes.json").read_text())
     assert meta["cmaes_budget"] == {"cpg_cmaes": 3, "cpg_cmaes_modules": 3}
+    assert meta["machine"]["versions"]["mujoco"] == mujoco.__version__  # where the episodes ran
     nearest = [next(e for e in library if e.assembly.n_modules == a.n_modules) for a in tiny.assemblies("test")]
     assert meta["gaits"]["cpg_nearest"] == [experts.transferred_gait(e, a).to_dict()
                                             for e, a in zip(nearest, tiny.assemblies("test"), strict=True)]  # fmt: skip

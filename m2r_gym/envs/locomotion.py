@@ -161,7 +161,8 @@ class LocomotionEnv(M2rEnv):
                                     a :class:`~m2r_gym.control.cpg.ModuleGait` of the given ``assembly``
     ``gait_student``    ``None``    a gait student's folder (or a shipped agent's name, e.g.
                                     ``"locomotion_gait_distilled"``): each assembly's gait is its prediction
-    ``residual``        ``"torque"`` ``"torque"``, ``"reference"`` or ``"gait"``: what the action adds to
+    ``residual``        ``"torque"`` ``"torque"``, ``"reference"`` or ``"gait"``: what the action changes
+                                    (the torques, the gait's references, or the gait's parameters)
     ``reference_scale`` ``0.3``     [rad]: the largest reference offset (``"reference"``, ``"gait"``)
     ``amplitude_scale`` ``0.5``     the largest relative amplitude change of ``residual="gait"``
     ``phase_scale``     ``1.0``     [rad]: the largest phase shift of ``residual="gait"``

@@ -323,10 +323,11 @@ def main(argv: list[str] | None = None, on_validation: Callable[[int, float], No
     model.save(out / "model.zip")
     if normalizer is not None:
         normalizer.save(str(out / "vecnormalize.pkl"))
+    where = machine()
     run.update({
         "wall_time_s": round(wall, 1), "git_commit": commit,
-        "versions": {**machine()["versions"], "stable_baselines3": sb3.__version__, "torch": torch.__version__},
-        "cpu": machine()["cpu"],
+        "versions": {**where["versions"], "stable_baselines3": sb3.__version__, "torch": torch.__version__},
+        "cpu": where["cpu"],
         "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
     })  # fmt: skip
     save_run(out, run, validation)

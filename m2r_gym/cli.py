@@ -241,7 +241,8 @@ def cmd_compare(args: argparse.Namespace) -> None:
                            module_budget=args.module_budget, library=args.library, **workers)  # fmt: skip
     else:
         compare(args.out, agents, methods=methods, protocol=protocol, reconfigure_prob=args.reconfigure_prob,
-                reconfigure_kinds=tuple(args.reconfigure_kinds), realism=args.realism, **workers)  # fmt: skip
+                reconfigure_kinds=tuple(args.reconfigure_kinds), realism=args.realism, oracle_trials=args.oracle_trials,
+                **workers)  # fmt: skip
     print((Path(args.out) / "results.md").read_text())
     print("wrote:\n" + "\n".join(f"  {Path(args.out) / n}" for n in (LOCOMOTION_OUTPUTS if locomotion else OUTPUTS)))
 
@@ -476,6 +477,8 @@ def parser() -> argparse.ArgumentParser:
                    help="Locomotion-v0: CMA-ES evaluations per test assembly for cpg_cmaes")  # fmt: skip
     p.add_argument("--module-budget", type=int, default=MODULE_BUDGET,
                    help="Locomotion-v0: CMA-ES evaluations per test assembly for cpg_cmaes_modules")  # fmt: skip
+    p.add_argument("--oracle-trials", type=int, metavar="N",
+                   help="Track-v0: trials of adaptive_oracle_gains's per-assembly tuning (default: m2r tune's 80)")  # fmt: skip
     p.add_argument("--set", choices=("test", "validation"), default="test",
                    help="the protocol's set: test (once per shipped agent) or validation (train-split assemblies, "
                    "for development)")  # fmt: skip

@@ -44,6 +44,7 @@ from m2r_gym.evaluation.episodes import (
     ANALYTIC_REALISM,
     LEARNED,
     METHODS,
+    ORACLES,
     Episode,
     padding,
     run_method,
@@ -71,6 +72,7 @@ from m2r_gym.evaluation.report import (
 )
 from m2r_gym.extras import require
 from m2r_gym.provenance import machine
+from m2r_gym.tune import TRIALS, tune_for_assembly
 
 DEFAULT_METHODS = (*ANALYTIC, *ANALYTIC_PAPER, *LEARNED)
 OUTPUTS = ("results.csv", "gains.csv", "results.md", "episodes.json", "rms_error.png", "performance_profile.png",
@@ -91,16 +93,21 @@ def best_analytic(methods: tuple[str, ...] = ()) -> str:
     return min(scored, key=scored.get) + ("_realism" if realism else "")
 
 
-def gain_pairs(methods: tuple[str, ...], best: str) -> list[tuple[str, str]]:
+def gain_pairs(methods: tuple[str, ...], best: str, realism: str | None = None) -> list[tuple[str, str]]:
     """Each learned method over the best analytic controller, the adaptive one and the adaptive one tuned with
     the hardware effects on (``adaptive_realism``); each of those two adaptive controllers over every other
-    analytic method (the margins the paper claims)."""
+    analytic method (the margins the paper claims); each oracle over the adaptive controller of its gain set
+    (``adaptive``, with ``realism`` ``adaptive_realism``): the headroom; each learned method over each oracle."""
     pairs = []
     for m in (m for m in methods if m in LEARNED):
         pairs += [(m, ref) for ref in dict.fromkeys((best, "adaptive", "adaptive_realism")) if ref in methods]
     for adaptive in (a for a in ("adaptive", "adaptive_realism") if a in methods):
         pairs += [(adaptive, ref) for ref in methods
-                  if ref not in (*LEARNED, adaptive) and (ref, adaptive) not in pairs]  # fmt: skip
+                  if ref not in (*LEARNED, *ORACLES, adaptive) and (ref, adaptive) not in pairs]  # fmt: skip
+    base = "adaptive_realism" if realism else "adaptive"
+    oracles = [m for m in methods if m in ORACLES]
+    pairs += [(o, base) for o in oracles if base in methods]
+    pairs += [(m, o) for m in methods if m in LEARNED for o in oracles]
     return pairs
 
 
@@ -313,9 +320,15 @@ def compare(
     reconfigure_kinds: tuple[str, ...] = ("payload",),
     realism: str | None = None,
     episode_set: str = "test",
+    oracle_trials: int | None = None,
 ) -> list[dict]:
     """Evaluate ``methods`` on the protocol's test set (or ``episode_set``: the validation set for
     development); write the results into ``out``; return the rows.
+
+    ``adaptive_oracle_gains`` first tunes the adaptive controller's gains on each evaluated assembly
+    (:func:`~m2r_gym.tune.tune_for_assembly`: ``oracle_trials`` trials, by default ``m2r tune``'s, on the
+    assembly's own search episodes under the same events and hardware); ``adaptive_informed`` tells the
+    controller the attached modules' true masses at each event. Both are bounds, not deployable methods.
 
     With ``reconfigure_prob > 0`` every method meets the same attach/detach events of ``reconfigure_kinds``
     (payload modules, actuated ones: the episode seed's schedule), and the results add the events, the error
@@ -331,6 +344,11 @@ def compare(
     if unknown or not methods:
         raise ValueError(f"methods: unknown {unknown}; expected some of {METHODS}")
     statistics.rliable()  # a missing extra fails now, not after every episode
+    if "adaptive_oracle_gains" in methods:
+        require("optuna", "adaptive_oracle_gains")
+    trials = TRIALS if oracle_trials is None else oracle_trials
+    if trials < 1:
+        raise ValueError(f"oracle_trials: expected at least 1, got {trials}")
     session = workers_session(use_ray, address)  # entered once the inputs are checked
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -350,21 +368,33 @@ def compare(
     n_eps, seeds = p.episode_set(episode_set).episodes, p.seeds(episode_set)
     if not use_ray:  # Ray's workers compile in their own processes
         one_step = 1.0 / TrackEnv.Config.control_hz
-        _warm_up(methods, lambda m: run_method(m, assemblies[:1], [seeds[0][:1]], one_step, p.n_modules,
-                                               loaded.get(m), **conditions), progress)  # fmt: skip
+        warm = tuple(dict.fromkeys("adaptive_informed" if m in ORACLES else m for m in methods))
+        _warm_up(warm, lambda m: run_method(m, assemblies[:1], [seeds[0][:1]], one_step, p.n_modules, loaded.get(m),
+                                            **conditions), progress)  # fmt: skip
+    oracle: list[tuple] = []  # each assembly's (gains, study) for adaptive_oracle_gains
 
     def run(job: tuple[str, int]) -> list[Episode]:
         method, a = job
+        own = [oracle[a][0]] if method == "adaptive_oracle_gains" else None
         return run_method(method, assemblies[a : a + 1], seeds[a : a + 1], p.episode_seconds, p.n_modules,
-                          loaded.get(method), **conditions)[0]  # fmt: skip
+                          loaded.get(method), oracle_gains=own, **conditions)[0]  # fmt: skip
+
+    def tune_one(asm):
+        return tune_for_assembly(asm, p.episode_seconds, p.n_modules, trials, **conditions)
 
     with session:
+        if "adaptive_oracle_gains" in methods:
+            from tqdm import tqdm
+
+            with tqdm(total=len(assemblies), desc=f"adaptive_oracle_gains: tuning each assembly ({trials} trials)",
+                      disable=not progress) as bar:  # fmt: skip
+                oracle = map_jobs(tune_one, assemblies, use_ray, on_result=lambda job, r: bar.update())
         results = _run_methods(methods, seeds, run, progress, use_ray)
     errors = {m: np.array([[ep.rms_error for ep in row] for row in eps]) for m, eps in results.items()}
     boot = p.bootstrap
     summary = statistics.summarize(errors, strata, **boot)
     best = best_analytic(tuple(methods))
-    gains = statistics.gains(errors, strata, gain_pairs(tuple(methods), best), **boot)
+    gains = statistics.gains(errors, strata, gain_pairs(tuple(methods), best, realism), **boot)
     rows = result_rows(results, summary, p.env, p.success_rms)
     columns = (*COLUMNS, *EVENT_COLUMNS) if reconfigure_prob > 0 else COLUMNS
     write_csv(out / "results.csv", rows, columns)
@@ -376,6 +406,8 @@ def compare(
             "seeds": seeds, "episode_seconds": p.episode_seconds, "best_analytic": best,
             "agents": {m: agent_label(agents[m]) for m in loaded},
             "rms_error": {m: e.tolist() for m, e in errors.items()}, "machine": machine()}  # fmt: skip
+    if oracle:
+        meta["oracle_gains"] = [{"adaptive": dataclasses.asdict(g.adaptive), "study": st} for g, st in oracle]
     if reconfigure_prob > 0 or p.module_counts != default_protocol().module_counts:  # what differs from the protocol
         per_episode = {k: {m: [[getattr(ep, k) for ep in row] for row in eps] for m, eps in results.items()}
                        for k in ("events", "post_event_rms", "unstable")}  # fmt: skip

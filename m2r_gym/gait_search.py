@@ -25,11 +25,11 @@ import numpy as np
 from m2r_gym.assembly import Assembly
 from m2r_gym.control.cpg import CPG, PHASE_BY, ModuleGait
 from m2r_gym.evaluation.locomotion import run_locomotion_episode
+from m2r_gym.evaluation.protocol import SEARCH_SEED
 from m2r_gym.extras import require
 
 G = TypeVar("G", CPG, ModuleGait)
 
-SEARCH_SEED = 900_000
 # searched parameters: name → (low, high); CMA-ES works in [0, 1]^d, mapped linearly onto these boxes
 BOXES = {"amplitude": (0.1, 1.4), "frequency": (0.2, 3.0), "phase_lag": (-np.pi, np.pi)}
 PHASE_BOX = (-np.pi, np.pi)  # a per-module phase (a phase outside it is the same wave)

@@ -29,12 +29,13 @@ from typing import Any
 import numpy as np
 import yaml
 
+from m2r_gym.assembly import Assembly
 from m2r_gym.control import CONTROLLERS, ControllerConfig, controller_config
 from m2r_gym.control.config import GAIN_SETS
 from m2r_gym.control.cpg import CPG, GAIT_CONFIG, PHASE_BY
-from m2r_gym.evaluation.episodes import run_episode
+from m2r_gym.evaluation.episodes import Episode, oracle_gain_set, run_episode
 from m2r_gym.evaluation.locomotion import run_locomotion_method
-from m2r_gym.evaluation.protocol import Protocol, default_protocol
+from m2r_gym.evaluation.protocol import SEARCH_SEED, Protocol, default_protocol
 from m2r_gym.evaluation.report import markdown_table
 from m2r_gym.extras import require
 
@@ -83,8 +84,11 @@ def score(controller: str, config: ControllerConfig, protocol: Protocol | None =
     hardware preset ``realism``, if given)."""
     p = default_protocol() if protocol is None else protocol
     pairs = zip(p.assemblies("tuning"), p.seeds("tuning"), strict=True)
-    eps = [run_episode(asm, seed, p.episode_seconds, p.n_modules, controller, config, realism=realism)
-           for asm, s in pairs for seed in s]  # fmt: skip
+    return _score([run_episode(asm, seed, p.episode_seconds, p.n_modules, controller, config, realism=realism)
+                   for asm, s in pairs for seed in s])  # fmt: skip
+
+
+def _score(eps: list[Episode]) -> Score:
     errors, rates = [ep.rms_error for ep in eps], [ep.rms_torque_rate for ep in eps]
     return Score(float(np.mean(errors)), float(np.max(rates)), sum(ep.unstable for ep in eps))
 
@@ -185,6 +189,55 @@ def tune(
                 "paper_rms_error": first.rms_error, "paper_torque_rate": first.max_torque_rate,
                 "realism": realism}  # fmt: skip
     return with_gains(paper, controller, best.params), summary
+
+
+ORACLE_EPISODES = 4  # search episodes of a per-assembly tuning (its own seeds, SEARCH_SEED + k)
+
+
+def tune_for_assembly(
+    asm: Assembly,
+    episode_seconds: float,
+    n_modules: tuple[int, int],
+    trials: int = TRIALS,
+    episodes: int = ORACLE_EPISODES,
+    reconfigure_prob: float = 0.0,
+    reconfigure_kinds: tuple[str, ...] = ("payload",),
+    realism: str | None = None,
+    seed: int = 0,
+) -> tuple[ControllerConfig, dict[str, Any]]:
+    """The adaptive controller's gains tuned for one assembly (``m2r compare``'s ``adaptive_oracle_gains``): the
+    study of :func:`tune` (the same sampler, box, trials, seed and chattering limit) on ``episodes`` search
+    episodes of ``asm`` alone (seeds ``SEARCH_SEED + k``, never an evaluated one), under the condition's events
+    and hardware. Trial 0 is the one-for-all gain set the condition ships (``tuned``, with ``realism``
+    ``tuned_realism``). The chattering limit is that set's own (its study's) or its worst torque rate on these
+    episodes, whichever is higher: no trial may chatter more than the shipped gains do here, and those stay
+    feasible unless they blow up, so the oracle does no worse than them on its search episodes. Returns the
+    gains and the study's summary."""
+    require("optuna", "adaptive_oracle_gains")
+    shipped = controller_config(oracle_gain_set(realism))
+    space = SPACES["adaptive"]
+    start = {k: float(np.clip(getattr(shipped.adaptive, k), lo, hi)) for k, (lo, hi, _) in space.items()}
+    conditions = {"reconfigure_prob": reconfigure_prob, "realism": realism, "reconfigure_kinds": reconfigure_kinds}
+
+    def run(values: dict[str, float]) -> Score:
+        config = with_gains(shipped, "adaptive", values)
+        return _score([run_episode(asm, SEARCH_SEED + k, episode_seconds, n_modules, "adaptive", config, **conditions)
+                       for k in range(episodes)])  # fmt: skip
+
+    first = run(start)  # trial 0's, run first: its torque rate is part of the limit
+    limit = max(shipped.study.get("adaptive", {}).get("max_torque_rate", MAX_TORQUE_RATE), first.max_torque_rate)
+    scores: list[Score] = []  # one per trial
+
+    def evaluate(values: dict[str, float]) -> tuple[float, dict[str, float]]:
+        s = first if not scores and values == start else run(values)
+        scores.append(s)
+        return s.rms_error, {"torque_rate": s.max_torque_rate - limit, "unstable": float(s.unstable)}
+
+    best, summary = run_study("adaptive (one assembly)", space, evaluate, start, "all chattered or blew up", trials,
+                              seed, progress=False)  # fmt: skip
+    summary |= {"episodes": episodes, "max_torque_rate": limit, "rms_error": scores[best.number].rms_error,
+                "start_rms_error": scores[0].rms_error}  # fmt: skip
+    return with_gains(shipped, "adaptive", best.params), summary
 
 
 # Locomotion-v0's gait: the searched CPG parameters (ramp_seconds keeps its default)

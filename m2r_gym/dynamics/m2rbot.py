@@ -8,6 +8,7 @@ are exactly MuJoCo's ``qpos``/``qvel``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cache
 
@@ -80,11 +81,14 @@ def generate(
     base: str = "fixed",
     base_pose: np.ndarray | None = None,
     gravity: np.ndarray = GRAVITY,
+    mass_factors: Mapping[str, float] | None = None,
 ) -> GeneratedDynamics:
     """Generate the equations of motion of an assembly (the same model :func:`m2r_gym.build_mjspec` builds).
 
     ``base_pose`` is the base module's pose in the world for a fixed base (default identity); a floating
-    base takes its pose from ``q``.
+    base takes its pose from ``q``. ``mass_factors`` (block name → factor, as
+    :func:`~m2r_gym.plant.build_plant` draws them) scales those blocks' mass and inertia: the equations of a
+    plant whose masses are known.
     """
     if not isinstance(asm, Assembly):
         raise TypeError(f"asm: expected an Assembly, got {type(asm).__name__}")
@@ -92,6 +96,12 @@ def generate(
         raise ValueError(f"base: expected one of {BASES}, got {base!r}")
     p = default_params() if params is None else params
     blocks = block_tree(asm, p.d)
+    factors = {} if mass_factors is None else dict(mass_factors)
+    unknown = sorted(set(factors) - {blk.name for blk in blocks})
+    if unknown:
+        raise ValueError(f"mass_factors: the assembly has no block {unknown[0]!r}")
+    if not all(np.isfinite(k) and k > 0 for k in factors.values()):
+        raise ValueError(f"mass_factors: expected positive factors, got {factors}")
     order = _depth_first(blocks)
 
     link_of = np.empty(len(blocks), dtype=int)
@@ -119,7 +129,7 @@ def generate(
     X = adjoint(inv_T(offset))  # twists of each block's link, seen in the block frame
     for b, blk in enumerate(blocks):
         bp = p.ua if blk.side == "a" else p.ub
-        inertia[link_of[b]] += X[b].T @ bp.spatial_inertia @ X[b]
+        inertia[link_of[b]] += factors.get(blk.name, 1.0) * (X[b].T @ bp.spatial_inertia @ X[b])
         frames[blk.name] = (int(link_of[b]), offset[b])
         for k in (1,) if blk.side == "b" else (2, 3, 4):
             frames[f"m{blk.module}_c{k}"] = (int(link_of[b]), offset[b] @ _connector_pose(k, p.d))

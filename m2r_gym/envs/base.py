@@ -14,7 +14,9 @@ from gymnasium import spaces
 from numba import njit
 
 from m2r_gym.assembly import Assembly, AssemblyError, Edge
+from m2r_gym.blocks import block_tree
 from m2r_gym.control import Controller, make_controller
+from m2r_gym.dynamics import GeneratedDynamics, generate
 from m2r_gym.envs.config import TIME_TOLERANCE, EnvConfig, check_time_limit
 from m2r_gym.envs.physics import MJ_STEP, run_substeps
 from m2r_gym.envs.sim import MORPHOLOGY_FEATURES, Sim, build_sim
@@ -137,6 +139,8 @@ class M2rEnv(gym.Env):
     ``reconfigure_kinds``         ``("payload",)`` what an event may attach or detach: a locked ``"payload"`` module,
                                                    an ``"actuated"`` one (a joint appears or vanishes)
     ``max_attached``              ``2``            most modules attached at once
+    ``informed_events``           ``False``        an oracle: the base controller's model has the attached modules' true
+                                                   block masses (the plant's draws), as if told them at each event
     ``unstable_penalty``          ``10.0``         the reward of a step whose physics blew up is ``−unstable_penalty``
     ``realism``                   ``None``         ``"paper"``: plausible hardware effects for each range left at zero
                                                    (below)
@@ -232,7 +236,9 @@ class M2rEnv(gym.Env):
 
     @property
     def joint_errors(self) -> np.ndarray:
-        """``q_d − q`` of the joints now, on the true state (a new array)."""
+        """``q_d − q`` of the joints as the observation shows it, on the true state (a new array): the reference
+        of the step's last physics step against the state after it, so it includes ``q̇ · dt_physics``; the
+        tracking error at the physics steps is in ``info`` (``rms_error``, ``max_error``)."""
         return self._q_d - self.sim.q
 
     @property
@@ -334,7 +340,7 @@ class M2rEnv(gym.Env):
         self._disturbance_now = np.zeros(self.substeps)
         self._torques = np.zeros((2, n))  # residual, feed-forward
         self._first = np.ones(1, np.bool_)
-        self._sums = np.zeros(5)  # Σ e², Σ ė², Σ τ², Σ Δτ², Σ |τ q̇| over the substeps
+        self._sums = np.zeros(6)  # Σ e², Σ ė², Σ τ², Σ Δτ², Σ |τ q̇|, max |e| over the substeps
         self._samples = max(n, 1) * self.substeps  # the joints' samples in them
         self._bind_call()
 
@@ -368,9 +374,9 @@ class M2rEnv(gym.Env):
         self.steps += 1
         unstable = bool(unstable)
         n = self._samples
-        e2, ed2, u2, du2, power = self._sums.tolist()
+        e2, ed2, u2, du2, power, e_max = self._sums.tolist()
         stats = {"mse_error": e2 / n, "mse_velocity_error": ed2 / n, "mse_torque": u2 / n / self.tau_max**2,
-                 "mse_torque_step": du2 / n, "power": power / self.substeps}  # fmt: skip
+                 "mse_torque_step": du2 / n, "power": power / self.substeps, "max_error": e_max}  # fmt: skip
         if unstable:  # the state is garbage: no task term is computed from it
             reward = -cfg.unstable_penalty
             terms = {f"reward_{k}": 0.0 for k in self.reward_terms}
@@ -489,11 +495,20 @@ class M2rEnv(gym.Env):
         before = list(self.sim.dynamics.dof_modules)
         self._use(sim)
         if self._controller is not None:
-            self._controller.set_model(sim.dynamics)
+            self._controller.set_model(self._controller_model(sim))
         after = list(sim.dynamics.dof_modules)
         if after != before:
             self._remap_joints(before, after, rng)
         self._start_call()
+
+    def _controller_model(self, sim: Sim) -> GeneratedDynamics:
+        """The equations the base controller is given for ``sim``: its nominal ones or, with ``informed_events``
+        (an oracle), those with the true block masses of the modules that events attached."""
+        if not self.config.informed_events or not self._attached:
+            return sim.dynamics
+        blocks = block_tree(sim.assembly, self.params.d)
+        known = {b.name: sim.mass_factors[b.name] for b in blocks if b.module in self._attached}
+        return generate(sim.assembly, self.params, self.base, mass_factors=known)
 
     def _remap_joints(self, before: list[int], after: list[int], rng: np.random.Generator) -> None:
         """Every per-joint state after the joints changed from the modules ``before`` to ``after``."""

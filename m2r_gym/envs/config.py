@@ -79,6 +79,7 @@ class EnvConfig:
     reconfigure_prob: float = 0.0
     reconfigure_kinds: tuple[str, ...] = ("payload",)
     max_attached: int = 2
+    informed_events: bool = False
     unstable_penalty: float = 10.0
     realism: str | None = None
     control_delay_range: tuple[int, int] = (0, 0)
@@ -148,6 +149,8 @@ class EnvConfig:
             raise ValueError(f"reconfigure_prob: expected a probability, got {self.reconfigure_prob}")
         if not _is_int(self.max_attached) or self.max_attached < 0:
             raise ValueError(f"max_attached: expected a non-negative integer, got {self.max_attached!r}")
+        if not isinstance(self.informed_events, (bool, np.bool_)):
+            raise ValueError(f"informed_events: expected True or False, got {self.informed_events!r}")
         if not 0.0 <= self.unstable_penalty < np.inf:
             raise ValueError(f"unstable_penalty: expected a finite non-negative value, got {self.unstable_penalty}")
         if self.realism is not None and self.realism not in REALISM_PRESETS:

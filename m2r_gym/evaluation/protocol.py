@@ -22,6 +22,10 @@ from m2r_gym.params import ConfigError
 from m2r_gym.sampling import sample_assembly
 from m2r_gym.split import SPLITS, dynamics_signature, split_of
 
+#: the first seed of the episodes a per-assembly search (a gait, an oracle's gains) runs on, ``SEARCH_SEED + k``:
+#: above every set's seeds (``seed + 1000·a + e``), so no evaluated episode is one a search was fitted to
+SEARCH_SEED = 900_000
+
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 DEFAULT_PROTOCOL = CONFIGS / "protocol.yaml"
 PROTOCOLS = {"m2r_gym/Track-v0": DEFAULT_PROTOCOL, "m2r_gym/Locomotion-v0": CONFIGS / "protocol_locomotion.yaml"}

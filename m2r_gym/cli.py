@@ -478,7 +478,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--module-budget", type=int, default=MODULE_BUDGET,
                    help="Locomotion-v0: CMA-ES evaluations per test assembly for cpg_cmaes_modules")  # fmt: skip
     p.add_argument("--oracle-trials", type=int, metavar="N",
-                   help="Track-v0: trials of adaptive_oracle_gains's per-assembly tuning (default: m2r tune's 80)")  # fmt: skip
+                   help="Track-v0: trials of adaptive_oracle_gains's per-assembly tuning (default: m2r tune's "
+                   "80)")  # fmt: skip
     p.add_argument("--set", choices=("test", "validation"), default="test",
                    help="the protocol's set: test (once per shipped agent) or validation (train-split assemblies, "
                    "for development)")  # fmt: skip

@@ -751,7 +751,8 @@ def bench_device_law(
                 wp.synchronize_device(batch.device)
                 t_dev += time.perf_counter() - tic
                 tic = time.perf_counter()
-                args = (*cpu_ctrl.kernel_args(), d.qpos, d.qvel, d.qacc, d.ctrl, d.qfrc_applied, q_d, qd_d, qdd_d)
+                args = (*cpu_ctrl.kernel_args(), d.qpos, d.qvel, d.qacc, d.ctrl, d.qfrc_applied, q_d, qd_d, qdd_d, q_d,
+                        qd_d)  # fmt: skip
                 run_substeps(MJ_STEP, m._address, d._address, True, *args, spec[0].torque(t), np.zeros(n),
                              np.zeros(n), cpu_ctrl.tau_max, p.q_limit, ctrl_of[0], cpu_ctrl.tau, tau_base,
                              np.zeros(1, bool), np.zeros(5), hw, noise)  # fmt: skip

@@ -8,6 +8,7 @@ from conftest import random_assemblies
 
 from m2r_gym import Assembly, build_model, export_mjcf, joint_modules
 from m2r_gym.dynamics import RigidBodyTree, generate
+from m2r_gym.sampling import sample_assembly
 
 TOL = 1e-9
 
@@ -316,7 +317,6 @@ def test_batched_terms_inverse_dynamics_and_passivity_equal_the_per_state_calls(
     """``terms_batch``, ``inverse_dynamics_batch``, ``passivity_torque_batch`` over (B, n) states equal the
     per-state calls (themselves checked against MuJoCo and Pinocchio above), in one thread or shared between
     threads; bad batches are ValueErrors."""
-    from m2r_gym.sampling import sample_assembly
 
     rng = np.random.default_rng(3)
     dyn = generate(sample_assembly(rng, (5, 5), True, True), base=base)
@@ -342,3 +342,25 @@ def test_batched_terms_inverse_dynamics_and_passivity_equal_the_per_state_calls(
         dyn.terms_batch(q[0], qd[0])
     with pytest.raises(ValueError, match="threads: expected an integer >= 1"):
         dyn.terms_batch(q, qd, threads=0)
+
+
+def test_mass_factors_give_the_plants_mass_matrix():
+    """``generate(mass_factors=...)`` with the factors a plant drew is that plant's M(q) (MuJoCo's mj_fullM); the
+    nominal equations are not; a factor of a block the assembly lacks is an error."""
+    from m2r_gym.plant import Mismatch, build_plant
+
+    rng = np.random.default_rng(3)
+    asm = sample_assembly(rng, (4, 4), True, True)
+    factors: dict[str, float] = {}
+    model = build_plant(asm, None, Mismatch(mass_spread=0.3), rng, factors)
+    data = mujoco.MjData(model)
+    data.qpos[:] = rng.uniform(-1, 1, model.nq)
+    mujoco.mj_forward(model, data)
+    reference = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, reference)
+    np.testing.assert_allclose(generate(asm, mass_factors=factors).mass_matrix(data.qpos), reference, atol=1e-12)
+    assert np.abs(generate(asm).mass_matrix(data.qpos) - reference).max() > 1e-5
+    with pytest.raises(ValueError, match="mass_factors: the assembly has no block 'm9_a'"):
+        generate(asm, mass_factors={"m9_a": 1.1})
+    with pytest.raises(ValueError, match="mass_factors: expected positive factors"):
+        generate(asm, mass_factors={"m0_a": -1.0})

@@ -209,6 +209,22 @@ def test_torque_step_statistic_is_the_change_of_the_motor_command():
     assert want.max() > 0
 
 
+def test_max_error_is_the_tracking_error_at_the_physics_steps():
+    """At control_hz=1000 a step is one physics step: ``info["max_error"]`` is the largest |q_d − q| of the state
+    before it against the reference it tracked (the observation's ``q_d`` after the step); not the observation's
+    ``q_d − q`` against the state after the step, which carries q̇ · 1 ms."""
+    env = TrackEnv(n_modules=4, control_hz=1000)
+    obs, _ = env.reset(seed=2)
+    n, lagged = env.n_dof, []
+    for _ in range(300):
+        q_before = env.sim.q.copy()
+        obs, _, _, _, info = env.step(np.zeros(env.action_space.shape))
+        error = obs["joints"][:n, 2] - q_before
+        assert info["max_error"] == pytest.approx(np.abs(error).max(), rel=1e-4, abs=2e-7)  # a float32 observation
+        lagged.append(np.abs(obs["joints"][:n, 4]).max())
+    assert max(lagged) > 3 * info["max_error"]
+
+
 def test_fixed_assembly_and_split():
     asm = Assembly.paper_config("c")
     env = TrackEnv(assembly=asm)

@@ -115,3 +115,32 @@ def test_joint_events_are_reproducible_per_seed_and_stable():
 def test_check_env_with_joint_events():
     env = TrackEnv(**{**JOINTS, "reconfigure_kinds": RECONFIGURE_KINDS}, reconfigure_prob=0.5)
     check_env(env, skip_render_check=True)
+
+
+def test_informed_events_give_the_controller_the_attached_modules_true_masses():
+    """``informed_events``: after an attach, the controller's M(q) is MuJoCo's for a robot whose attached module
+    has the plant's block masses and every other module the nominal ones (no payload, no friction)."""
+    import mujoco
+
+    from m2r_gym.blocks import block_tree
+    from m2r_gym.plant import Mismatch, build_plant
+
+    kw = {**JOINTS, "reconfigure_prob": 0.2, "payload_range": (0.0, 0.0), "mass_spread": 0.3}
+    informed, nominal = TrackEnv(**kw, informed_events=True), TrackEnv(**kw)
+    for env in (informed, nominal):
+        env.reset(seed=3)
+        _, _, _, _, info = until_event(env, "attached")
+    new = int(info["reconfigured"].split()[-1])
+    sim = informed.sim
+    known = {b.name: sim.mass_factors[b.name] for b in block_tree(sim.assembly, informed.params.d) if b.module == new}
+    factors = {**dict.fromkeys(sim.mass_factors, 1.0), **known}  # every block of the reference plant given
+    model = build_plant(sim.assembly, informed.params, Mismatch(mass_spread=0.3), None, factors)
+    data = mujoco.MjData(model)
+    data.qpos[:] = np.random.default_rng(0).uniform(-1, 1, model.nq)
+    mujoco.mj_forward(model, data)
+    reference = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, reference)
+    np.testing.assert_allclose(informed.controller.dyn.mass_matrix(data.qpos), reference, atol=1e-12)
+    assert np.abs(nominal.controller.dyn.mass_matrix(data.qpos) - reference).max() > 1e-6  # the nominal one differs
+    with pytest.raises(ValueError, match="informed_events: expected True or False"):
+        TrackEnv(informed_events="yes")

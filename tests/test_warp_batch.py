@@ -213,7 +213,7 @@ def test_device_law_matches_run_substeps(warp_cpu, law):
             t, q_d, qd_d, qdd_d = _references(e, n)
             sums = np.zeros(5)
             run_substeps(MJ_STEP, m._address, d._address, True, *c.kernel_args(), d.qpos, d.qvel, d.qacc, d.ctrl,
-                         d.qfrc_applied, q_d, qd_d, qdd_d, WORLDS[w].torque(t), residual[w], feedforward[w],
+                         d.qfrc_applied, q_d, qd_d, qdd_d, q_d, qd_d, WORLDS[w].torque(t), residual[w], feedforward[w],
                          c.tau_max, p.q_limit, ctrl_of, c.tau, np.zeros(n), np.array([e == 0]), sums, hw,
                          np.zeros((len(t), n)))  # fmt: skip
             cpu[e, w], cpu_sums[e, w] = d.qpos, sums
@@ -260,7 +260,7 @@ def test_device_law_on_several_assemblies(warp_cpu):
         for e in range(E):
             t, q_d, qd_d, qdd_d = _references(e, n)
             run_substeps(MJ_STEP, m._address, d._address, True, *c.kernel_args(), d.qpos, d.qvel, d.qacc, d.ctrl,
-                         d.qfrc_applied, q_d, qd_d, qdd_d, WORLDS[w].torque(t), np.zeros(n), np.zeros(n),
+                         d.qfrc_applied, q_d, qd_d, qdd_d, q_d, qd_d, WORLDS[w].torque(t), np.zeros(n), np.zeros(n),
                          c.tau_max, p.q_limit, ctrl_of[w], c.tau, cpu_tau[w], np.array([e == 0]), np.zeros(5), hw,
                          np.zeros((len(t), n)))  # fmt: skip
             cpu[e, w] = d.qpos

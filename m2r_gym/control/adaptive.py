@@ -19,7 +19,7 @@ from m2r_gym.control.base import Controller
 from m2r_gym.control.config import controller_config
 from m2r_gym.control.fuzzy import centres
 from m2r_gym.control.gains import AdaptiveGains
-from m2r_gym.control.laws import ADAPTIVE, ADAPTIVE_HEADER
+from m2r_gym.control.laws import ADAPTIVE, ADAPTIVE_HEADER, JOINT_SCALES
 
 
 class FuzzyRobustAdaptiveController(Controller):
@@ -47,7 +47,14 @@ class FuzzyRobustAdaptiveController(Controller):
         header = [g.lam, g.kd, g.w, g.phi, g.gamma, g.theta_max, self.dt, self._w_q, self._w_qd,
                   float(self.model_based), float(self.adapt), float(g.sets)]  # fmt: skip
         assert len(header) == ADAPTIVE_HEADER
-        return np.concatenate([header, self._c_q, self._c_qd])
+        return np.concatenate([header, self._c_q, self._c_qd, np.ones(JOINT_SCALES * self.dyn.n_joints)])
+
+    @property
+    def joint_gain_scales(self) -> np.ndarray:
+        """``(n_joints, 4)``: each joint's multipliers of ``Λ, K_D, W, Γ`` (1: the shared gains), a view the law
+        reads at every physics step: Track-v0's ``residual="gains"`` schedules them within an episode."""
+        n = self.dyn.n_joints
+        return self.gains_vector[len(self.gains_vector) - JOINT_SCALES * n :].reshape(n, JOINT_SCALES)
 
     def _state(self, n: int, nv: int) -> tuple[np.ndarray, np.ndarray]:
         """``θ = 0`` (one row of rule consequents per joint); scratch holds ``s, q̇_r, q̈_r`` (``nv`` each),

@@ -50,6 +50,7 @@ class Controller(ABC):
         self._take_model(dyn)
         if same:
             return
+        self.gains_vector = self._gains_vector()  # sized by the joints where it holds per-joint values
         self.theta, self.scratch = self._state(dyn.n_joints, dyn.nv)
         self._tau = np.zeros(dyn.nv)
         for i, m in enumerate(dyn.dof_modules):

@@ -316,19 +316,23 @@ class M2rEnv(gym.Env):
         times = self.t + self._substep_offsets
         refs = self._refs
         self._references(times, refs)
+        if self._moves_references:  # the task's reference kept for the errors, the law's moved by the action
+            self._task_refs[:] = refs[:2]
+            self._move_references(times, refs)
         self._disturbance(times, self._disturbance_now)
         self._first[0] = self.steps == 0
         self._sums.fill(0.0)
         if self._noise_rng is not None:
             self._noise[:] = self._noise_rng.normal(0.0, self._hardware.encoder_noise, self._noise.shape)
-        self._pending = (times, *refs[:2, -1].copy())  # the last q_d, q̇_d: the next observation's
+        self._pending = (times, *self._task_refs[:, -1].copy())  # the last q_d, q̇_d: the next observation's
         return self._call
 
     @property
     def step_inputs(self) -> tuple[np.ndarray, ...]:
         """The arrays of :meth:`begin_step`'s arguments that it rewrites at every step (``q_d, q̇_d, q̈_d``, the
-        disturbance, the residual and feed-forward torques, the first-step flag, the encoder noise): a copy of
-        them keeps one step's inputs (``m2r bench vec`` replays steps so)."""
+        task's ``q_d, q̇_d`` where the action moves the law's, the disturbance, the residual and feed-forward
+        torques, the first-step flag, the encoder noise): a copy of them keeps one step's inputs (``m2r bench
+        vec`` replays steps so)."""
         return self._inputs
 
     def _start_call(self) -> None:
@@ -336,7 +340,9 @@ class M2rEnv(gym.Env):
         (:meth:`_bind_call`). Made at reset and after a reconfiguration, the two places that replace the
         plant's, the controller's or the hardware's arrays in them."""
         n = self.n_dof
-        self._refs = np.zeros((3, self.substeps, n))  # q_d, q̇_d, q̈_d at each physics step
+        self._refs = np.zeros((3, self.substeps, n))  # q_d, q̇_d, q̈_d at each physics step, as the law tracks them
+        # the task's q_d, q̇_d, the errors' reference: the law's (_bind_call) unless the action moves those
+        self._task_refs = np.zeros((2, self.substeps, n)) if self._moves_references else None
         self._disturbance_now = np.zeros(self.substeps)
         self._torques = np.zeros((2, n))  # residual, feed-forward
         self._first = np.ones(1, np.bool_)
@@ -353,14 +359,20 @@ class M2rEnv(gym.Env):
         else:
             reading, joints = self._hw[4], np.arange(self.n_dof)
             self._readings = (reading[0], reading[2], joints, joints)
-        self._inputs = (*self._refs, self._disturbance_now, *self._torques, self._first, self._noise)
-        q_d, qd_d, qdd_d, disturbance, residual, feedforward, first, noise = self._inputs
+        if not self._moves_references:  # a view of the law's (again after unpickling, which copies views)
+            self._task_refs = self._refs[:2]
+        refs = q_d, qd_d, qdd_d = tuple(self._refs)
+        task = q_task, qd_task = tuple(self._task_refs) if self._moves_references else refs[:2]
+        residual, feedforward = self._torques
+        disturbance, first, noise = self._disturbance_now, self._first, self._noise
+        self._inputs = (*refs, *(task if self._moves_references else ()), disturbance, residual, feedforward, first,
+                        noise)  # fmt: skip
         m, d, *plant = sim.physics_buffers
         law = ctrl.kernel_args() if ctrl is not None else _NO_LAW
         tau = ctrl.tau if ctrl is not None else self._tau_base
-        self._call = (MJ_STEP, m, d, ctrl is not None, *law, *plant, q_d, qd_d, qdd_d, disturbance, residual,
-                      feedforward, self.tau_max, self.params.q_limit, sim.ctrl_of, tau, self._tau_base, first,
-                      self._sums, self._hw, noise)  # fmt: skip
+        self._call = (MJ_STEP, m, d, ctrl is not None, *law, *plant, q_d, qd_d, qdd_d, q_task, qd_task, disturbance,
+                      residual, feedforward, self.tau_max, self.params.q_limit, sim.ctrl_of, tau, self._tau_base,
+                      first, self._sums, self._hw, noise)  # fmt: skip
 
     def finish_step(self, unstable: bool) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         """The second half of :meth:`step`, after the physics loop of :meth:`begin_step` ran (``unstable``: it
@@ -604,6 +616,16 @@ class M2rEnv(gym.Env):
     def _references(self, times: np.ndarray, out: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         """``(q_d, q̇_d, q̈_d)`` at each of ``times``, each ``(len(times), n_dof)``: views of ``out`` (shape
         ``(3, len(times), n_dof)``) when given, new arrays otherwise."""
+        raise NotImplementedError
+
+    @property
+    def _moves_references(self) -> bool:
+        """Whether the action moves the reference the law tracks away from the task's (then the errors stay on
+        the task's: :meth:`_move_references`)."""
+        return False
+
+    def _move_references(self, times: np.ndarray, refs: np.ndarray) -> None:
+        """Turn the task's references in ``refs`` (``(3, len(times), n_dof)``) into those the law tracks, in place."""
         raise NotImplementedError
 
     def _disturbance(self, times: np.ndarray, out: np.ndarray) -> None:

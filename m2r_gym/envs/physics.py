@@ -57,8 +57,8 @@ def _call_mj_step(typingctx, fn, m, d):
 
 @njit(cache=True, error_model="numpy", nogil=True)  # nogil: a vector env steps its envs in threads
 def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, ws, theta, scratch,
-                 qpos, qvel, qacc, ctrl, qfrc_applied, q_d, qd_d, qdd_d, disturbance, residual, feedforward,
-                 tau_max, q_limit, ctrl_of, tau, tau_base, first, sums, hw, noise) -> bool:  # fmt: skip
+                 qpos, qvel, qacc, ctrl, qfrc_applied, q_d, qd_d, qdd_d, q_task, qd_task, disturbance, residual,
+                 feedforward, tau_max, q_limit, ctrl_of, tau, tau_base, first, sums, hw, noise) -> bool:  # fmt: skip
     """Step the plant ``len(disturbance)`` times; returns whether it blew up (then it stops early).
 
     ``qpos, qvel`` are MuJoCo's whole state; ``hw`` is the hardware's state
@@ -70,6 +70,9 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
     ideal hardware), ``τ_base = sat(law(q, q̇, reference))``, the command
     ``u = sat(τ_base + residual + feedforward·sign(q̇_d))``, what the motors make of it
     (:func:`~m2r_gym.hardware.actuate`) into ``ctrl``, the disturbance into ``qfrc_applied``, ``mj_step``.
+    ``q_d, q̇_d, q̈_d`` are what the law tracks, ``q_task, q̇_task`` the task's reference that the errors are
+    measured against (the same arrays, unless the agent moves the law's reference: Track-v0's
+    ``residual="reference"``).
     ``sums`` accumulates ``Σ e², Σ ė², Σ u²`` (true tracking errors), ``Σ (Δu)²``, the change of the command
     from one physics step to the next (from the second step of an episode on: ``first[0]`` marks the episode's
     first call; an array, so that an env can pass the same argument tuple at every step), for the chattering
@@ -97,7 +100,7 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
                 sums[3] += du * du
             applied = actuate(hw, j, u, qpos[jq[j]], qvel[jv[j]], tau_max)
             ctrl[ctrl_of[j]] = applied
-            e, ed = q_d[i, j] - qpos[jq[j]], qd_d[i, j] - qvel[jv[j]]
+            e, ed = q_task[i, j] - qpos[jq[j]], qd_task[i, j] - qvel[jv[j]]
             sums[0] += e * e
             if keep_max and abs(e) > sums[5]:
                 sums[5] = abs(e)

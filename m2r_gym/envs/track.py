@@ -11,6 +11,11 @@ from numba import njit
 
 from m2r_gym.envs.base import M2rEnv
 from m2r_gym.envs.config import EnvConfig, check_range, check_weights
+from m2r_gym.envs.sim import Sim
+
+RESIDUALS = ("torque", "reference", "gains")
+ADAPTIVE_BASES = ("adaptive", "adaptive_model_free")  # the laws with gains residual="gains" can schedule
+EVENT_SECONDS = 0.2  # [s] decay time of the event feature of the observation
 
 
 @dataclass(frozen=True)
@@ -24,9 +29,29 @@ class TrackConfig(EnvConfig):
     frequency_range: tuple[float, float] = (0.1, 0.5)
     n_sines: int = 2
     reference_tries: int = 20
+    residual: str = "torque"
+    reference_scale: float = 0.005
+    lead_scale: float = 0.005
+    gain_octaves: float = 1.0
+    event_features: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.residual not in RESIDUALS:
+            raise ValueError(f"residual: expected one of {RESIDUALS}, got {self.residual!r}")
+        if self.residual != "torque" and (self.base_controller is None or self.friction_feedforward):
+            raise ValueError(f"residual={self.residual!r}: needs a base controller, and no friction_feedforward")
+        if self.residual == "gains" and self.base_controller not in ADAPTIVE_BASES:
+            raise ValueError(f"residual='gains': schedules the adaptive law's gains; base_controller must be one of "
+                             f"{ADAPTIVE_BASES}, got {self.base_controller!r}")  # fmt: skip
+        if not 0.0 < self.reference_scale <= 0.5:
+            raise ValueError(f"reference_scale: expected an angle in (0, 0.5] rad, got {self.reference_scale}")
+        if not 0.0 < self.lead_scale <= 0.1:
+            raise ValueError(f"lead_scale: expected a time in (0, 0.1] s, got {self.lead_scale}")
+        if not 0.0 < self.gain_octaves <= 4.0:
+            raise ValueError(f"gain_octaves: expected octaves in (0, 4], got {self.gain_octaves}")
+        if not isinstance(self.event_features, (bool, np.bool_)):
+            raise ValueError(f"event_features: expected True or False, got {self.event_features!r}")
         check_weights(tracking_weight=self.tracking_weight, velocity_weight=self.velocity_weight,
                       torque_weight=self.torque_weight)  # fmt: skip
         for name in ("amplitude_range", "frequency_range"):
@@ -52,6 +77,18 @@ class TrackEnv(M2rEnv):
     values outside [-1, 1] are clipped; NaN, inf or a wrong shape raise ``ValueError``. ``a = 0`` is the
     analytic baseline (:class:`~m2r_gym.envs.base.AnalyticBaseline`).
 
+    Actions that reach the 1 kHz loop, where the error is made (``residual``, over a base controller):
+
+    * ``"reference"`` — ``Box(-1, 1, (2·max_dof,))``: per joint a shift ``reference_scale · a_i`` [rad] and a lead
+      ``lead_scale · b_i`` [s] of the reference the base controller tracks, ``q_d,i(t + lead_i) + shift_i``
+      (derivatives included), both moving linearly over the agent step's physics steps. The error, the reward
+      and the observation stay on the task's reference ``q_d(t)``.
+    * ``"gains"`` — ``Box(-1, 1, (4·max_dof,))``: per joint the multipliers ``2^(gain_octaves · a)`` of the
+      adaptive law's ``Λ, K_D, W, Γ`` (four blocks of ``max_dof``), held through the agent step: gain scheduling
+      within the episode, around an event say.
+
+    Both are the base controller under the zero action, bit for bit; the torque stays the base controller's.
+
     **Observation** (``obs_mode="dict"``; ``"flat"`` concatenates the same arrays in this order):
 
     ================ ============================ ==========================================================
@@ -63,7 +100,10 @@ class TrackEnv(M2rEnv):
                                                   ``morphology`` row a ``joints`` row belongs to
     ``morphology``   ``(max_modules, 17)``        per module: parent-edge way one-hot (12), reversed, parent
                                                   slot, depth (both / (max_modules − 1)), locked, present
-    ``task``         ``(3,)``                     episode time / duration, sin and cos of 2π·0.25·t
+    ``task``         ``(3,)``                     episode time / duration, sin and cos of 2π·0.25·t; with
+                     (``(5,)``)                   ``event_features``: ``exp(−Δt / 0.2 s)`` since the last
+                                                  reconfiguration event and its sign (+1 attach, −1 detach;
+                                                  both 0 before any)
     ================ ============================ ==========================================================
 
     **Reward** — ``−(w_track·c_track + w_vel·c_vel + w_torque·c_torque)``, costs averaged over the
@@ -86,6 +126,11 @@ class TrackEnv(M2rEnv):
     ``frequency_range``  ``(0.1, 0.5)``   frequency of each sinusoid [Hz]
     ``n_sines``          ``2``            sinusoids per joint
     ``reference_tries``  ``20``           draws of a collision-free reference before taking the last
+    ``residual``         ``"torque"``     ``"torque"``, ``"reference"`` or ``"gains"``: what the action changes
+    ``reference_scale``  ``0.005``        [rad]: the largest reference shift of ``residual="reference"``
+    ``lead_scale``       ``0.005``        [s]: the largest reference lead (or lag) of ``residual="reference"``
+    ``gain_octaves``     ``1.0``          [octaves]: the largest gain change of ``residual="gains"``
+    ``event_features``   ``False``        add the last event's recency and sign to ``task``
     ==================== ================ ==============================================================
 
     References are redrawn (up to ``reference_tries`` times) until they keep the assembly out of
@@ -99,13 +144,54 @@ class TrackEnv(M2rEnv):
     """
 
     Config = TrackConfig
-    task_dim = 3
     joint_events = True
     reward_terms = ("tracking", "velocity", "torque")
+
+    @property
+    def task_dim(self) -> int:
+        """The ``task`` observation's size: the clock's 3, and the event features' 2 with ``event_features``."""
+        return 5 if self.config.event_features else 3
+
+    def _action_size(self) -> int:
+        blocks = {"reference": 2, "gains": 4}  # per joint slot: shift and lead; the multipliers of Λ, K_D, W, Γ
+        return self.max_dof * blocks[self.config.residual] if self.config.residual in blocks else super()._action_size()
+
+    def _action_torques(self, a: np.ndarray, out: np.ndarray) -> bool:
+        if not super()._action_torques(a, out):  # NaN or inf
+            return False
+        cfg = self.config
+        if cfg.residual == "torque":
+            return True
+        out[:] = 0.0  # the action moves the reference or the gains instead
+        n, slots, c = self.n_dof, self.max_dof, np.clip(a, -1.0, 1.0)
+        if cfg.residual == "reference":
+            self._shift_prev, self._shift = self._shift, cfg.reference_scale * c[:n]
+            self._lead_prev, self._lead = self._lead, cfg.lead_scale * c[slots : slots + n]
+            return True
+        scales = self.controller.joint_gain_scales
+        for k in range(scales.shape[1]):
+            scales[:, k] = 2.0 ** (cfg.gain_octaves * c[k * slots : k * slots + n])
+        return True
+
+    @property
+    def _moves_references(self) -> bool:
+        return self.config.residual == "reference"
+
+    def _move_references(self, times: np.ndarray, refs: np.ndarray) -> None:
+        """``q_d(t + lead) + shift`` and its derivatives, lead and shift moving linearly over the step."""
+        frac = (np.arange(1, times.shape[0] + 1) / times.shape[0])[:, None]
+        lead = self._lead_prev + frac * (self._lead - self._lead_prev)
+        lead_rate, shift_rate = (self._lead - self._lead_prev) / self.dt, (self._shift - self._shift_prev) / self.dt
+        _sum_of_sines(self._amp, self._omega, self._phase, self._offset, times[:, None] + lead, refs)
+        refs[0] += self._shift_prev + frac * (self._shift - self._shift_prev)
+        refs[1] = refs[1] * (1.0 + lead_rate) + shift_rate
+        refs[2] *= (1.0 + lead_rate) ** 2
 
     def _start_task(self) -> None:
         rng, cfg = self.np_random, self.config
         shape = (self.n_dof, cfg.n_sines)
+        self._shift = self._shift_prev = self._lead = self._lead_prev = np.zeros(self.n_dof)
+        self._event = (-np.inf, 0.0)  # the last reconfiguration event's time and sign
         self._offset = np.zeros(self.n_dof)
         for _ in range(cfg.reference_tries):
             split = rng.dirichlet(np.ones(cfg.n_sines), size=self.n_dof)  # amplitudes sum to the joint's budget
@@ -134,7 +220,7 @@ class TrackEnv(M2rEnv):
         (``c_i = 0`` but for a joint that appeared mid-episode)."""
         if out is None:
             out = np.empty((3, times.shape[0], self.n_dof))
-        _sum_of_sines(self._amp, self._omega, self._phase, self._offset, times, out)
+        _sum_of_sines(self._amp, self._omega, self._phase, self._offset, np.repeat(times[:, None], self.n_dof, 1), out)
         return out[0], out[1], out[2]
 
     def _remap_task(self, keep: list[int | None], rng: np.random.Generator) -> None:
@@ -152,6 +238,15 @@ class TrackEnv(M2rEnv):
                 rows[i] = (a, omega, -omega * t_e - np.pi / 2, q[i] + a.sum())
         self._amp, self._omega, self._phase = (np.array([r[j] for r in rows]) for j in range(3))
         self._offset = np.array([r[3] for r in rows])
+        # the reference's shift and lead follow their joints; a new joint's start at 0
+        self._shift, self._shift_prev, self._lead, self._lead_prev = (
+            np.array([x[k] if k is not None else 0.0 for k in keep])
+            for x in (self._shift, self._shift_prev, self._lead, self._lead_prev))  # fmt: skip
+
+    def _after_reconfiguration(self, sim: Sim, rng: np.random.Generator) -> None:
+        attached = sim.assembly.n_modules > self.sim.assembly.n_modules
+        super()._after_reconfiguration(sim, rng)
+        self._event = (self.t, 1.0 if attached else -1.0)
 
     def _reward(self, stats: dict[str, float]) -> tuple[float, dict[str, float]]:
         cfg = self.config
@@ -162,16 +257,22 @@ class TrackEnv(M2rEnv):
 
     def _task_observation(self) -> np.ndarray:
         w = 2 * math.pi * 0.25 * self.t
-        return np.array([self.t / self.config.episode_seconds, math.sin(w), math.cos(w)])
+        clock = [self.t / self.config.episode_seconds, math.sin(w), math.cos(w)]
+        if not self.config.event_features:
+            return np.array(clock)
+        t_event, sign = self._event
+        return np.array([*clock, math.exp(-(self.t - t_event) / EVENT_SECONDS), sign])
 
 
 @njit(cache=True)
 def _sum_of_sines(amp, omega, phase, offset, times, out):
+    """Joint ``i``'s sum of sines and its derivatives at ``times[t, i]`` (a time per step and joint), into
+    ``out[:, t, i]``."""
     for t in range(times.shape[0]):
         for i in range(amp.shape[0]):
             q, qd, qdd = offset[i], 0.0, 0.0
             for k in range(amp.shape[1]):
-                arg = omega[i, k] * times[t] + phase[i, k]
+                arg = omega[i, k] * times[t, i] + phase[i, k]
                 s, c = np.sin(arg), np.cos(arg)
                 q += amp[i, k] * s
                 qd += amp[i, k] * omega[i, k] * c

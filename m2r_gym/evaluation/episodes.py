@@ -48,7 +48,8 @@ def analytic_controller(method: str) -> tuple[str, str]:
 # env options that define what an action means (``residual``, ``reference_scale``: Locomotion-v0's)
 # what an agent acts on and what its actions mean: its evaluation runs with its training run's values
 ACTION_KWARGS = ("residual_scale", "friction_feedforward", "residual", "reference_scale", "amplitude_scale",
-                 "phase_scale", "frequency_scale", "obs_mode", "gait_student")  # fmt: skip
+                 "phase_scale", "frequency_scale", "obs_mode", "gait_student", "lead_scale", "gain_octaves",
+                 "event_features")  # fmt: skip
 
 
 def action_kwargs(agent) -> dict:

@@ -132,8 +132,9 @@ class Validation(BaseCallback):
     """The deterministic policy on the env's protocol's validation set; keeps the best checkpoint.
 
     The validation set has train-split assemblies of every module count with their own seeds and the
-    settings of ``m2r compare`` (and, on Track-v0, the reconfiguration events of the training env's
-    ``reconfigure_prob`` and its hardware ``realism``), so selecting on it never looks at the test split.
+    settings of ``m2r compare`` (and, on Track-v0, the training env's reconfiguration events,
+    ``reconfigure_prob`` and ``reconfigure_kinds``, and its hardware ``realism``), so selecting on it never looks
+    at the test split.
     Step 0 (the zero residual, i.e. the analytic baseline alone) is scored, then each multiple of ``freq``
     steps: the same steps for every algorithm and ``n_envs``, the last one too where ``steps`` is a
     multiple. The score is the mean RMS tracking error (Track-v0, lower is better) or the mean forward
@@ -169,7 +170,8 @@ class Validation(BaseCallback):
         else:  # with the reconfiguration events and the hardware the agent trains with
             options = self.run["env_kwargs"]
             episodes = run_method(method, *args, p.n_modules, self.agent, realism=options.get("realism"),
-                                  reconfigure_prob=options.get("reconfigure_prob", 0.0))  # fmt: skip
+                                  reconfigure_prob=options.get("reconfigure_prob", 0.0),
+                                  reconfigure_kinds=tuple(options.get("reconfigure_kinds", ("payload",))))  # fmt: skip
         return float(np.mean([getattr(ep, self.metric) for row in episodes for ep in row]))
 
     def better(self, value: float) -> bool:

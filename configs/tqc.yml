@@ -14,3 +14,20 @@ m2r_gym/Locomotion-v0:
   gradient_steps: 1
   top_quantiles_to_drop_per_net: 2
   policy_kwargs: "dict(net_arch=[256, 256], n_quantiles=25, n_critics=2, log_std_init=-2.0)"
+# Track-v0 (issue 28): residual="reference" or "gains" over the adaptive controller, on the condition's hardware and
+# events (--env-kwargs residual:reference realism:paper controller_gains:tuned_realism); PPO's reward (configs/ppo.yml).
+m2r_gym/Track-v0:
+  n_timesteps: !!float 1e5
+  policy: 'MultiInputPolicy'
+  env_wrapper: m2r_gym.envs.wrappers.LogTrackingReward
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  learning_starts: 1000
+  buffer_size: 100000
+  batch_size: 256
+  learning_rate: !!float 3e-4
+  gamma: 0.98
+  tau: 0.005
+  train_freq: 1
+  gradient_steps: 1
+  top_quantiles_to_drop_per_net: 2
+  policy_kwargs: "dict(net_arch=[256, 256], n_quantiles=25, n_critics=2, log_std_init=-2.0)"

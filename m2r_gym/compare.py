@@ -61,6 +61,7 @@ from m2r_gym.evaluation.report import (
     EVENT_COLUMNS,
     GAIN_COLUMNS,
     LOCOMOTION_COLUMNS,
+    headroom_lines,
     locomotion_markdown,
     locomotion_rows,
     plot_bars,
@@ -394,13 +395,28 @@ def compare(
     boot = p.bootstrap
     summary = statistics.summarize(errors, strata, **boot)
     best = best_analytic(tuple(methods))
-    gains = statistics.gains(errors, strata, gain_pairs(tuple(methods), best, realism), **boot)
+    pairs = gain_pairs(tuple(methods), best, realism)
+    gains = statistics.gains(errors, strata, pairs, **boot)
     rows = result_rows(results, summary, p.env, p.success_rms)
     columns = (*COLUMNS, *EVENT_COLUMNS) if reconfigure_prob > 0 else COLUMNS
     write_csv(out / "results.csv", rows, columns)
     write_csv(out / "gains.csv", [{k: g[k] for k in GAIN_COLUMNS} for g in gains], GAIN_COLUMNS)
+    post_gains = []
+    if reconfigure_prob > 0:  # the gains of the methods an event concerns, on the error in the 1 s after each
+        post = {m: np.array([[ep.post_event_rms for ep in row] for row in eps]) for m, eps in results.items()}
+        if all(np.isfinite(v).all() for v in post.values()):  # every episode met an event
+            concerned = [(m, r) for m, r in pairs if m in (*LEARNED, *ORACLES) and r not in ORACLES]
+            post_gains = statistics.gains(post, strata, concerned, **boot) if concerned else []
+            write_csv(out / "post_event_gains.csv", [{k: g[k] for k in GAIN_COLUMNS} for g in post_gains],
+                      GAIN_COLUMNS)  # fmt: skip
     per = statistics.per_stratum(errors, strata, **boot)
-    text = results_markdown(rows, gains, per, len(assemblies), n_eps, p.success_rms, best, events=reconfigure_prob > 0)
+    base = "adaptive_realism" if realism else "adaptive"
+    oracles = [m for m in methods if m in ORACLES]
+    headroom = headroom_lines(gains, oracles, base) + headroom_lines(
+        post_gains, oracles, base, " in the 1 s after events"
+    )
+    text = results_markdown(rows, gains, per, len(assemblies), n_eps, p.success_rms, best, events=reconfigure_prob > 0,
+                            headroom=headroom, post_event_gains=post_gains)  # fmt: skip
     (out / "results.md").write_text(text)
     meta = {"protocol": p.version, "set": episode_set, "assemblies": [a.to_dict() for a in assemblies],
             "seeds": seeds, "episode_seconds": p.episode_seconds, "best_analytic": best,

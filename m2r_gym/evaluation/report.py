@@ -95,6 +95,28 @@ def _err(x: float) -> str:
     return f"{x:.3g}"
 
 
+def headroom_lines(gain_rows: list[dict], oracles: Sequence[str], base: str, what: str = "") -> list[str]:
+    """Each oracle's headroom (its gain over ``base``) and each other method's fraction of it: the method's gain
+    over ``base`` divided by the oracle's (point values of the two bootstrap means). Where the oracle's CI
+    includes 0 (or it is worse) there is no headroom shown, and no fraction is given. ``what`` names the error
+    (e.g. ``" in the 1 s after each event"``)."""
+    over = {g["method"]: g for g in gain_rows if g["reference"] == base}
+    lines = []
+    for o in (o for o in oracles if o in over):
+        head = over[o]
+        ci = f"95 % CI {100 * head['ci_low']:+.2f} … {100 * head['ci_high']:+.2f} %"
+        if head["ci_low"] <= 0:
+            lines.append(f"{o}: no headroom shown over {base}{what} (gain {100 * head['gain_mean']:+.2f} %, {ci}): "
+                         "no fraction is defined")  # fmt: skip
+            continue
+        lines.append(f"{o}: headroom {100 * head['gain_mean']:+.2f} % over {base}{what} ({ci})")
+        for m, g in over.items():
+            if m not in oracles:
+                lines.append(f"{m}: {100 * g['gain_mean'] / head['gain_mean']:.0f} % of {o}'s headroom{what} "
+                             f"({100 * g['gain_mean']:+.2f} % of {100 * head['gain_mean']:+.2f} %)")  # fmt: skip
+    return lines
+
+
 def results_markdown(
     rows: list[dict],
     gain_rows: list[dict],
@@ -104,9 +126,13 @@ def results_markdown(
     success_rms: float,
     best_analytic: str,
     events: bool = False,
+    headroom: Sequence[str] = (),
+    post_event_gains: Sequence[dict] = (),
 ) -> str:
     """``results.md``: methods with bootstrap CIs, the gains with theirs, and the table by module count;
-    with ``events`` (a reconfiguration evaluation) the events, the error after them and the unstable count."""
+    with ``events`` (a reconfiguration evaluation) the events, the error after them and the unstable count;
+    ``headroom``: the lines of :func:`headroom_lines`; ``post_event_gains``: gains on the error in the 1 s after
+    each event."""
     header = ["method", "episodes", "RMS error [rad], mean (95 % CI)", "IQM", "max error [rad]", "RMS torque [N·m]",
               f"success (stable, RMS error < {success_rms * 1000:g} mrad)"]  # fmt: skip
     table = [[r["method"], r["n_episodes"], f"{_err(r['rms_error_mean'])} ({_err(r['ci_low'])} … {_err(r['ci_high'])})",
@@ -128,6 +154,15 @@ def results_markdown(
             "",
         ]
         out += [f"- {_gain_sentence(g)}" for g in gain_rows]
+        out.append("")
+    if post_event_gains:
+        out += ["The same gains on the RMS error in the 1 s after each event:", ""]
+        out += [f"- {_gain_sentence(g)}" for g in post_event_gains]
+        out.append("")
+    if headroom:
+        out += ["Headroom: an oracle's gain over the deployable controller it bounds, and each method's fraction of "
+                "it (bounds, not deployable methods; docs/results.md, \"Headroom\"):", ""]  # fmt: skip
+        out += [f"- {line}" for line in headroom]
         out.append("")
     out += ["Mean RMS error [rad] by module count (95 % CI):", "", _strata_table(strata, _err)]
     return "\n".join(out)

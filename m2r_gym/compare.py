@@ -7,7 +7,9 @@ Runs protocol v2's test set (``configs/protocol.yaml``: test-split assemblies st
 never used for development) for every method: PD, computed torque and the adaptive controller
 (model-based and model-free) with tuned gains (``configs/tuned.yaml``) and with the paper's
 (``*_paper``), pure RL, and residual RL over the tuned adaptive controller; on request (``--methods``) also
-with the gains tuned with the hardware effects on (``*_realism``, ``configs/tuned_realism.yaml``). Writes
+with the gains tuned with the hardware effects on (``*_realism``, ``configs/tuned_realism.yaml``) and the oracle bounds
+(``adaptive_oracle_gains``: the adaptive law tuned on each evaluated assembly; ``adaptive_informed``: told the
+attached modules' true masses at each event; docs/results.md, "Headroom"). Writes
 ``results.csv`` and
 ``gains.csv`` (stratified bootstrap CIs over assemblies, rliable), ``results.md``, a bar chart,
 performance profiles and an example trajectory.

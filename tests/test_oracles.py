@@ -75,3 +75,32 @@ def test_oracle_input_errors_are_one_line(tmp_path):
                 oracle_trials=0)  # fmt: skip
     with pytest.raises(ValueError, match="adaptive_oracle_gains: needs oracle_gains"):
         run_method("adaptive_oracle_gains", tiny_protocol().assemblies("test"), [[1], [2]], 0.1, (2, 4))
+
+
+def test_with_events_the_informed_bound_and_the_post_event_gains_are_reported(tmp_path):
+    from m2r_gym.compare import compare
+
+    compare(tmp_path, methods=("adaptive", "adaptive_informed"), protocol=tiny_protocol(), progress=False,
+            reconfigure_prob=0.2, reconfigure_kinds=("payload", "actuated"))  # fmt: skip
+    meta = json.loads((tmp_path / "episodes.json").read_text())
+    assert min(min(row) for row in meta["events"]["adaptive_informed"]) > 0  # every episode met events
+    assert meta["events"]["adaptive_informed"] == meta["events"]["adaptive"]  # the same schedule
+    assert meta["rms_error"]["adaptive_informed"] != meta["rms_error"]["adaptive"]  # told the masses: it differs
+    post = (tmp_path / "post_event_gains.csv").read_text().splitlines()
+    assert post[0] == "method,reference,gain_mean,ci_low,ci_high" and post[1].startswith("adaptive_informed,adaptive,")
+    text = (tmp_path / "results.md").read_text()
+    assert "The same gains on the RMS error in the 1 s after each event" in text
+    assert "- adaptive_informed: " in text.split("Headroom:")[1]
+
+
+def test_headroom_fractions_divide_the_gains_and_need_a_shown_headroom():
+    from m2r_gym.evaluation.report import headroom_lines
+
+    rows = [{"method": "oracle_a", "reference": "base", "gain_mean": 0.20, "ci_low": 0.10, "ci_high": 0.30},
+            {"method": "oracle_b", "reference": "base", "gain_mean": 0.01, "ci_low": -0.02, "ci_high": 0.04},
+            {"method": "learner", "reference": "base", "gain_mean": 0.05, "ci_low": 0.01, "ci_high": 0.09},
+            {"method": "learner", "reference": "other", "gain_mean": 0.50, "ci_low": 0.4, "ci_high": 0.6}]  # fmt: skip
+    lines = headroom_lines(rows, ["oracle_a", "oracle_b"], "base")
+    assert lines[0].startswith("oracle_a: headroom +20.00 % over base")
+    assert lines[1] == "learner: 25 % of oracle_a's headroom (+5.00 % of +20.00 %)"
+    assert lines[2].startswith("oracle_b: no headroom shown over base") and len(lines) == 3

@@ -7,7 +7,11 @@
 score of step 0 (for a residual agent: the base policy alone), the best score and its step, and the gain
 of the selected checkpoint over step 0 (a speed ratio − 1 on Locomotion-v0). ``test``: each
 ``m2r compare`` output folder's gains (``gains.csv``, paired bootstrap CIs over the test assemblies) for
-the agent it evaluated.
+the agent it evaluated. ``headroom``: each Track-v0 ``m2r compare`` output's oracle bounds over the adaptive
+controller they bound (``adaptive``, or ``adaptive_realism`` with the hardware on), the same on the error in the
+1 s after each event where it had events, and every other method's gain and fraction of the larger bound.
+
+    python baselines/agent_tables.py headroom out/headroom/ideal out/headroom/events ... --out docs/figures/headroom.md
 """
 
 from __future__ import annotations
@@ -17,7 +21,9 @@ import csv
 import json
 from pathlib import Path
 
+from m2r_gym.envs import LocomotionEnv, TrackEnv
 from m2r_gym.evaluation.agent import SB3_ALGOS
+from m2r_gym.evaluation.episodes import ORACLES
 from m2r_gym.evaluation.report import gain_text, markdown_table
 
 
@@ -38,14 +44,22 @@ def validation_table(runs: list[Path]) -> str:
         start, best = v["history"][0][1], v[f"best_{metric}"]
         gain = best / start - 1 if metric == "forward_speed" else 1 - best / start
         default = "0.1 (default)" if r["mode"] == "residual" else "1 (default)"
-        scale = str(r["env_kwargs"].get("residual_scale", default))
-        kind = r["env_kwargs"].get("residual", "torque") if r["mode"] == "residual" else "—"
-        if kind == "reference":  # the action scale is reference_scale [rad], not residual_scale
-            scale = f"{r['env_kwargs'].get('reference_scale', 0.3)} rad"
+        e = r["env_kwargs"]
+        scale = str(e.get("residual_scale", default))
+        kind = e.get("residual", "torque") if r["mode"] == "residual" else "—"
+        config = (LocomotionEnv if r["env"] == "m2r_gym/Locomotion-v0" else TrackEnv).Config
+
+        def option(key: str, e=e, config=config):  # the run's value, else the env's default
+            return e.get(key, getattr(config, key))
+
+        if kind == "reference":  # the action scale is reference_scale [rad] (and Track-v0's lead), not residual_scale
+            lead = f", lead {option('lead_scale')} s" if config is TrackEnv.Config else ""
+            scale = f"{option('reference_scale')} rad{lead}"
+        if kind == "gains":  # per-joint multipliers of the adaptive law's gains
+            scale = f"×2^±{option('gain_octaves')}"
         if kind == "gait":  # amplitude ×(1 ± a), phase ± rad, frequency ± octaves, offset ± rad
-            e = r["env_kwargs"]
-            scale = (f"A ±{e.get('amplitude_scale', 0.5)}, φ ±{e.get('phase_scale', 1.0)} rad, "
-                     f"f ±{e.get('frequency_scale', 0.5)} oct")  # fmt: skip
+            scale = (f"A ±{option('amplitude_scale')}, φ ±{option('phase_scale')} rad, "
+                     f"f ±{option('frequency_scale')} oct")  # fmt: skip
         rows.append([run.name, r["env"].removeprefix("m2r_gym/"), _algorithm(r), r["mode"], kind,
                      r["seed"], r["steps"], scale,
                      f"{start:.3g}", f"{v['history'][-1][1]:.3g}", f"{best:.3g}", v["best_step"],
@@ -85,15 +99,64 @@ def test_table(outs: list[Path], methods: list[str] | None = None) -> str:
     return markdown_table(header, rows, "lllrrrlrr")
 
 
+def _gain_cell(g: dict | None) -> str:
+    if g is None:
+        return "—"
+    gain, ci = gain_text(*(float(g[k]) for k in ("gain_mean", "ci_low", "ci_high")))
+    return f"{gain} ({ci})"
+
+
+def _read_gains(path: Path) -> dict[tuple[str, str], dict]:
+    if not path.exists():
+        return {}
+    with open(path) as f:
+        return {(g["method"], g["reference"]): g for g in csv.DictReader(f)}
+
+
+def headroom_table(outs: list[Path]) -> str:
+    """Each Track-v0 ``m2r compare`` output (a condition, named by its folder): the error of the adaptive
+    controller the oracles bound, each oracle's gain over it (overall and in the 1 s after events), and each
+    other method's gain with its fraction of the larger overall bound (— where no bound is shown: CI low ≤ 0)."""
+    rows = []
+    for out in outs:
+        meta = json.loads((out / "episodes.json").read_text())
+        base = "adaptive_realism" if meta.get("realism") else "adaptive"
+        with open(out / "results.csv") as f:
+            results = {r["method"]: r for r in csv.DictReader(f)}
+        gains, post = _read_gains(out / "gains.csv"), _read_gains(out / "post_event_gains.csv")
+        bounds = [gains[(o, base)] for o in ORACLES if (o, base) in gains]
+        shown = [b for b in bounds if float(b["ci_low"]) > 0]
+        larger = max(shown, key=lambda b: float(b["gain_mean"]), default=None)
+        r = results[base]
+        cells = [out.name, base, f"{float(r['rms_error_mean']):.3g}"]
+        cells += [_gain_cell(gains.get((o, base))) for o in ORACLES]
+        cells += [_gain_cell(post.get(("adaptive_informed", base)))]
+        for m in (m for m in results if m not in (*ORACLES, base)):
+            g = gains.get((m, base))
+            if g is None:
+                continue
+            share = "—" if larger is None else f"{100 * float(g['gain_mean']) / float(larger['gain_mean']):.0f} %"
+            rows.append([*cells, m, _gain_cell(g), _gain_cell(post.get((m, base))), share])
+        if not any(row[0] == out.name for row in rows):
+            rows.append([*cells, "—", "—", "—", "—"])
+    header = ["condition", "bounded controller", "its RMS error [rad]", *[f"{o} gain (95 % CI)" for o in ORACLES],
+              "adaptive_informed gain, 1 s after events", "method", "gain (95 % CI)", "gain, 1 s after events",
+              "fraction of the larger bound"]  # fmt: skip
+    return markdown_table(header, rows, "llrrrrlrrr")
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("kind", choices=("validation", "test"))
-    ap.add_argument("folders", nargs="+", type=Path, help="run folders (validation) or m2r compare outputs (test)")
+    ap.add_argument("kind", choices=("validation", "test", "headroom"))
+    ap.add_argument("folders", nargs="+", type=Path,
+                    help="run folders (validation) or m2r compare outputs (test, headroom)")  # fmt: skip
     ap.add_argument("--methods", nargs="+", metavar="METHOD", help="test: only these methods' rows")
     ap.add_argument("--out", type=Path, help="also write the table to this markdown file")
     args = ap.parse_args(argv)
     if args.kind == "validation":
         table = validation_table(args.folders)
+    elif args.kind == "headroom":
+        table = headroom_table(args.folders)
     else:
         table = test_table(args.folders, args.methods)
     print(table)

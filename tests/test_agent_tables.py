@@ -53,3 +53,21 @@ def test_test_rows_are_each_agents_gains_with_their_cis_and_only_the_methods_ask
     assert cells[:4] == ["loco_seed_gait_rl_tqc_s2", "gait_rl", "TQC", "2"]
     assert cells[-3:] == ["cpg", "2.00×", "1.50× … 2.50×"]
     assert len(agent_tables.test_table([out]).splitlines()) == 4  # both agents without a filter
+
+
+def test_headroom_rows_bound_each_method_by_the_larger_shown_oracle(tmp_path):
+    out = tmp_path / "realism"  # an m2r compare output of the hardware condition
+    out.mkdir()
+    (out / "episodes.json").write_text(json.dumps({"realism": "paper"}))
+    (out / "results.csv").write_text("method,rms_error_mean\nadaptive_realism,0.002\nadaptive_oracle_gains,0.0018\n"
+                                     "adaptive_informed,0.00199\nresidual_rl,0.0019\n")  # fmt: skip
+    (out / "gains.csv").write_text("method,reference,gain_mean,ci_low,ci_high\n"
+                                   "adaptive_oracle_gains,adaptive_realism,0.10,0.05,0.15\n"
+                                   "adaptive_informed,adaptive_realism,0.20,-0.01,0.4\n"  # not shown: CI low < 0
+                                   "residual_rl,adaptive_realism,0.05,0.01,0.09\n")  # fmt: skip
+    header, _, *rows = agent_tables.headroom_table([out]).splitlines()
+    cells = dict(zip([c.strip() for c in header.strip("|").split("|")],
+                     [c.strip() for c in rows[0].strip("|").split("|")], strict=True))  # fmt: skip
+    assert len(rows) == 1 and cells["bounded controller"] == "adaptive_realism" and cells["method"] == "residual_rl"
+    assert cells["fraction of the larger bound"] == "50 %"  # 0.05 / 0.10: the informed bound's CI includes 0
+    assert cells["adaptive_informed gain, 1 s after events"] == "—"  # no events

@@ -247,6 +247,15 @@ def cmd_compare(args: argparse.Namespace) -> None:
     print("wrote:\n" + "\n".join(f"  {Path(args.out) / n}" for n in (LOCOMOTION_OUTPUTS if locomotion else OUTPUTS)))
 
 
+def cmd_benchmark(args: argparse.Namespace) -> None:
+    from m2r_gym.benchmark import BENCHMARK, CARD_OUTPUTS, benchmark
+
+    benchmark(args.out, args.agent_set, args.quick, tuple(args.conditions or ()), args.benchmark or BENCHMARK,
+              args.ray, args.address)  # fmt: skip
+    print((Path(args.out) / "card.md").read_text())
+    print("wrote:\n" + "\n".join(f"  {Path(args.out) / n}" for n in CARD_OUTPUTS))
+
+
 def cmd_sweep(args: argparse.Namespace) -> None:
     from m2r_gym.sweep import run_sweep, sweep_markdown
 
@@ -497,6 +506,26 @@ def parser() -> argparse.ArgumentParser:
                    "as without (docs/scaling.md; needs pip install \"m2r_gym[ray]\")")  # fmt: skip
     p.add_argument("--address", metavar="ADDR", help="with --ray: a running Ray cluster's HEAD:PORT")
     p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("benchmark", help="the benchmark card: every condition and method, normalised between the "
+                       "analytic baseline (0) and the oracle (1)",
+                       description="Run every condition of the benchmark file (configs/benchmark.yaml) with m2r "
+                       "compare's evaluation into OUT/<condition>/, then write card.md, card.csv and card.png "
+                       "(docs/benchmark.md). A finished condition is reused; an OUT of another benchmark version "
+                       "is refused. Loading an agent unpickles code: pass only --agent-set folders you "
+                       "trust.")  # fmt: skip
+    p.add_argument("--out", default="out/benchmark", help="output folder")
+    p.add_argument("--agent-set", metavar="DIR",
+                   help="your agents beside the shipped ones: DIR with a run.json (one agent for every condition of "
+                   "its env) or DIR/<condition>/ folders (one per condition)")  # fmt: skip
+    p.add_argument("--quick", action="store_true",
+                   help="a reduced protocol (the smallest and largest module counts, 1 s episodes, tiny searches): "
+                   "a smoke run in minutes, not a result")  # fmt: skip
+    p.add_argument("--conditions", nargs="+", metavar="NAME", help="only these conditions (default: all)")
+    p.add_argument("--benchmark", metavar="FILE", help="benchmark file (default: configs/benchmark.yaml)")
+    p.add_argument("--ray", action="store_true", help="spread each condition's episodes over Ray workers")
+    p.add_argument("--address", metavar="ADDR", help="with --ray: a running Ray cluster's HEAD:PORT")
+    p.set_defaults(func=cmd_benchmark)
 
     p = sub.add_parser("sweep", help="Ray Tune: baselines/train.py over seeds × variants, with validation scores",
                        description="Run every (variant, seed) of a sweep config as a Ray Tune trial of "

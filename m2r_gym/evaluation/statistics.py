@@ -34,7 +34,8 @@ import numpy as np
 
 from m2r_gym.extras import require
 
-__all__ = ["Estimate", "gains", "per_stratum", "performance_profiles", "rliable", "score_matrix", "summarize"]
+__all__ = ["Estimate", "aggregate_iqm", "gains", "normalised_scores", "per_stratum", "performance_profiles", "rliable",
+           "score_matrix", "summarize"]  # fmt: skip
 
 
 def rliable() -> tuple[ModuleType, ModuleType]:
@@ -149,6 +150,86 @@ def gains(
             }
         )
     return rows
+
+
+def _normalised(m: np.ndarray, b: np.ndarray, o: np.ndarray, log: bool, sign: float) -> float:
+    """``(A(m) − A(b)) / (A(o) − A(b))`` for a higher-is-better score (``sign`` +1), with ``A`` the mean over
+    assemblies of the score or (``log``) of its log10; a lower-is-better one (``sign`` −1) flips both signs."""
+    agg = (lambda x: float(np.mean(np.log10(x)))) if log else (lambda x: float(np.mean(x)))
+    den = sign * (agg(o) - agg(b))
+    return sign * (agg(m) - agg(b)) / den if den != 0 else float("nan")
+
+
+def normalised_scores(
+    scores: dict[str, np.ndarray],
+    strata: np.ndarray,
+    baseline: str,
+    oracle: str,
+    log: bool = False,
+    higher_is_better: bool = False,
+    reps: int = 2000,
+    seed: int = 0,
+    confidence: float = 0.95,
+) -> tuple[Estimate, dict[str, Estimate]]:
+    """Every method's score on the scale 0 = ``baseline``, 1 = ``oracle``, with a paired stratified bootstrap CI
+    (the same resampled assemblies for the method and both anchors); and the headroom, ``A(oracle) − A(baseline)``
+    with its CI (``A``: the mean over assemblies of the per-assembly score, of its log10 with ``log``; for a
+    lower-is-better score, ``A(baseline) − A(oracle)``). A score above 1 beats the oracle; below 0, the baseline
+    does better. Where the headroom's CI includes 0 the scale is not defined: the caller reports raw numbers."""
+    sign = 1.0 if higher_is_better else -1.0
+    matrices = _matrices(scores, strata)
+    _check_bootstrap_args(reps, confidence)
+    for name in (baseline, oracle):
+        if name not in matrices:
+            raise ValueError(f"{name!r}: not among the methods ({', '.join(matrices)})")
+    if log and any(np.any(m <= 0) for m in matrices.values()):
+        raise ValueError("log: every per-assembly score must be > 0")
+    b, o = matrices[baseline], matrices[oracle]
+    agg = (lambda x: np.mean(np.log10(x))) if log else np.mean
+    point, ci = _bootstrap(lambda bb, oo: np.array([sign * (agg(oo) - agg(bb))]), (b, o), reps, seed, confidence)
+    headroom = Estimate(*_floats(point[0], ci[0, 0], ci[1, 0]))
+    out = {}
+    for name, m in matrices.items():
+        point, ci = _bootstrap(lambda mm, bb, oo: np.array([_normalised(mm, bb, oo, log, sign)]), (m, b, o), reps,
+                               seed, confidence)  # fmt: skip
+        out[name] = Estimate(*_floats(point[0], ci[0, 0], ci[1, 0]))
+    return headroom, out
+
+
+def aggregate_iqm(
+    conditions: list[tuple[dict[str, np.ndarray], np.ndarray, str, str, bool, bool]],
+    method: str,
+    reps: int = 2000,
+    seed: int = 0,
+    confidence: float = 0.95,
+) -> Estimate:
+    """rliable's IQM over conditions of ``method``'s normalised score (:func:`normalised_scores`), with a
+    percentile CI from a bootstrap that resamples each condition's assemblies within its strata.
+
+    Each condition is ``(scores, strata, baseline, oracle, log, higher_is_better)``. The conditions' assemblies
+    differ, so rliable's stratified bootstrap (one matrix of runs × tasks) does not apply; its IQM does."""
+    _check_bootstrap_args(reps, confidence)
+    metrics = rliable()[1]
+    prepared = []
+    for scores, strata, baseline, oracle, log, higher in conditions:
+        mats = _matrices({k: scores[k] for k in (method, baseline, oracle)}, strata)
+        prepared.append((mats[method], mats[baseline], mats[oracle], log, 1.0 if higher else -1.0))
+
+    def iqm(sample: list[tuple[np.ndarray, ...]]) -> float:
+        return float(metrics.aggregate_iqm(np.array([_normalised(m, b, o, log, s) for m, b, o, log, s in sample])))
+
+    point = iqm(prepared)
+    rng = np.random.default_rng(seed)
+    draws = []
+    for _ in range(int(reps)):
+        sample = []
+        for m, b, o, log, s in prepared:
+            rows = rng.integers(m.shape[0], size=m.shape)  # assemblies resampled within each stratum (column)
+            cols = np.arange(m.shape[1])
+            sample.append((m[rows, cols], b[rows, cols], o[rows, cols], log, s))
+        draws.append(iqm(sample))
+    low, high = np.nanpercentile(draws, [50 * (1 - confidence), 50 * (1 + confidence)])
+    return Estimate(*_floats(point, low, high))
 
 
 def _iqm_gain(m: np.ndarray, r: np.ndarray, sign: float) -> float:

@@ -1,0 +1,1 @@
+../m2r_gym/configs/benchmark.yaml

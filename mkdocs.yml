@@ -36,6 +36,7 @@ nav:
   - The paper's experiments: paper.md
   - Tuning: tuning.md
   - Results: results.md
+  - Benchmark card: benchmark.md
   - Locomotion: locomotion.md
   - Expert library: experts.md
   - Policies: policies.md

@@ -414,8 +414,19 @@ class M2rEnv(gym.Env):
     def _action_torques(self, a: np.ndarray, out: np.ndarray) -> bool:
         """The torques of action ``a``, clipped to [-1, 1], into ``out``: ``residual_scale · τ_max · a`` on the
         joints (``out[0]``), and the friction feed-forward magnitudes applied along ``sign(q̇_d)`` at every
-        physics step (``out[1]``; zero when off). ``False`` if ``a`` holds NaN or ±inf."""
-        return _scaled(a, self._torque_scale, self.n_dof, self._feedforward_start, out)
+        physics step (``out[1]``; zero when off). An env whose ``residual`` option is not ``"torque"`` takes the
+        action otherwise (:meth:`_take_action`) and adds no torque. ``False`` if ``a`` holds NaN or ±inf."""
+        if not _scaled(a, self._torque_scale, self.n_dof, self._feedforward_start, out):
+            return False
+        if getattr(self.config, "residual", "torque") != "torque":
+            out[:] = 0.0  # the action moves the references (or the gains) instead
+            self._take_action(np.clip(a, -1.0, 1.0))
+        return True
+
+    def _take_action(self, c: np.ndarray) -> None:
+        """Take the clipped action ``c`` of a ``residual`` that is not a torque (the task's references, the gait,
+        the gains): the envs with such options define it."""
+        raise NotImplementedError
 
     def _check_action(self, action) -> np.ndarray:
         """The action as a float array of the action space's shape (a wrong one is a ``ValueError``)."""

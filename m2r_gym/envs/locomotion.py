@@ -208,24 +208,17 @@ class LocomotionEnv(M2rEnv):
         """The robot's centre of mass in the plane (MuJoCo's ``subtree_com`` of the world)."""
         return self.sim.data.subtree_com[0, :2]
 
-    def _action_torques(self, a: np.ndarray, out: np.ndarray) -> bool:
-        if not super()._action_torques(a, out):  # NaN or inf
-            return False
-        cfg = self.config
-        if cfg.residual == "torque":
-            return True
-        out[:] = 0.0  # the action moves the references instead
-        n, slots, c = self.n_dof, self.max_dof, np.clip(a, -1.0, 1.0)
+    def _take_action(self, c: np.ndarray) -> None:
+        cfg, n, slots = self.config, self.n_dof, self.max_dof
         if cfg.residual == "reference":
             self._offset_prev, self._offset = self._offset, cfg.reference_scale * c[:n]
-            return True
+            return
         A, phi, o = self._waves
         self._modulated_prev = self._modulated
         self._modulated = (A * (1.0 + cfg.amplitude_scale * c[:n]), phi + cfg.phase_scale * c[slots : slots + n],
                            o + cfg.reference_scale * c[2 * slots : 2 * slots + n])  # fmt: skip
         self._omega = self._omega_gait * 2.0 ** (cfg.frequency_scale * c[-1])
         self._delta_step, self._delta = self._delta, self._delta + (self._omega - self._omega_gait) * self.dt
-        return True
 
     def _references(self, times: np.ndarray, out: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         """The gait's references at ``times`` (those of one agent step), with the agent's modulation

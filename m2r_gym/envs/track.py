@@ -156,22 +156,15 @@ class TrackEnv(M2rEnv):
         blocks = {"reference": 2, "gains": 4}  # per joint slot: shift and lead; the multipliers of Λ, K_D, W, Γ
         return self.max_dof * blocks[self.config.residual] if self.config.residual in blocks else super()._action_size()
 
-    def _action_torques(self, a: np.ndarray, out: np.ndarray) -> bool:
-        if not super()._action_torques(a, out):  # NaN or inf
-            return False
-        cfg = self.config
-        if cfg.residual == "torque":
-            return True
-        out[:] = 0.0  # the action moves the reference or the gains instead
-        n, slots, c = self.n_dof, self.max_dof, np.clip(a, -1.0, 1.0)
+    def _take_action(self, c: np.ndarray) -> None:
+        cfg, n, slots = self.config, self.n_dof, self.max_dof
         if cfg.residual == "reference":
             self._shift_prev, self._shift = self._shift, cfg.reference_scale * c[:n]
             self._lead_prev, self._lead = self._lead, cfg.lead_scale * c[slots : slots + n]
-            return True
+            return
         scales = self.controller.joint_gain_scales
         for k in range(scales.shape[1]):
             scales[:, k] = 2.0 ** (cfg.gain_octaves * c[k * slots : k * slots + n])
-        return True
 
     @property
     def _moves_references(self) -> bool:

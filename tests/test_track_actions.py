@@ -99,3 +99,16 @@ def test_event_features_say_when_an_event_happened_and_what_it_did():
 def test_bad_options_name_the_argument(kwargs, message):
     with pytest.raises(ValueError, match=message):
         TrackEnv(**kwargs)
+
+
+def test_an_agent_with_event_features_gets_its_observation_space_back():
+    """``Agent.load`` rebuilds the training env's spaces from run.json: the event features and the slots that
+    actuated events need are part of them."""
+    from m2r_gym.evaluation.agent import spaces_env
+
+    run = {"env": "m2r_gym/Track-v0", "env_kwargs": {"n_modules": [2, 6], "event_features": True,
+           "reconfigure_prob": 0.02, "reconfigure_kinds": ["payload", "actuated"], "residual": "gains"}}  # fmt: skip
+    env = spaces_env(run)
+    made = TrackEnv(n_modules=(2, 6), event_features=True, reconfigure_prob=0.02,
+                    reconfigure_kinds=("payload", "actuated"))  # fmt: skip
+    assert env.observation_space == made.observation_space and env.observation_space["task"].shape == (5,)

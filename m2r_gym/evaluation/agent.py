@@ -147,7 +147,8 @@ def _keys(space) -> tuple[str, ...] | None:
 
 
 # env options that shape the observation space
-SPACE_KWARGS = ("n_modules", "max_dof", "max_modules", "reconfigure_prob", "max_attached", "obs_mode")
+SPACE_KWARGS = ("n_modules", "max_dof", "max_modules", "reconfigure_prob", "reconfigure_kinds", "max_attached",
+                "obs_mode", "event_features")  # fmt: skip
 
 
 def spaces_env(run: dict, keys: tuple[str, ...] | None = None):

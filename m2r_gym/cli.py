@@ -232,8 +232,9 @@ def cmd_compare(args: argparse.Namespace) -> None:
             print(f"residual_rl: {agents['residual_rl']}, the shipped agent trained on the {args.realism!r} "
                   "hardware (--agent DIR for another)")  # fmt: skip
         elif args.reconfigure_prob and not args.realism:
-            print(f"residual_rl: {agents['residual_rl']}, the shipped agent trained with events, of any assembly "
-                  "size (--agent DIR for another)")  # fmt: skip
+            print(f"residual_rl: {agents['residual_rl']}, the shipped agent trained with payload and actuated events "
+                  "(it schedules the adaptive law's gains; 2–6 modules; --agent DIR for another, e.g. "
+                  "m2r_gym/agents/track_residual_transformer for any size)")  # fmt: skip
     if not locomotion and args.realism and "pure_rl" in methods and not args.pure_agent:
         print(f"pure_rl: {agents['pure_rl']}, the ideal-plant agent (none was trained on that hardware)")
     if locomotion:

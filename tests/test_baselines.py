@@ -216,13 +216,13 @@ def test_compare_cli_loads_only_what_it_is_told(agents, tmp_path, capsys):
     run = json.loads((ROOT / meta["agents"]["residual_rl"] / "run.json").read_text())
     assert run["env_kwargs"]["realism"] == "paper" and run["env_kwargs"]["controller_gains"] == "tuned_realism"
     assert "the shipped agent trained on the 'paper' hardware" in capsys.readouterr().out
-    # with events, the agent trained with them, of any size: joints that join do not exceed its slots
+    # with events, the agent trained with them: joints that join do not exceed its slots
     args = ["compare", "--out", str(out), "--protocol", str(tmp_path / "protocol.yaml"), "--reconfigure-prob",
             "0.05", "--reconfigure-kinds", "payload", "actuated", "--methods", "adaptive", "residual_rl"]  # fmt: skip
     assert main(args) == 0
     assert json.loads((out / "episodes.json").read_text())["agents"] == {
-        "residual_rl": "m2r_gym/agents/track_residual_transformer"}  # fmt: skip
-    assert "the shipped agent trained with events" in capsys.readouterr().out
+        "residual_rl": "m2r_gym/agents/track_events_gains_ppo"}  # fmt: skip
+    assert "the shipped agent trained with payload and actuated events" in capsys.readouterr().out
 
 
 def test_frame_stacked_agent_sees_what_vec_frame_stack_gave_it_in_training(tmp_path):

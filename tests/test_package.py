@@ -56,9 +56,15 @@ def test_m2r_version_prints_the_package_version(capsys):
 
 
 def test_every_agent_a_command_defaults_to_is_shipped():
-    from m2r_gym.evaluation.agent import DEFAULT_AGENTS, LOCOMOTION_AGENTS, MODULAR_AGENT, REALISM_AGENTS
+    from m2r_gym.evaluation.agent import (
+        DEFAULT_AGENTS,
+        EVENTS_AGENT,
+        LOCOMOTION_AGENTS,
+        MODULAR_AGENT,
+        REALISM_AGENTS,
+    )
 
-    defaults = [*DEFAULT_AGENTS.values(), *LOCOMOTION_AGENTS.values(), MODULAR_AGENT,
+    defaults = [*DEFAULT_AGENTS.values(), *LOCOMOTION_AGENTS.values(), MODULAR_AGENT, EVENTS_AGENT,
                 *(path for agents in REALISM_AGENTS.values() for path in agents.values())]  # fmt: skip
     missing = [str(path) for path in defaults if not (path / "run.json").is_file()]
     assert not missing, f"default agents not shipped: {missing}"

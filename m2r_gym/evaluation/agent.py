@@ -25,6 +25,9 @@ DEFAULT_AGENTS = {"residual_rl": AGENTS / "track_residual_ppo", "pure_rl": AGENT
 #: (``configs/tuned_realism.yaml``, the gains of ``adaptive_realism``); no pure agent was trained there
 REALISM_AGENTS = {"paper": {"residual_rl": AGENTS / "track_residual_realism_tuned_ppo"}}
 MODULAR_AGENT = AGENTS / "track_residual_transformer"  #: the architecture study's shipped agent (docs/policies.md)
+#: Track-v0 with events: the agent trained with payload and actuated events, scheduling the adaptive law's gains
+#: (``residual="gains"``, the event features; docs/results.md, "Headroom"); slots for 2–6 modules and 2 attached
+EVENTS_AGENT = AGENTS / "track_events_gains_ppo"
 LOCOMOTION_AGENTS = {
     "residual_rl": AGENTS / "locomotion_residual_ppo",
     "pure_rl": AGENTS / "locomotion_pure_ppo",
@@ -167,9 +170,9 @@ def spaces_env(run: dict, keys: tuple[str, ...] | None = None):
 def shipped_agents(realism: str | None = None, reconfigure_prob: float = 0.0) -> dict[str, Path]:
     """Track-v0's shipped agent of each learned method for a condition: those of :data:`DEFAULT_AGENTS`, with
     the ones trained on the hardware of ``realism`` (:data:`REALISM_AGENTS`) in their place, and with events
-    (``reconfigure_prob > 0``) the residual trained with events, :data:`MODULAR_AGENT` (a morphology-aware
-    policy: any assembly size, so joints that join are in its reach)."""
+    (``reconfigure_prob > 0``) the agent trained with payload and actuated events, :data:`EVENTS_AGENT` (for
+    assemblies beyond its slots: :data:`MODULAR_AGENT`, of any size)."""
     agents = {**DEFAULT_AGENTS, **REALISM_AGENTS.get(realism, {})}
     if reconfigure_prob > 0 and realism is None:
-        agents["residual_rl"] = MODULAR_AGENT
+        agents["residual_rl"] = EVENTS_AGENT
     return agents

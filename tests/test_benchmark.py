@@ -90,12 +90,13 @@ def test_the_card_is_the_compare_runs_numbers_and_refuses_another_benchmark(tmp_
 
 
 def test_an_agent_set_is_evaluated_beside_the_shipped_agents(tmp_path):
-    from m2r_gym.evaluation.agent import MODULAR_AGENT
+    from m2r_gym.benchmark import condition_agents
 
     path = tmp_path / "tiny.yaml"
     path.write_text(TINY)
     mine = tmp_path / "agents" / "events"
-    shutil.copytree(MODULAR_AGENT, mine)  # the shipped agent itself: its row must equal residual_rl's
+    shipped = condition_agents(Benchmark.from_yaml(path).conditions["events"])["residual_rl"]
+    shutil.copytree(shipped, mine)  # the shipped agent itself: its row must equal residual_rl's
     rows = benchmark(tmp_path / "card", agent_set=tmp_path / "agents", quick=True, path=path, progress=False)
     by = {r["method"]: r for r in rows}
     assert by["agent_set:events"]["raw_value"] == by["residual_rl"]["raw_value"]

@@ -2,7 +2,8 @@
 
     python baselines/event_contacts.py [--set test] [--reconfigure-prob 0.02] [--kinds payload actuated]
 
-Runs the tuned adaptive controller on the protocol's episodes with events (the schedule of ``m2r compare
+Runs the tuned adaptive controller (with ``--realism``: on that hardware, with the gains tuned with it) on the
+protocol's episodes with events (the schedule of ``m2r compare
 --reconfigure-prob``), records whether any self-contact happened in each episode (the reference is drawn free
 of self-contact at reset, so a contact is a module an event attached), and prints the mean RMS error with
 and without those episodes and their share of the total. A hand measurement for docs/results.md ("Headroom").
@@ -16,8 +17,9 @@ import numpy as np
 
 from m2r_gym.envs import TrackEnv
 from m2r_gym.envs.config import RECONFIGURE_KINDS
-from m2r_gym.evaluation.episodes import padding
+from m2r_gym.evaluation.episodes import oracle_gain_set, padding
 from m2r_gym.evaluation.protocol import default_protocol
+from m2r_gym.hardware import REALISM_PRESETS
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -25,6 +27,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--set", default="test", choices=("test", "validation", "tuning"))
     ap.add_argument("--reconfigure-prob", type=float, default=0.02)
     ap.add_argument("--kinds", nargs="+", choices=RECONFIGURE_KINDS, default=list(RECONFIGURE_KINDS))
+    ap.add_argument("--realism", choices=tuple(REALISM_PRESETS),
+                    help="a hardware preset (then the gains tuned with it, adaptive_realism's)")  # fmt: skip
     args = ap.parse_args(argv)
     p, kinds = default_protocol(), tuple(args.kinds)
     max_dof, max_modules = padding(p.n_modules, args.reconfigure_prob, reconfigure_kinds=kinds)
@@ -32,7 +36,8 @@ def main(argv: list[str] | None = None) -> None:
     for asm, seeds in zip(p.assemblies(args.set), p.seeds(args.set), strict=True):
         for seed in seeds:
             env = TrackEnv(assembly=asm, split=None, max_dof=max_dof, max_modules=max_modules,
-                           reconfigure_prob=args.reconfigure_prob, reconfigure_kinds=kinds)  # fmt: skip
+                           reconfigure_prob=args.reconfigure_prob, reconfigure_kinds=kinds, realism=args.realism,
+                           controller_gains=oracle_gain_set(args.realism))  # fmt: skip
             env.reset(seed=seed)
             zero, mse, contact, done = np.zeros(env.action_space.shape), [], False, False
             while not done:
@@ -43,7 +48,8 @@ def main(argv: list[str] | None = None) -> None:
             errors.append(float(np.sqrt(np.mean(mse))))
             touched.append(contact)
     e, c = np.array(errors), np.array(touched)
-    print(f"{args.set} set, events {args.reconfigure_prob:g}/step ({'+'.join(kinds)}): {len(e)} episodes, "
+    hardware = f", realism={args.realism}" if args.realism else ""
+    print(f"{args.set} set, events {args.reconfigure_prob:g}/step ({'+'.join(kinds)}){hardware}: {len(e)} episodes, "
           f"{c.sum()} with self-contact")  # fmt: skip
     print(f"mean RMS error {e.mean():.3g} rad; without those episodes {e[~c].mean():.3g} rad; "
           f"their share of the total error {e[c].sum() / e.sum():.1%}")  # fmt: skip

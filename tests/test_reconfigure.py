@@ -144,3 +144,19 @@ def test_informed_events_give_the_controller_the_attached_modules_true_masses():
     assert np.abs(nominal.controller.dyn.mass_matrix(data.qpos) - reference).max() > 1e-6  # the nominal one differs
     with pytest.raises(ValueError, match="informed_events: expected True or False"):
         TrackEnv(informed_events="yes")
+
+
+def test_payload_events_on_compliant_hardware_keep_tracking():
+    """With ``realism="paper"`` every mate is compliant: an attached payload module adds hidden hinges and moves
+    the joints' plant coordinates without changing the joints. The hardware's buffers must follow (they read the
+    joints by coordinate); they did not, and the error grew from 1.6 to 85 mrad on the validation set."""
+    env = TrackEnv(n_modules=(4, 6), split=None, realism="paper", controller_gains="tuned_realism",
+                   reconfigure_prob=0.2, reconfigure_kinds=("payload",))  # fmt: skip
+    env.reset(seed=0)  # before the fix: 218 mrad; after: 1.6
+    zero, errors, attached = np.zeros(env.action_space.shape), [], 0
+    for _ in range(300):
+        _, _, terminated, truncated, info = env.step(zero)
+        errors.append(info["rms_error"])
+        attached += str(info["reconfigured"]).startswith("attached")
+        assert not (terminated or truncated)
+    assert attached >= 3 and np.sqrt(np.mean(np.square(errors))) < 0.01

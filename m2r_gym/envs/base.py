@@ -514,7 +514,9 @@ class M2rEnv(gym.Env):
     def _after_reconfiguration(self, sim: Sim, rng: np.random.Generator) -> None:
         """Load ``sim``; when its joints differ (an actuated module came or went), every per-joint state follows
         by module: the controller's adaptive state, the hardware's, the task's references (a new joint's
-        start at its current angle, drawn from ``rng``); then the physics loop's arguments are rebuilt."""
+        start at its current angle, drawn from ``rng``). When they do not, the hardware's buffers still take
+        the new plant's joint coordinates (a compliant mate adds hidden hinges between them). Then the physics
+        loop's arguments are rebuilt."""
         before = list(self.sim.dynamics.dof_modules)
         self._use(sim)
         if self._controller is not None:
@@ -522,6 +524,10 @@ class M2rEnv(gym.Env):
         after = list(sim.dynamics.dof_modules)
         if after != before:
             self._remap_joints(before, after, rng)
+        elif not self._hardware.ideal:  # the same joints; a compliant mate's hinges may have moved their coordinates
+            d, same = sim.data, list(range(self.n_dof))
+            self._hardware, self._hw = remap_hardware(self._hardware, self._hw, same, d.qpos, d.qvel, sim.joint_qpos,
+                                                      sim.joint_qvel, self._base_coordinates, rng)  # fmt: skip
         self._start_call()
 
     def _controller_model(self, sim: Sim) -> GeneratedDynamics:

@@ -755,7 +755,7 @@ def bench_device_law(
                         qd_d)  # fmt: skip
                 run_substeps(MJ_STEP, m._address, d._address, True, *args, spec[0].torque(t), np.zeros(n),
                              np.zeros(n), cpu_ctrl.tau_max, p.q_limit, ctrl_of[0], cpu_ctrl.tau, tau_base,
-                             np.zeros(1, bool), np.zeros(5), hw, noise)  # fmt: skip
+                             np.zeros(1, bool), np.zeros(6), hw, noise)  # fmt: skip
                 t_cpu += time.perf_counter() - tic
                 deviation = max(deviation, float(np.abs(batch.state()[0][0] - d.qpos).max()))
             dev_times.append(env_steps * S * dt * W / t_dev)

@@ -201,7 +201,7 @@ def test_device_law_matches_run_substeps(warp_cpu, law):
     n, W, E = dyn.n_joints, len(WORLDS), STEPS // 20
     residual = 0.01 * np.arange(W)[:, None] * np.ones((W, n))
     feedforward = np.full((W, n), 0.02)
-    cpu, cpu_sums, cpu_theta = np.zeros((E, W, n)), np.zeros((E, W, 5)), []
+    cpu, cpu_sums, cpu_theta = np.zeros((E, W, n)), np.zeros((E, W, 6)), []
     for w, m in enumerate(models):  # the env's compiled physics loop, world by world
         c = make_controller(law)
         c.reset(dyn, m.opt.timestep)
@@ -211,7 +211,7 @@ def test_device_law_matches_run_substeps(warp_cpu, law):
         hw = hardware_buffers(Hardware(), d.qpos, d.qvel, joints, joints, 0, m.opt.timestep)  # ideal hardware
         for e in range(E):
             t, q_d, qd_d, qdd_d = _references(e, n)
-            sums = np.zeros(5)
+            sums = np.zeros(6)
             run_substeps(MJ_STEP, m._address, d._address, True, *c.kernel_args(), d.qpos, d.qvel, d.qacc, d.ctrl,
                          d.qfrc_applied, q_d, qd_d, qdd_d, q_d, qd_d, WORLDS[w].torque(t), residual[w], feedforward[w],
                          c.tau_max, p.q_limit, ctrl_of, c.tau, np.zeros(n), np.array([e == 0]), sums, hw,
@@ -222,7 +222,7 @@ def test_device_law_matches_run_substeps(warp_cpu, law):
     c = make_controller(law)
     c.reset(dyn, models[0].opt.timestep)
     device = DeviceLaw(batch, c, ctrl_of, p.q_limit)
-    dev, dev_sums = np.zeros_like(cpu), np.zeros_like(cpu_sums)
+    dev, dev_sums = np.zeros_like(cpu), np.zeros((E, W, 5))  # the device keeps the first five
     for e in range(E):
         t, q_d, qd_d, qdd_d = _references(e, n)
         disturbance = np.stack([world.torque(t) for world in WORLDS])
@@ -261,7 +261,7 @@ def test_device_law_on_several_assemblies(warp_cpu):
             t, q_d, qd_d, qdd_d = _references(e, n)
             run_substeps(MJ_STEP, m._address, d._address, True, *c.kernel_args(), d.qpos, d.qvel, d.qacc, d.ctrl,
                          d.qfrc_applied, q_d, qd_d, qdd_d, q_d, qd_d, WORLDS[w].torque(t), np.zeros(n), np.zeros(n),
-                         c.tau_max, p.q_limit, ctrl_of[w], c.tau, cpu_tau[w], np.array([e == 0]), np.zeros(5), hw,
+                         c.tau_max, p.q_limit, ctrl_of[w], c.tau, cpu_tau[w], np.array([e == 0]), np.zeros(6), hw,
                          np.zeros((len(t), n)))  # fmt: skip
             cpu[e, w] = d.qpos
         c.reset(dyns[w], m.opt.timestep)

@@ -25,7 +25,7 @@ from m2r_gym.dynamics.kernels import WANT_G  # a global, typed as a literal: K.W
 
 ADAPTIVE, COMPUTED_TORQUE, PD = 0, 1, 2
 # adaptive gains: lam, kd, w, phi, gamma, theta_max, dt, w_q, w_qd, model_based, adapt, n_sets, c_q…, c_qd…, then
-# optionally per joint the multipliers of Λ, K_D, W, Γ (JOINT_SCALES each; 1: the shared gains)
+# per joint the multipliers of Λ, K_D, W, Γ (JOINT_SCALES each; 1: the shared gains)
 ADAPTIVE_HEADER = 12
 JOINT_SCALES = 4
 
@@ -66,14 +66,13 @@ def _adaptive(g, topo, links, out, ws, theta, scratch, q, qd, q_d, qd_d, qdd_d, 
     c_q = g[ADAPTIVE_HEADER : ADAPTIVE_HEADER + n_sets]
     c_qd = g[ADAPTIVE_HEADER + n_sets : ADAPTIVE_HEADER + 2 * n_sets]
     n, nv, rules = q_d.shape[0], qd.shape[0], n_sets * n_sets
-    scales = ADAPTIVE_HEADER + 2 * n_sets  # where the per-joint multipliers start, if the vector has them
-    per_joint = g.shape[0] >= scales + JOINT_SCALES * n
+    scales = ADAPTIVE_HEADER + 2 * n_sets  # where the per-joint multipliers start
     nqb, nvb = _offsets(q, qd, n)
     s, qd_r, qdd_r = scratch[:n], scratch[nv : 2 * nv], scratch[2 * nv : 3 * nv]
     xi, mu = scratch[3 * nv : 3 * nv + rules], scratch[3 * nv + rules : 3 * nv + rules + 2 * n_sets]
     _reference_motion(qd, nvb, qd_r, qdd_r)
     for i in range(n):
-        lam_i = lam * g[scales + JOINT_SCALES * i] if per_joint else lam
+        lam_i = lam * g[scales + JOINT_SCALES * i]
         e, ed = q_d[i] - q[nqb + i], qd_d[i] - qd[nvb + i]
         s[i] = ed + lam_i * e
         qd_r[nvb + i] = qd_d[i] + lam_i * e
@@ -84,7 +83,7 @@ def _adaptive(g, topo, links, out, ws, theta, scratch, q, qd, q_d, qd_d, qdd_d, 
         _shift_joint_torques(tau, n, nvb)
     for i in range(n):
         j = scales + JOINT_SCALES * i
-        kd_i, w_i, gamma_i = (kd * g[j + 1], w * g[j + 2], gamma * g[j + 3]) if per_joint else (kd, w, gamma)
+        kd_i, w_i, gamma_i = kd * g[j + 1], w * g[j + 2], gamma * g[j + 3]
         basis(q[nqb + i], qd[nvb + i], c_q, c_qd, w_q, w_qd, xi, mu)
         f_hat = 0.0
         for k in range(rules):

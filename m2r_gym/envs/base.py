@@ -514,20 +514,21 @@ class M2rEnv(gym.Env):
     def _after_reconfiguration(self, sim: Sim, rng: np.random.Generator) -> None:
         """Load ``sim``; when its joints differ (an actuated module came or went), every per-joint state follows
         by module: the controller's adaptive state, the hardware's, the task's references (a new joint's
-        start at its current angle, drawn from ``rng``). When they do not, the hardware's buffers still take
-        the new plant's joint coordinates (a compliant mate adds hidden hinges between them). Then the physics
-        loop's arguments are rebuilt."""
+        start at its current angle, drawn from ``rng``). The hardware's state follows at every rebuild, joints
+        changed or not: it reads them by plant coordinate, which a compliant mate's hidden hinges move. Then the
+        physics loop's arguments are rebuilt."""
         before = list(self.sim.dynamics.dof_modules)
         self._use(sim)
         if self._controller is not None:
             self._controller.set_model(self._controller_model(sim))
         after = list(sim.dynamics.dof_modules)
+        keep = [before.index(m) if m in before else None for m in after]  # each joint's old index, or None
+        # the hardware reads the joints by plant coordinate, which any rebuild may move (a compliant mate's hinges)
+        d = sim.data
+        self._hardware, self._hw = remap_hardware(self._hardware, self._hw, keep, d.qpos, d.qvel, sim.joint_qpos,
+                                                  sim.joint_qvel, self._base_coordinates, rng)  # fmt: skip
         if after != before:
-            self._remap_joints(before, after, rng)
-        elif not self._hardware.ideal:  # the same joints; a compliant mate's hinges may have moved their coordinates
-            d, same = sim.data, list(range(self.n_dof))
-            self._hardware, self._hw = remap_hardware(self._hardware, self._hw, same, d.qpos, d.qvel, sim.joint_qpos,
-                                                      sim.joint_qvel, self._base_coordinates, rng)  # fmt: skip
+            self._remap_joints(keep, rng)
         self._start_call()
 
     def _controller_model(self, sim: Sim) -> GeneratedDynamics:
@@ -539,17 +540,13 @@ class M2rEnv(gym.Env):
         known = {b.name: sim.mass_factors[b.name] for b in blocks if b.module in self._attached}
         return generate(sim.assembly, self.params, self.base, mass_factors=known)
 
-    def _remap_joints(self, before: list[int], after: list[int], rng: np.random.Generator) -> None:
-        """Every per-joint state after the joints changed from the modules ``before`` to ``after``."""
-        sim = self.sim
-        keep = [before.index(m) if m in before else None for m in after]  # each new joint's old index, or None
+    def _remap_joints(self, keep: list[int | None], rng: np.random.Generator) -> None:
+        """Every per-joint state but the hardware's after the joints changed (``keep[i]``: new joint ``i``'s old
+        index, or ``None``)."""
         self._tau_base = np.array([self._tau_base[k] if k is not None else 0.0 for k in keep])
-        q = sim.q
+        q = self.sim.q
         self._q_d = np.array([self._q_d[k] if k is not None else q[i] for i, k in enumerate(keep)])
         self._qd_d = np.array([self._qd_d[k] if k is not None else 0.0 for k in keep])
-        d = sim.data
-        self._hardware, self._hw = remap_hardware(self._hardware, self._hw, keep, d.qpos, d.qvel, sim.joint_qpos,
-                                                  sim.joint_qvel, self._base_coordinates, rng)  # fmt: skip
         self._noise = np.zeros((self.substeps, self.n_dof))
         self._remap_task(keep, rng)
 

@@ -76,15 +76,14 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
     ``sums`` accumulates ``Σ e², Σ ė², Σ u²`` (true tracking errors), ``Σ (Δu)²``, the change of the command
     from one physics step to the next (from the second step of an episode on: ``first[0]`` marks the episode's
     first call; an array, so that an env can pass the same argument tuple at every step), for the chattering
-    criterion of ``m2r tune``, and ``Σ |τ q̇|``, the motors' mechanical power; a sixth entry, when ``sums`` has
-    one, keeps the largest ``|e|`` (the tracking error at the physics steps, state and reference at one time).
+    criterion of ``m2r tune``, ``Σ |τ q̇|``, the motors' mechanical power, and ``max |e|`` (the tracking error at
+    the physics steps, state and reference at one time): six entries.
     """
     n = residual.shape[0]
     jq, jv = hw[8], hw[9]  # the joints' plant coordinates (hidden connector hinges may sit between them)
     hinges = qpos.shape[0] - (hw[5].shape[0] - n)  # every coordinate after the base: joints and mate hinges
     ideal = hw[0][IDEAL] > 0.5
     first_call = first[0]
-    keep_max = sums.shape[0] > 5
     for i in range(disturbance.shape[0]):
         if blown_up(qpos, qvel, qacc, hinges, q_limit):
             return True
@@ -102,8 +101,7 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
             ctrl[ctrl_of[j]] = applied
             e, ed = q_task[i, j] - qpos[jq[j]], qd_task[i, j] - qvel[jv[j]]
             sums[0] += e * e
-            if keep_max and abs(e) > sums[5]:
-                sums[5] = abs(e)
+            sums[5] = max(sums[5], abs(e))
             sums[1] += ed * ed
             sums[2] += u * u
             sums[4] += abs(applied * qvel[jv[j]])

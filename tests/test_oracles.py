@@ -39,20 +39,24 @@ def test_oracles_run_in_compare_and_report_their_headroom(tmp_path):
 
 
 def test_oracle_gains_are_tuned_on_the_assembly_and_never_worse_there(tmp_path):
-    """More trials move the gains; on the assembly's own search episodes the tuned gains do no worse than the
-    shipped ones (trial 0), which is what makes them a bound."""
+    """On the assembly's own search episodes (run again here, independently of the study) the tuned gains do no
+    worse than the shipped ones (trial 0), which is what makes them a bound; the study reports that error."""
     from m2r_gym.control import controller_config
+    from m2r_gym.evaluation.episodes import run_episode
+    from m2r_gym.evaluation.protocol import SEARCH_SEED
     from m2r_gym.tune import tune_for_assembly
 
     p = tiny_protocol()
     asm = p.assemblies("test")[1]
     gains, study = tune_for_assembly(asm, p.episode_seconds, p.n_modules, trials=6, episodes=2)
-    assert study["rms_error"] <= study["start_rms_error"] and study["trials"] == 6
-    shipped = controller_config("tuned").adaptive
-    if study["best_trial"] > 0:
-        assert gains.adaptive != shipped
-    else:
-        assert gains.adaptive == shipped
+
+    def error(config) -> float:
+        return float(np.mean([run_episode(asm, SEARCH_SEED + k, p.episode_seconds, p.n_modules, "adaptive",
+                                          config).rms_error for k in range(2)]))  # fmt: skip
+
+    tuned, shipped = error(gains), error(controller_config("tuned"))
+    assert tuned <= shipped and study["trials"] == 6
+    assert tuned == pytest.approx(study["rms_error"], rel=1e-12) and shipped == pytest.approx(study["start_rms_error"])
 
 
 def test_search_seeds_are_never_evaluated():

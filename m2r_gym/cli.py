@@ -376,6 +376,12 @@ def cmd_docs(args: argparse.Namespace) -> None:
     print("generated blocks match their sources (docs/benchmarks.json, ...)")
 
 
+def add_ray_arguments(p: argparse.ArgumentParser, what: str) -> None:
+    """``--ray`` (``what`` it does) and ``--address``, as every command that can use Ray workers has them."""
+    p.add_argument("--ray", action="store_true", help=what)
+    p.add_argument("--address", metavar="ADDR", help="with --ray: a running Ray cluster's HEAD:PORT")
+
+
 def parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="m2r", description="M2rBot modular robot toolkit.")
     ap.add_argument("--version", action="version", version=f"m2r_gym {__version__}")
@@ -502,10 +508,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--library", metavar="PATH",
                    help="Locomotion-v0: the expert library of cpg_nearest (default: the shipped one; m2r "
                    "experts)")  # fmt: skip
-    p.add_argument("--ray", action="store_true",
-                   help="spread the episodes over Ray workers (a local Ray unless --address); the same results "
-                   "as without (docs/scaling.md; needs pip install \"m2r_gym[ray]\")")  # fmt: skip
-    p.add_argument("--address", metavar="ADDR", help="with --ray: a running Ray cluster's HEAD:PORT")
+    add_ray_arguments(p, "spread the episodes over Ray workers (a local Ray unless --address); the same results as "
+                      "without (docs/scaling.md; needs pip install \"m2r_gym[ray]\")")  # fmt: skip
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("benchmark", help="the benchmark card: every condition and method, normalised between the "
@@ -524,8 +528,7 @@ def parser() -> argparse.ArgumentParser:
                    "a smoke run in minutes, not a result")  # fmt: skip
     p.add_argument("--conditions", nargs="+", metavar="NAME", help="only these conditions (default: all)")
     p.add_argument("--benchmark", metavar="FILE", help="benchmark file (default: configs/benchmark.yaml)")
-    p.add_argument("--ray", action="store_true", help="spread each condition's episodes over Ray workers")
-    p.add_argument("--address", metavar="ADDR", help="with --ray: a running Ray cluster's HEAD:PORT")
+    add_ray_arguments(p, "spread each condition's episodes over Ray workers")
     p.set_defaults(func=cmd_benchmark)
 
     p = sub.add_parser("sweep", help="Ray Tune: baselines/train.py over seeds × variants, with validation scores",
@@ -559,8 +562,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=1, help="search episodes per evaluation")
     p.add_argument("--seed", type=int, default=DRAW_SEED, help="seed of the assembly draw")
     p.add_argument("--out", required=True, help="the library file (.jsonl); appended to, never overwritten")
-    p.add_argument("--ray", action="store_true", help="one Ray task per assembly (a local Ray unless --address)")
-    p.add_argument("--address", metavar="ADDR", help="with --ray: a running Ray cluster's HEAD:PORT")
+    add_ray_arguments(p, "one Ray task per assembly (a local Ray unless --address)")
     p.set_defaults(func=cmd_experts)
 
     from m2r_gym.control import CONTROLLERS

@@ -155,9 +155,13 @@ def gains(
 def _normalised(m: np.ndarray, b: np.ndarray, o: np.ndarray, log: bool, sign: float) -> float:
     """``(A(m) − A(b)) / (A(o) − A(b))`` for a higher-is-better score (``sign`` +1), with ``A`` the mean over
     assemblies of the score or (``log``) of its log10; a lower-is-better one (``sign`` −1) flips both signs."""
-    agg = (lambda x: float(np.mean(np.log10(x)))) if log else (lambda x: float(np.mean(x)))
-    den = sign * (agg(o) - agg(b))
-    return sign * (agg(m) - agg(b)) / den if den != 0 else float("nan")
+    den = sign * (_anchor(o, log) - _anchor(b, log))
+    return sign * (_anchor(m, log) - _anchor(b, log)) / den if den != 0 else float("nan")
+
+
+def _anchor(x: np.ndarray, log: bool) -> float:
+    """``A``: the mean over assemblies of the per-assembly score, or of its log10."""
+    return float(np.mean(np.log10(x) if log else x))
 
 
 def normalised_scores(
@@ -185,8 +189,8 @@ def normalised_scores(
     if log and any(np.any(m <= 0) for m in matrices.values()):
         raise ValueError("log: every per-assembly score must be > 0")
     b, o = matrices[baseline], matrices[oracle]
-    agg = (lambda x: np.mean(np.log10(x))) if log else np.mean
-    point, ci = _bootstrap(lambda bb, oo: np.array([sign * (agg(oo) - agg(bb))]), (b, o), reps, seed, confidence)
+    point, ci = _bootstrap(lambda bb, oo: np.array([sign * (_anchor(oo, log) - _anchor(bb, log))]), (b, o), reps, seed,
+                           confidence)  # fmt: skip
     headroom = Estimate(*_floats(point[0], ci[0, 0], ci[1, 0]))
     out = {}
     for name, m in matrices.items():

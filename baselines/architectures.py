@@ -88,8 +88,8 @@ def agents(runs: Path, final: bool = False) -> dict[str, Path]:
 
 def evaluate(job: tuple[str, Path, Path]) -> Path:
     """``m2r compare --methods adaptive residual_rl --agent AGENT`` under one condition."""
-    from m2r_gym.compare import compare, with_module_counts
     from m2r_gym.evaluation.protocol import default_protocol
+    from m2r_gym.experiments.compare import compare, with_module_counts
 
     condition, agent, out = job
     n_modules, events, _ = CONDITIONS[condition]
@@ -101,8 +101,8 @@ def evaluate(job: tuple[str, Path, Path]) -> Path:
 
 def evaluate_locomotion(job: tuple[Path, Path, tuple[int, int] | None]) -> Path:
     """``m2r compare --env m2r_gym/Locomotion-v0 --methods cpg residual_rl --agent AGENT [--n-modules ...]``."""
-    from m2r_gym.compare import compare_locomotion, with_module_counts
     from m2r_gym.evaluation.protocol import default_protocol
+    from m2r_gym.experiments.compare import compare_locomotion, with_module_counts
 
     agent, out, n_modules = job
     if not (out / "episodes.json").exists():

@@ -2,8 +2,8 @@
 
     python baselines/distill.py --library m2r_gym/data/experts.jsonl --out runs/distill_0 --seed 0
 
-The expert library (m2r_gym/experts.py) holds, per training assembly, the per-module gait CMA-ES found
-for it. This script fits a :class:`~m2r_gym.policies.gait_student.GaitStudent` (module tokens and a Tree
+The expert library (m2r_gym/search/experts.py) holds, per training assembly, the per-module gait CMA-ES found
+for it. This script fits a :class:`~m2r_gym.learning.gait_student.GaitStudent` (module tokens and a Tree
 Transformer, docs/policies.md) to those gaits by supervised regression, so that an assembly nobody
 searched gets a gait in one forward pass:
 
@@ -11,7 +11,7 @@ searched gets a gait in one forward pass:
    success speed: a gait that does not crawl is no example), and hold out the experts whose assembly hash
    falls in the first ``--val-fraction`` of the hash range (stable as the library grows);
 2. each assembly's observation at rest is the input, its expert's gait the target (amplitudes, phases
-   relative to the base module's, log-frequency: :func:`~m2r_gym.policies.gait_student.gait_targets`);
+   relative to the base module's, log-frequency: :func:`~m2r_gym.learning.gait_student.gait_targets`);
 3. Adam on minibatches of the loss below; the validation loss every ``--eval-every`` steps; the
    checkpoint of the best validation loss is kept (the last one without a validation part);
 4. optionally (``--val-episodes K``) run the student's gait, the one-for-all gait (configs/gait.yaml)
@@ -47,8 +47,8 @@ from train import git_commit
 from m2r_gym.control.cpg import CPG
 from m2r_gym.evaluation.locomotion import run_locomotion_episode
 from m2r_gym.evaluation.protocol import default_protocol
-from m2r_gym.experts import ENV, EXPERTS, Expert
-from m2r_gym.policies.gait_student import GaitOutput, GaitStudent, gait_targets, observation_of, stack
+from m2r_gym.learning.gait_student import GaitOutput, GaitStudent, gait_targets, observation_of, stack
+from m2r_gym.search.experts import ENV, EXPERTS, Expert
 
 Dataset = tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]  # (observations, targets), batches of tensors
 EPISODE_SEED = 700_000  #: --val-episodes' seeds (+ k): those of no library search, gait search nor protocol set

@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 from m2r_gym.envs import TrackEnv
 from m2r_gym.evaluation.protocol import Protocol, default_protocol
-from m2r_gym.hardware import REALISM_PRESETS
+from m2r_gym.sim.hardware import REALISM_PRESETS
 
 OFF = (0.0, 0.0)
 SETTINGS = {

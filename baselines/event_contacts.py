@@ -19,7 +19,7 @@ from m2r_gym.envs import TrackEnv
 from m2r_gym.envs.config import RECONFIGURE_KINDS
 from m2r_gym.evaluation.episodes import oracle_gain_set, padding
 from m2r_gym.evaluation.protocol import default_protocol
-from m2r_gym.hardware import REALISM_PRESETS
+from m2r_gym.sim.hardware import REALISM_PRESETS
 
 
 def main(argv: list[str] | None = None) -> None:

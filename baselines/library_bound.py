@@ -6,7 +6,7 @@ Any method that hands an unseen assembly one of the library's gaits (retrieval, 
 to reproduce them) can do at best as well as the library's best gait for that assembly. For each
 validation-set assembly of the locomotion protocol, this runs every expert gait of the same module count
 (at most ``--per-count`` of them, in library order), moved over in breadth-first order as ``cpg_nearest``
-does (:func:`m2r_gym.experts.transferred_gait`), on two episodes: a *selection* episode of its own seed
+does (:func:`m2r_gym.search.experts.transferred_gait`), on two episodes: a *selection* episode of its own seed
 and the protocol's validation episode. Reported, as mean forward speeds over the assemblies:
 
 - ``cpg``: the one-for-all gait on the validation episodes (the baseline);
@@ -29,10 +29,10 @@ import numpy as np
 from tqdm import tqdm
 
 from m2r_gym.control.cpg import CPG
-from m2r_gym.distributed import map_jobs, workers_session
 from m2r_gym.evaluation.locomotion import run_locomotion_episode
 from m2r_gym.evaluation.protocol import default_protocol
-from m2r_gym.experts import ENV, EXPERTS, read_library, transferred_gait
+from m2r_gym.search.experts import ENV, EXPERTS, read_library, transferred_gait
+from m2r_gym.util.distributed import map_jobs, workers_session
 
 SELECTION_SEED = 600_000  #: + the assembly's index: the selection episodes' seeds (of no other set)
 
@@ -40,7 +40,7 @@ SELECTION_SEED = 600_000  #: + the assembly's index: the selection episodes' see
 def bound_of(job: tuple[int, str, list[str]]) -> dict[str, object]:
     """One validation assembly's speeds: the one-for-all gait's and every candidate's on both episodes."""
     from m2r_gym import Assembly
-    from m2r_gym.experts import Expert
+    from m2r_gym.search.experts import Expert
 
     a, asm_json, lines = job
     protocol = default_protocol(ENV)

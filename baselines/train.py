@@ -39,8 +39,8 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecFrameStack, VecNormalize
 
-from m2r_gym.envs.sb3 import SB3VecEnv
-from m2r_gym.provenance import machine
+from m2r_gym.evaluation.provenance import machine
+from m2r_gym.learning.sb3 import SB3VecEnv
 
 ALGOS = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3, "tqc": TQC, "crossq": CrossQ}
 LOCOMOTION = "m2r_gym/Locomotion-v0"
@@ -155,7 +155,7 @@ class Validation(BaseCallback):
         self.best, self.best_step, self.history, self._next = None, -1, [], 0
 
     def _on_training_start(self) -> None:
-        from m2r_gym.evaluation.agent import Agent
+        from m2r_gym.learning.agent import Agent
 
         self.agent = Agent(self.model, self.run, self.normalizer)  # the live model and normalisation
 

@@ -5,9 +5,10 @@
 The hyperparameters are ``configs/ppo.yml``'s (the SB3 PPO agents', keyed by env id) mapped to RLlib's
 names by :func:`rllib_settings` (docs/rllib.md lists the mapping and what differs); ``--hyperparams`` overrides
 entries as in ``baselines/train.py``. The env is RLlib's registration of the Gymnasium id
-(:func:`m2r_gym.rllib.register_envs`) with the train split of assemblies and the env's protocol's module counts;
+(:func:`m2r_gym.learning.rllib.register_envs`)
+with the train split of assemblies and the env's protocol's module counts;
 the Dict observation is flattened in the env and normalised by an env-to-module connector
-(:func:`m2r_gym.rllib.observation_connectors`). Residual agents start from a zero residual (the policy
+(:func:`m2r_gym.learning.rllib.observation_connectors`). Residual agents start from a zero residual (the policy
 head's last layer zeroed after the build, so step 0 is exactly the analytic baseline). As in
 ``baselines/train.py``, the deterministic policy is scored on the protocol's validation set every
 ``--val-freq`` env steps (and at step 0) and the best checkpoint is kept in ``best/``. Each run folder holds
@@ -38,11 +39,11 @@ from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 from train import Validation, git_commit, key_values, literal, load_hyperparams, save_run, training_env_kwargs
 
 import m2r_gym
-from m2r_gym.distributed import ray_session
 from m2r_gym.envs import ENV_IDS
-from m2r_gym.evaluation.agent import RLLIB_ALGO
 from m2r_gym.evaluation.protocol import PROTOCOLS
-from m2r_gym.rllib import CHECKPOINT, RLlibAgent, make_env, observation_connectors, register_envs
+from m2r_gym.learning.agent import RLLIB_ALGO
+from m2r_gym.learning.rllib import CHECKPOINT, RLlibAgent, make_env, observation_connectors, register_envs
+from m2r_gym.util.distributed import ray_session
 
 ROOT = Path(__file__).resolve().parents[1]
 # SB3 PPO defaults that configs/ppo.yml relies on, as RLlib settings: vf_coef, max_grad_norm (global norm),

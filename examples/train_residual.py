@@ -18,8 +18,8 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 import m2r_gym  # noqa: F401  (registers the envs)
-from m2r_gym.envs.sb3 import SB3VecEnv
 from m2r_gym.envs.wrappers import LogTrackingReward
+from m2r_gym.learning.sb3 import SB3VecEnv
 
 ENV = "m2r_gym/Track-v0"
 

@@ -5,19 +5,13 @@ The public API (README.md)::
     from m2r_gym import Assembly, AssemblyError, ModuleParams, sample_assembly, build_mjspec
 """
 
-import os
-
-# Headless rendering by default; MUJOCO_GL must be set before mujoco creates a GL context.
-os.environ.setdefault("MUJOCO_GL", "egl")
-
 from m2r_gym import dynamics, envs
-from m2r_gym.assembly import Assembly, AssemblyError, Edge
-from m2r_gym.model import build_mjspec, build_model, export_mjcf, joint_modules
-from m2r_gym.params import ConfigError, ModuleParams, default_params
-from m2r_gym.sampling import count_assemblies, enumerate_assemblies, sample_assembly
-from m2r_gym.split import dynamics_signature, split_of
-
-__version__ = "0.1.0"  # the one place: pyproject.toml reads it, m2r --version prints it
+from m2r_gym.dynamics.classes import dynamics_signature, split_of
+from m2r_gym.robot.assembly import Assembly, AssemblyError, Edge
+from m2r_gym.robot.params import ConfigError, ModuleParams, default_params
+from m2r_gym.robot.sampling import count_assemblies, enumerate_assemblies, sample_assembly
+from m2r_gym.sim.model import build_mjspec, build_model, export_mjcf, joint_modules
+from m2r_gym.util.version import __version__ as __version__
 
 __all__ = [
     "Assembly",

@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 
 from m2r_gym import __version__
-from m2r_gym.assembly import Assembly
-from m2r_gym.bench import SUITES
 from m2r_gym.envs.config import RECONFIGURE_KINDS
-from m2r_gym.hardware import REALISM_PRESETS
-from m2r_gym.params import ModuleParams, default_params
+from m2r_gym.robot.assembly import Assembly
+from m2r_gym.robot.params import ModuleParams, default_params
+from m2r_gym.sim.hardware import REALISM_PRESETS
+from m2r_gym.tools.bench import SUITES
 
 
 class _HelpFormatter(argparse.HelpFormatter):
@@ -56,7 +56,7 @@ def _load_params(path: str | None) -> ModuleParams:
 
 
 def cmd_sample(args: argparse.Namespace) -> None:
-    from m2r_gym.sampling import sample_assembly
+    from m2r_gym.robot.sampling import sample_assembly
 
     asm = sample_assembly(
         np.random.default_rng(args.seed),
@@ -72,7 +72,7 @@ def cmd_sample(args: argparse.Namespace) -> None:
 
 
 def cmd_show(args: argparse.Namespace) -> None:
-    from m2r_gym.render import display_pose, save_figure
+    from m2r_gym.sim.render import display_pose, save_figure
 
     asm = Assembly.load(args.assembly)
     params = _load_params(args.params)
@@ -87,21 +87,21 @@ def cmd_show(args: argparse.Namespace) -> None:
 
 
 def cmd_export(args: argparse.Namespace) -> None:
-    from m2r_gym.model import export_mjcf
+    from m2r_gym.sim.model import export_mjcf
 
     path = export_mjcf(Assembly.load(args.assembly), args.out, _load_params(args.params), base=args.base)
     print(f"wrote {path}  (open with: python -m mujoco.viewer --mjcf {path})")
 
 
 def cmd_enumerate(args: argparse.Namespace) -> None:
-    from m2r_gym.sampling import count_assemblies
+    from m2r_gym.robot.sampling import count_assemblies
 
     if not args.classes:
         print("| modules | distinct assemblies |\n|---:|---:|")
         for n in range(1, args.max_n + 1):
             print(f"| {n} | {count_assemblies(n)} |", flush=True)
         return
-    from m2r_gym.split import class_counts
+    from m2r_gym.dynamics.classes import class_counts
 
     print("| modules | joints | assemblies | dynamics classes | of them test |\n|---:|---|---:|---:|---:|")
     for n in range(2, args.max_n + 1):
@@ -115,9 +115,9 @@ def cmd_demo(args: argparse.Namespace) -> None:
     import mujoco
     from tqdm import tqdm
 
-    from m2r_gym.model import build_model
-    from m2r_gym.render import contact_sheet, display_pose, render_assembly, save_figure, save_png
-    from m2r_gym.sampling import sample_assembly
+    from m2r_gym.robot.sampling import sample_assembly
+    from m2r_gym.sim.model import build_model
+    from m2r_gym.sim.render import contact_sheet, display_pose, render_assembly, save_figure, save_png
 
     rng = np.random.default_rng(args.seed)
     out = Path(args.out)
@@ -145,7 +145,7 @@ def cmd_dynamics(args: argparse.Namespace) -> None:
 
 
 def cmd_paper(args: argparse.Namespace) -> None:
-    from m2r_gym.paper import run_paper
+    from m2r_gym.experiments.paper import run_paper
 
     rows = run_paper(args.out, per_count=args.per_count, seed=args.seed, duration=args.duration,
                      configs=tuple(args.configs), gains=args.gains)  # fmt: skip
@@ -182,7 +182,7 @@ def cmd_video(args: argparse.Namespace) -> None:
 def cmd_soak(args: argparse.Namespace) -> None:
     import json
 
-    from m2r_gym.soak import run_soak
+    from m2r_gym.tools.soak import run_soak
 
     result = run_soak(args.steps, args.processes, args.seed)
     print(json.dumps(result, indent=2))
@@ -195,7 +195,10 @@ def cmd_soak(args: argparse.Namespace) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
-    from m2r_gym.compare import (
+    from m2r_gym.evaluation.episodes import METHODS
+    from m2r_gym.evaluation.locomotion import LOCOMOTION_METHODS
+    from m2r_gym.evaluation.protocol import PROTOCOLS, Protocol, default_protocol
+    from m2r_gym.experiments.compare import (
         DEFAULT_METHODS,
         LOCOMOTION,
         LOCOMOTION_OUTPUTS,
@@ -204,10 +207,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
         compare_locomotion,
         with_module_counts,
     )
-    from m2r_gym.evaluation.agent import LOCOMOTION_AGENTS, REALISM_AGENTS, shipped_agents
-    from m2r_gym.evaluation.episodes import METHODS
-    from m2r_gym.evaluation.locomotion import LOCOMOTION_METHODS
-    from m2r_gym.evaluation.protocol import PROTOCOLS, Protocol, default_protocol
+    from m2r_gym.learning.agent import LOCOMOTION_AGENTS, REALISM_AGENTS, shipped_agents
 
     if args.env not in PROTOCOLS:
         raise ValueError(f"--env: expected one of {tuple(PROTOCOLS)}, got {args.env!r}")
@@ -249,7 +249,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
 
 
 def cmd_benchmark(args: argparse.Namespace) -> None:
-    from m2r_gym.benchmark import BENCHMARK, CARD_OUTPUTS, benchmark
+    from m2r_gym.experiments.benchmark import BENCHMARK, CARD_OUTPUTS, benchmark
 
     benchmark(args.out, args.agent_set, args.quick, tuple(args.conditions or ()), args.benchmark or BENCHMARK,
               args.ray, args.address)  # fmt: skip
@@ -258,7 +258,7 @@ def cmd_benchmark(args: argparse.Namespace) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> None:
-    from m2r_gym.sweep import run_sweep, sweep_markdown
+    from m2r_gym.tools.sweep import run_sweep, sweep_markdown
 
     rows = run_sweep(args.config, args.out, args.address, args.max_concurrent)
     print(sweep_markdown(rows))
@@ -272,7 +272,7 @@ def cmd_sweep(args: argparse.Namespace) -> None:
 def cmd_gait(args: argparse.Namespace) -> None:
     import dataclasses
 
-    from m2r_gym.gait_search import search_gait
+    from m2r_gym.search.gait import search_gait
 
     asm = Assembly.load(args.assembly)
     gait, summary = search_gait(asm, args.budget, args.episodes, seed=args.seed)
@@ -285,7 +285,7 @@ def cmd_gait(args: argparse.Namespace) -> None:
 def cmd_experts(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
-    from m2r_gym.experts import ENV, build_library, speed_table
+    from m2r_gym.search.experts import ENV, build_library, speed_table
 
     if args.env != ENV:
         raise ValueError(f"--env: the expert library is of {ENV}'s gaits, got {args.env!r}")
@@ -308,11 +308,11 @@ def cmd_tune(args: argparse.Namespace) -> None:
 
     from m2r_gym.control import CONTROLLERS, ControllerConfig, controller_config
     from m2r_gym.control.config import GAIN_SETS
-    from m2r_gym.tune import MAX_TORQUE_RATE, score, tune_controllers, tuning_table, with_gains
+    from m2r_gym.search.tune import MAX_TORQUE_RATE, score, tune_controllers, tuning_table, with_gains
 
     if args.controller == "cpg":
         from m2r_gym.control.cpg import GAIT_CONFIG
-        from m2r_gym.tune import tune_gait, write_gait
+        from m2r_gym.search.tune import tune_gait, write_gait
 
         if args.evaluate is not None:
             raise ValueError("--evaluate: scores controller gains; for a gait use m2r gait ASM.json")
@@ -355,14 +355,14 @@ def cmd_tune(args: argparse.Namespace) -> None:
 
 
 def cmd_bench(args: argparse.Namespace) -> None:
-    from m2r_gym.bench import run
+    from m2r_gym.tools.bench import run
 
     run(args.suite, quick=args.quick, json_path=args.json, plot=args.plot, sizes=args.sizes,
         markdown_path=args.markdown, baseline=args.baseline, update=args.update)  # fmt: skip
 
 
 def cmd_docs(args: argparse.Namespace) -> None:
-    from m2r_gym import docsync
+    from m2r_gym.tools import docsync
 
     paths = args.paths or None
     if args.write:
@@ -401,7 +401,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="assembly.png", type=out_file(".png"), help="PNG file to write")
     p.add_argument("--q", nargs="+", type=float,
                    help="one joint angle per module [rad] (default: every joint at 0.5 rad, or the first "
-                        "collision-free pose of m2r_gym.render.display_pose)")  # fmt: skip
+                        "collision-free pose of m2r_gym.sim.render.display_pose)")  # fmt: skip
     p.add_argument("--width", type=int, default=640, help="width of the picture [px] (the figure is twice as wide)")
     p.add_argument("--height", type=int, default=480, help="height of the picture and the figure [px]")
     p.add_argument("--params", help="module parameter YAML (default: configs/module.yaml)")
@@ -466,7 +466,7 @@ def parser() -> argparse.ArgumentParser:
     )
     from m2r_gym.evaluation.episodes import METHODS
     from m2r_gym.evaluation.locomotion import LOCOMOTION_METHODS
-    from m2r_gym.gait_search import BUDGET, MODULE_BUDGET
+    from m2r_gym.search.gait import BUDGET, MODULE_BUDGET
 
     p.add_argument("--env", default="m2r_gym/Track-v0", help="m2r_gym/Track-v0 or m2r_gym/Locomotion-v0")
     p.add_argument("--out", default="out/compare", help="output folder")
@@ -548,8 +548,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="CMA-ES seed")
     p.set_defaults(func=cmd_gait)
 
-    from m2r_gym.experts import DRAW_SEED, ENV
-    from m2r_gym.gait_search import MODULE_BUDGET
+    from m2r_gym.search.experts import DRAW_SEED, ENV
+    from m2r_gym.search.gait import MODULE_BUDGET
 
     p = sub.add_parser("experts", help="the expert library: a per-module gait searched for each of N training "
                        "assemblies (JSON Lines; resumable)", description="Search a per-module gait (an amplitude "
@@ -567,7 +567,7 @@ def parser() -> argparse.ArgumentParser:
 
     from m2r_gym.control import CONTROLLERS
     from m2r_gym.control.config import GAIN_SETS
-    from m2r_gym.tune import MAX_TORQUE_RATE, TRIALS
+    from m2r_gym.search.tune import MAX_TORQUE_RATE, TRIALS
 
     p = sub.add_parser("tune", help="tune the analytic controllers' gains, the same Optuna budget for each",
                        description="Tune gains on the protocol's tuning set (train split): objective the mean RMS "

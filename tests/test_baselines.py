@@ -40,7 +40,7 @@ def small_protocol(**changes):
 
 
 def test_tiny_training_run_saves_a_loadable_agent(agents):
-    from m2r_gym.evaluation.agent import Agent
+    from m2r_gym.learning.agent import Agent
 
     for method, path in agents.items():
         for name in ("model.zip", "vecnormalize.pkl", "run.json"):
@@ -74,10 +74,10 @@ def test_thread_vector_env_trains_the_same_agent_as_dummy_vec_env(agents, tmp_pa
 
 
 def test_validation_keeps_a_checkpoint_scored_on_train_split_assemblies_only(agents):
-    from m2r_gym.evaluation.agent import Agent
+    from m2r_gym.dynamics.classes import split_of
     from m2r_gym.evaluation.episodes import run_episode
     from m2r_gym.evaluation.protocol import default_protocol
-    from m2r_gym.split import split_of
+    from m2r_gym.learning.agent import Agent
 
     path = agents["residual_rl"]
     run = json.loads((path / "best" / "run.json").read_text())
@@ -118,9 +118,9 @@ def test_residual_agents_start_from_a_zero_residual():
 def test_off_policy_gait_agents_train_and_are_evaluated_in_their_action_space(tmp_path, algo, extra):
     """TQC and CrossQ (sb3-contrib) on Locomotion-v0's gait modulation: a tiny run loads as an agent whose
     episodes run in the action space (and observation mode) it trained with, starting from the gait itself."""
-    from m2r_gym.evaluation.agent import Agent
     from m2r_gym.evaluation.locomotion import run_locomotion_method
     from m2r_gym.evaluation.protocol import default_protocol
+    from m2r_gym.learning.agent import Agent
 
     out = _train(tmp_path / algo, "residual", "--algo", algo, "--env", "m2r_gym/Locomotion-v0", "--steps", "120",
                  "--hyperparams", "learning_starts:100", "--env-kwargs", "residual:gait", *extra)  # fmt: skip
@@ -143,9 +143,9 @@ def test_gait_rl_starts_from_the_gait_students_gait(tmp_path):
 
     import torch
 
-    from m2r_gym.compare import compare_locomotion
     from m2r_gym.evaluation.protocol import default_protocol
-    from m2r_gym.policies.gait_student import GaitStudent
+    from m2r_gym.experiments.compare import compare_locomotion
+    from m2r_gym.learning.gait_student import GaitStudent
 
     torch.manual_seed(1)
     GaitStudent().save(tmp_path / "student")  # untrained: any gait of the student's will do
@@ -164,8 +164,8 @@ def test_gait_rl_starts_from_the_gait_students_gait(tmp_path):
 
 
 def test_compare_writes_well_formed_results_and_gains_and_is_deterministic(agents, tmp_path):
-    from m2r_gym.compare import DEFAULT_METHODS, OUTPUTS, compare
     from m2r_gym.evaluation.report import COLUMNS, GAIN_COLUMNS
+    from m2r_gym.experiments.compare import DEFAULT_METHODS, OUTPUTS, compare
 
     kw = {"agents": agents, "protocol": small_protocol(), "progress": False}
     compare(tmp_path / "a", **kw)
@@ -230,7 +230,7 @@ def test_frame_stacked_agent_sees_what_vec_frame_stack_gave_it_in_training(tmp_p
     from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack, VecNormalize
 
     from m2r_gym.envs import TrackEnv
-    from m2r_gym.evaluation.agent import Agent
+    from m2r_gym.learning.agent import Agent
 
     path = tmp_path / "stacked"
     cmd = [sys.executable, str(ROOT / "baselines" / "train.py"), "--steps", "256", "--val-freq", "0",
@@ -260,7 +260,7 @@ def test_frame_stacked_agent_sees_what_vec_frame_stack_gave_it_in_training(tmp_p
 
 def test_recurrent_agent_carries_its_lstm_state_and_resets_it_per_episode(tmp_path):
     from m2r_gym.envs import TrackEnv
-    from m2r_gym.evaluation.agent import Agent
+    from m2r_gym.learning.agent import Agent
 
     # pure mode: its actions are not zeroed at the start, so they depend on the LSTM state
     path = _train(tmp_path / "lstm", "pure", "--algo", "recurrentppo", "--hyperparams",

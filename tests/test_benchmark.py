@@ -8,9 +8,9 @@ import shutil
 import numpy as np
 import pytest
 
-from m2r_gym.benchmark import BENCHMARK, BENCHMARK_VERSION, Benchmark, benchmark, condition_protocol
 from m2r_gym.evaluation.statistics import normalised_scores
-from m2r_gym.params import ConfigError
+from m2r_gym.experiments.benchmark import BENCHMARK, BENCHMARK_VERSION, Benchmark, benchmark, condition_protocol
+from m2r_gym.robot.params import ConfigError
 
 pytest.importorskip("rliable")
 TINY = """version: 1
@@ -62,7 +62,7 @@ def test_normalised_scores_put_the_baseline_at_0_and_the_oracle_at_1():
 
 
 def test_the_card_is_the_compare_runs_numbers_and_refuses_another_benchmark(tmp_path):
-    from m2r_gym.compare import compare
+    from m2r_gym.experiments.compare import compare
 
     path = tmp_path / "tiny.yaml"
     path.write_text(TINY)
@@ -90,7 +90,7 @@ def test_the_card_is_the_compare_runs_numbers_and_refuses_another_benchmark(tmp_
 
 
 def test_an_agent_set_is_evaluated_beside_the_shipped_agents(tmp_path):
-    from m2r_gym.benchmark import condition_agents
+    from m2r_gym.experiments.benchmark import condition_agents
 
     path = tmp_path / "tiny.yaml"
     path.write_text(TINY)

@@ -204,8 +204,8 @@ def test_bench_envs_vec_memory_quick(tmp_path):
     assert [r["suite"] for r in updated] == ["build"] + ["envs"] * len(names) + ["memory"]
     assert [r["name"] for r in updated if r["suite"] == "envs"] == list(names)
     assert all(r["value"] > 0 for n, r in names.items() if "steps/s" in r["unit"])
-    from m2r_gym.bench.memory import bench_memory
-    from m2r_gym.bench.vec import bench_vec
+    from m2r_gym.tools.bench.memory import bench_memory
+    from m2r_gym.tools.bench.vec import bench_vec
 
     vec = {r["name"]: r for r in bench_vec(repeats=1, steps=20, n_envs=2, workers=(1,))}
     threads = "Track-v0 residual, M2rVectorEnv, 2 envs, one thread per core"

@@ -13,10 +13,10 @@ import pytest
 import yaml
 
 from m2r_gym import Assembly
-from m2r_gym.bench import text_table
 from m2r_gym.cli import main, parser
 from m2r_gym.evaluation.report import locomotion_markdown, results_markdown
 from m2r_gym.evaluation.statistics import Estimate
+from m2r_gym.tools.bench import text_table
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -40,7 +40,7 @@ def same_files(a, b) -> None:
 
 
 def test_compare_on_ray_is_bit_identical_to_the_serial_run(local_ray, remote_calls, tmp_path):
-    from m2r_gym.compare import DEFAULT_METHODS, compare
+    from m2r_gym.experiments.compare import DEFAULT_METHODS, compare
 
     # every method, the shipped agents included: 20 (method, assembly) tasks on 2 workers, in another order
     kw = {"methods": DEFAULT_METHODS, "protocol": tiny("m2r_gym/Track-v0", (2, 4)), "progress": False}
@@ -52,7 +52,7 @@ def test_compare_on_ray_is_bit_identical_to_the_serial_run(local_ray, remote_cal
 
 
 def test_locomotion_compare_on_ray_is_bit_identical_to_the_serial_run(local_ray, remote_calls, tmp_path):
-    from m2r_gym.compare import compare_locomotion
+    from m2r_gym.experiments.compare import compare_locomotion
 
     # the CMA-ES searches are Ray tasks too (one per assembly), then the episodes
     kw = {"methods": ("cpg", "cpg_cmaes", "residual_rl"), "protocol": tiny("m2r_gym/Locomotion-v0", (3, 4)),
@@ -65,8 +65,8 @@ def test_locomotion_compare_on_ray_is_bit_identical_to_the_serial_run(local_ray,
 
 def test_ray_addresses_are_checked_before_any_episode(local_ray, tmp_path):
     from m2r_gym.cli import main
-    from m2r_gym.compare import compare
-    from m2r_gym.distributed import check_reachable
+    from m2r_gym.experiments.compare import compare
+    from m2r_gym.util.distributed import check_reachable
 
     with pytest.raises(RuntimeError, match="no Ray head node reachable"):
         check_reachable("127.0.0.1:9")  # the discard port: nothing listens
@@ -82,7 +82,7 @@ def test_ray_addresses_are_checked_before_any_episode(local_ray, tmp_path):
 
 
 def test_the_expert_library_on_ray_workers_is_the_serial_one(tmp_path, local_ray, remote_calls):
-    from m2r_gym import experts
+    from m2r_gym.search import experts
 
     libraries = [experts.build_library(tmp_path / f"{ray_}.jsonl", 3, 2, use_ray=ray_) for ray_ in (False, True)]
     assert len(remote_calls) == 1  # one remote function, a task per assembly

@@ -18,9 +18,9 @@ from m2r_gym.control import (
 )
 from m2r_gym.control.fuzzy import basis, centres
 from m2r_gym.dynamics import generate
-from m2r_gym.paper import metrics, reference, run_paper, simulate
-from m2r_gym.params import ConfigError, ModuleParams
-from m2r_gym.plant import Disturbances, Mismatch, actuator_order, build_plant
+from m2r_gym.experiments.paper import metrics, reference, run_paper, simulate
+from m2r_gym.robot.params import ConfigError, ModuleParams
+from m2r_gym.sim.plant import Disturbances, Mismatch, actuator_order, build_plant
 
 DYN = generate(Assembly.paper_config("c"))
 finite = st.floats(min_value=-1e300, max_value=1e300, allow_nan=False, allow_infinity=False)
@@ -130,7 +130,7 @@ def test_lyapunov_function_decreases_model_based_on_an_exact_model():
 def test_adaptive_controller_meets_the_papers_error_target_on_config_a(gains):
     """The paper's absolute target (max error ≤ 5 mrad over the last 2 s, disturbed); margins over the
     baselines are reported by ``m2r paper`` / ``m2r compare``, whatever they are, not asserted."""
-    from m2r_gym.paper import SCENARIOS
+    from m2r_gym.experiments.paper import SCENARIOS
 
     dist, mismatch = SCENARIOS["disturbed"]
     traj = simulate(Assembly.paper_config("a"), make_controller("adaptive", gains), dist, mismatch)
@@ -246,8 +246,8 @@ def test_controller_config_rejects_unknown_sections():
 
 
 def test_random_paper_assemblies_are_test_split_and_dynamically_distinct():
-    from m2r_gym.paper import random_test_assemblies
-    from m2r_gym.split import dynamics_signature, split_of
+    from m2r_gym.dynamics.classes import dynamics_signature, split_of
+    from m2r_gym.experiments.paper import random_test_assemblies
 
     asms, _ = random_test_assemblies(2, seed=0)
     assert all(split_of(a) == "test" for a in asms)
@@ -257,7 +257,7 @@ def test_random_paper_assemblies_are_test_split_and_dynamically_distinct():
 
 def test_recovery_is_measured_against_the_episodes_own_error_band():
     """No floor: an error band of 1 mrad before the pulse, 3 mrad until 0.2 s after it → recovery 0.2 s."""
-    from m2r_gym.paper import Trajectory
+    from m2r_gym.experiments.paper import Trajectory
 
     d = Disturbances()
     t = np.arange(0, 10, 0.001)

@@ -1,4 +1,4 @@
-"""The gait student (``m2r_gym.policies.gait_student``, ``baselines/distill.py``): training lowers the losses
+"""The gait student (``m2r_gym.learning.gait_student``, ``baselines/distill.py``): training lowers the losses
 and saves a loadable student; a student fitted to one expert reproduces its gait; predictions are gaits of
 any size that follow a relabelling of the modules."""
 
@@ -14,8 +14,8 @@ import torch
 
 from m2r_gym import sample_assembly
 from m2r_gym.control.cpg import ModuleGait
-from m2r_gym.experts import FORMAT, LIBRARY_SEED, Expert
-from m2r_gym.policies import GaitStudent
+from m2r_gym.learning.gait_student import GaitStudent
+from m2r_gym.search.experts import FORMAT, LIBRARY_SEED, Expert
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "baselines"))

@@ -1,4 +1,4 @@
-"""Every benchmark figure the docs quote comes from the stored run: ``m2r_gym.docsync`` blocks are up to date."""
+"""Every benchmark figure the docs quote comes from the stored run: ``m2r_gym.tools.docsync`` blocks are up to date."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from m2r_gym import docsync
-from m2r_gym.bench.timing import FUSED, PIN_MCG, THREE
 from m2r_gym.cli import main
+from m2r_gym.tools import docsync
+from m2r_gym.util.timing import FUSED, PIN_MCG, THREE
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -108,7 +108,7 @@ def test_bad_blocks_give_clear_errors(repo):
 def test_new_source_kinds_plug_in(repo, monkeypatch):
     monkeypatch.setitem(docsync.SOURCES, "upper", lambda argument, root: argument.upper())
     assert docsync.render("upper", "abc", repo) == "ABC"
-    monkeypatch.setitem(docsync.SOURCES, "lazy", "m2r_gym.docsync:render_file")  # imported on first use
+    monkeypatch.setitem(docsync.SOURCES, "lazy", "m2r_gym.tools.docsync:render_file")  # imported on first use
     assert docsync.render("lazy", "docs/results.md", repo).startswith("| a | b |")
 
 

@@ -8,7 +8,7 @@ from conftest import random_assemblies
 
 from m2r_gym import Assembly, build_model, export_mjcf, joint_modules
 from m2r_gym.dynamics import RigidBodyTree, generate
-from m2r_gym.sampling import sample_assembly
+from m2r_gym.robot.sampling import sample_assembly
 
 TOL = 1e-9
 
@@ -347,7 +347,7 @@ def test_batched_terms_inverse_dynamics_and_passivity_equal_the_per_state_calls(
 def test_mass_factors_give_the_plants_mass_matrix():
     """``generate(mass_factors=...)`` with the factors a plant drew is that plant's M(q) (MuJoCo's mj_fullM); the
     nominal equations are not; a factor of a block the assembly lacks is an error."""
-    from m2r_gym.plant import Mismatch, build_plant
+    from m2r_gym.sim.plant import Mismatch, build_plant
 
     rng = np.random.default_rng(3)
     asm = sample_assembly(rng, (4, 4), True, True)

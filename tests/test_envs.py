@@ -230,7 +230,7 @@ def test_fixed_assembly_and_split():
     env = TrackEnv(assembly=asm)
     for seed in range(3):
         assert env.reset(seed=seed)[1]["assembly"] == asm.to_json()
-    from m2r_gym.split import split_of
+    from m2r_gym.dynamics.classes import split_of
 
     env = TrackEnv(n_modules=(3, 5), split="test")
     assert all(split_of(Assembly.from_json(env.reset(seed=s)[1]["assembly"])) == "test" for s in range(10))
@@ -316,11 +316,11 @@ def test_unstable_physics_ends_the_episode_and_reset_recovers():
 
 
 def test_one_blow_up_criterion_for_the_envs_and_the_paper(monkeypatch):
-    """Both stop where ``m2r_gym.stability.blown_up`` says so: non-finite state, a coordinate above
+    """Both stop where ``m2r_gym.sim.stability.blown_up`` says so: non-finite state, a coordinate above
     ``MAX_SPEED``, a joint far past its limit, a free base far from the floor."""
-    import m2r_gym.paper as paper
+    import m2r_gym.experiments.paper as paper
     from m2r_gym.control import make_controller
-    from m2r_gym.stability import BASE_HEIGHT_RANGE, MAX_JOINT_EXCESS, MAX_SPEED, blown_up
+    from m2r_gym.sim.stability import BASE_HEIGHT_RANGE, MAX_JOINT_EXCESS, MAX_SPEED, blown_up
 
     z, lim = np.zeros(3), np.pi / 2
     assert not blown_up(z, np.full(3, MAX_SPEED), z, 3, lim)
@@ -342,7 +342,7 @@ def test_one_blow_up_criterion_for_the_envs_and_the_paper(monkeypatch):
 
 
 def test_env_timing_comes_from_the_model_and_the_controller_buffer_is_public():
-    from m2r_gym.model import TIMESTEP
+    from m2r_gym.sim.model import TIMESTEP
 
     env = TrackEnv(n_modules=3, control_hz=50)
     env.reset(seed=0)

@@ -37,7 +37,7 @@ def test_random_assemblies_builds_models_and_equations_of_each(tmp_path):
 
 def test_trained_residual_agent_loads_and_compare_evaluates_it(tmp_path):
     from m2r_gym.envs import TrackEnv
-    from m2r_gym.evaluation.agent import Agent
+    from m2r_gym.learning.agent import Agent
 
     agent_dir, out = tmp_path / "agent", tmp_path / "compare"
     assert f"saved {agent_dir}" in run("train_residual.py", "--steps", "256", "--out", str(agent_dir), cwd=tmp_path)

@@ -6,14 +6,14 @@ import json
 import numpy as np
 import pytest
 
-from m2r_gym import experts
 from m2r_gym.cli import main
 from m2r_gym.control.cpg import CPG, ModuleGait
+from m2r_gym.dynamics.classes import dynamics_signature, split_of
 from m2r_gym.evaluation.locomotion import run_locomotion_episode
 from m2r_gym.evaluation.protocol import default_protocol
-from m2r_gym.gait_search import search_module_gait
-from m2r_gym.params import ConfigError
-from m2r_gym.split import dynamics_signature, split_of
+from m2r_gym.robot.params import ConfigError
+from m2r_gym.search import experts
+from m2r_gym.search.gait import search_module_gait
 
 BUDGET = 2  # the shipped gait and one CMA-ES sample per assembly: the file's mechanics, not the search's quality
 

@@ -1,5 +1,5 @@
 """A base install (no extras) works: nothing that ``import m2r_gym`` or the ``m2r`` command line loads imports an
-optional library, and a command that needs one fails with one line that says what to install (m2r_gym/extras.py).
+optional library, and a command that needs one fails with one line that says what to install (m2r_gym/util/extras.py).
 .ci/base_install.sh checks the same in a fresh environment without the extras."""
 
 import ast
@@ -15,13 +15,13 @@ from pathlib import Path
 import pytest
 
 from m2r_gym.cli import main
-from m2r_gym.evaluation.agent import LOADERS, Agent
-from m2r_gym.extras import INSTALLS, MissingExtra, require
+from m2r_gym.learning.agent import LOADERS, Agent
+from m2r_gym.util.extras import INSTALLS, MissingExtra, require
 
 ROOT = Path(__file__).resolve().parents[1]
 PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
 # SB3 components: they subclass SB3 and torch classes, so they need the train extra to be imported at all
-SB3_MODULES = ("m2r_gym.policies", "m2r_gym.envs.sb3")
+SB3_MODULES = ("m2r_gym.policies", "m2r_gym.learning.sb3")
 
 
 def dist_name(requirement: str) -> str:
@@ -144,12 +144,12 @@ def test_the_install_named_for_a_library_brings_it(module):
 
 
 def test_agents_depend_on_the_rllib_module_one_way(monkeypatch, tmp_path):
-    """agent.py names the RLlib loader by its import path and never imports m2r_gym.rllib (which builds on it);
+    """agent.py names the RLlib loader by its import path and never imports m2r_gym.learning.rllib (which builds on it);
     Agent.load still loads an RLlib run through it."""
     tree = ast.parse((ROOT / "m2r_gym" / "evaluation" / "agent.py").read_text())
     imported = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
     imported |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
-    assert not [m for m in imported if m.startswith("m2r_gym.rllib")]
+    assert not [m for m in imported if m.startswith("m2r_gym.learning.rllib")]
     for path in LOADERS.values():
         module, _, name = path.partition(":")
         loader = getattr(importlib.import_module(module), name)

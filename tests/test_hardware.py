@@ -1,4 +1,4 @@
-"""Hardware effects (m2r_gym.hardware) against MuJoCo stepped by hand with the effect written out: delays,
+"""Hardware effects (m2r_gym.sim.hardware) against MuJoCo stepped by hand with the effect written out: delays,
 encoder readings, motor limits; reproducibility per seed, the realism preset, stability with it on."""
 
 import dataclasses
@@ -12,7 +12,7 @@ from gymnasium.utils.env_checker import check_env
 
 from m2r_gym import Assembly
 from m2r_gym.envs import LocomotionEnv, ReachEnv, TrackEnv
-from m2r_gym.hardware import RANGE_OPTIONS, REALISM_PRESETS, RIPPLE_CYCLES, Hardware
+from m2r_gym.sim.hardware import RANGE_OPTIONS, REALISM_PRESETS, RIPPLE_CYCLES, Hardware
 
 CHAIN = Assembly(3, [(0, 1, 4), (1, 2, 4)], locked=[2])  # two joints
 QUIET = {"assembly": CHAIN, "coulomb_range": (0.0, 0.0), "viscous_range": (0.0, 0.0),
@@ -175,7 +175,7 @@ def test_reach_sees_where_the_compliant_plant_puts_its_tip():
 def test_a_mate_rings_at_its_frequency_when_the_rest_is_held():
     """Free vibration of one mate hinge, every other coordinate held (a huge armature), no gravity: the period
     of its swing is that of ``mate_frequency`` (damped: ``f √(1 − ζ²)``)."""
-    from m2r_gym.plant import Mismatch, build_plant
+    from m2r_gym.sim.plant import Mismatch, build_plant
 
     f, zeta = 50.0, 0.05
     m = build_plant(CHAIN, mismatch=Mismatch(mate_frequency=f, mate_damping=zeta))

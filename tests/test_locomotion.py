@@ -8,15 +8,15 @@ import mujoco
 import numpy as np
 import pytest
 
-from m2r_gym import experts
 from m2r_gym.control import cpg
 from m2r_gym.control.cpg import CPG, ModuleGait
 from m2r_gym.envs import LocomotionEnv
 from m2r_gym.evaluation import statistics
 from m2r_gym.evaluation.locomotion import run_locomotion_episode, run_locomotion_method
 from m2r_gym.evaluation.protocol import default_protocol
-from m2r_gym.model import COLLISION_GROUP
-from m2r_gym.params import ConfigError
+from m2r_gym.robot.params import ConfigError
+from m2r_gym.search import experts
+from m2r_gym.sim.model import COLLISION_GROUP
 
 STILL = CPG(amplitude=0.0)  # references stay at zero: the controller holds the start pose
 
@@ -223,7 +223,7 @@ def test_a_gait_student_gives_each_assembly_its_predicted_gait(tmp_path):
     """``gait_student``: each reset's gait is the student's prediction for the drawn assembly (the references
     of that gait given explicitly); it excludes ``gait``, and a folder without a student is refused."""
     torch = pytest.importorskip("torch")
-    from m2r_gym.policies.gait_student import GaitStudent
+    from m2r_gym.learning.gait_student import GaitStudent
 
     torch.manual_seed(3)
     GaitStudent().save(tmp_path / "student")  # untrained: any gait of the student's will do
@@ -252,7 +252,7 @@ def test_gait_residual_passes_the_gymnasium_checker():
 
 
 def test_gait_search_is_reproducible_and_never_worse_than_its_start():
-    from m2r_gym.gait_search import search_gait
+    from m2r_gym.search.gait import search_gait
 
     asm = default_protocol("m2r_gym/Locomotion-v0").assemblies("tuning")[4]
     kw = {"budget": 5, "episode_seconds": 2.0}
@@ -276,7 +276,7 @@ def test_speed_gains_are_ratios_of_means():
 
 
 def test_compare_locomotion_writes_every_output(tmp_path):
-    from m2r_gym.compare import LOCOMOTION_OUTPUTS, compare_locomotion
+    from m2r_gym.experiments.compare import LOCOMOTION_OUTPUTS, compare_locomotion
 
     p = default_protocol("m2r_gym/Locomotion-v0")
     tiny = dataclasses.replace(
@@ -285,7 +285,7 @@ def test_compare_locomotion_writes_every_output(tmp_path):
     )  # fmt: skip
     library = experts.build_library(tmp_path / "lib.jsonl", 2, 2)  # an expert of 3 and one of 4 modules
     torch = pytest.importorskip("torch")
-    from m2r_gym.policies.gait_student import GaitStudent
+    from m2r_gym.learning.gait_student import GaitStudent
 
     torch.manual_seed(0)
     GaitStudent().save(tmp_path / "student")  # untrained: its gaits are what the method must run
@@ -329,8 +329,8 @@ def test_compare_locomotion_with_the_hardware_on_runs_every_method_on_it(tmp_pat
     of running the method on the preset's env directly, and differ from the ideal plant's."""
     import json
 
-    from m2r_gym.compare import compare_locomotion
-    from m2r_gym.gait_search import search_gait
+    from m2r_gym.experiments.compare import compare_locomotion
+    from m2r_gym.search.gait import search_gait
 
     p = default_protocol("m2r_gym/Locomotion-v0")
     tiny = dataclasses.replace(
@@ -376,7 +376,7 @@ def test_reference_residual_moves_the_gait_and_zero_is_the_gait():
 
 
 def test_gait_tuning_starts_from_the_default_gait_and_is_reproducible():
-    from m2r_gym.tune import score_gait, tune_gait
+    from m2r_gym.search.tune import score_gait, tune_gait
 
     p = default_protocol("m2r_gym/Locomotion-v0")
     tiny = dataclasses.replace(

@@ -23,7 +23,7 @@ def tiny_protocol():
 
 
 def test_oracles_run_in_compare_and_report_their_headroom(tmp_path):
-    from m2r_gym.compare import compare
+    from m2r_gym.experiments.compare import compare
 
     methods = ("adaptive", "adaptive_informed", "adaptive_oracle_gains")
     compare(tmp_path, methods=methods, protocol=tiny_protocol(), progress=False, oracle_trials=1)
@@ -44,7 +44,7 @@ def test_oracle_gains_are_tuned_on_the_assembly_and_never_worse_there(tmp_path):
     from m2r_gym.control import controller_config
     from m2r_gym.evaluation.episodes import run_episode
     from m2r_gym.evaluation.protocol import SEARCH_SEED
-    from m2r_gym.tune import tune_for_assembly
+    from m2r_gym.search.tune import tune_for_assembly
 
     p = tiny_protocol()
     asm = p.assemblies("test")[1]
@@ -61,7 +61,7 @@ def test_oracle_gains_are_tuned_on_the_assembly_and_never_worse_there(tmp_path):
 
 def test_search_seeds_are_never_evaluated():
     from m2r_gym.evaluation.protocol import PROTOCOLS, SEARCH_SEED, default_protocol
-    from m2r_gym.tune import ORACLE_EPISODES
+    from m2r_gym.search.tune import ORACLE_EPISODES
 
     search = set(range(SEARCH_SEED, SEARCH_SEED + ORACLE_EPISODES))
     for env in PROTOCOLS:
@@ -71,8 +71,8 @@ def test_search_seeds_are_never_evaluated():
 
 
 def test_oracle_input_errors_are_one_line(tmp_path):
-    from m2r_gym.compare import compare
     from m2r_gym.evaluation.episodes import run_method
+    from m2r_gym.experiments.compare import compare
 
     with pytest.raises(ValueError, match="oracle_trials: expected at least 1"):
         compare(tmp_path, methods=("adaptive_oracle_gains",), protocol=tiny_protocol(), progress=False,
@@ -82,7 +82,7 @@ def test_oracle_input_errors_are_one_line(tmp_path):
 
 
 def test_with_events_the_informed_bound_and_the_post_event_gains_are_reported(tmp_path):
-    from m2r_gym.compare import compare
+    from m2r_gym.experiments.compare import compare
 
     compare(tmp_path, methods=("adaptive", "adaptive_informed"), protocol=tiny_protocol(), progress=False,
             reconfigure_prob=0.2, reconfigure_kinds=("payload", "actuated"))  # fmt: skip

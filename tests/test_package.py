@@ -56,7 +56,7 @@ def test_m2r_version_prints_the_package_version(capsys):
 
 
 def test_every_agent_a_command_defaults_to_is_shipped():
-    from m2r_gym.evaluation.agent import (
+    from m2r_gym.learning.agent import (
         DEFAULT_AGENTS,
         EVENTS_AGENT,
         LOCOMOTION_AGENTS,
@@ -87,7 +87,7 @@ def test_the_wheel_holds_the_package_and_its_data_only(dists):
     assert {"m2r_gym/configs/protocol.yaml", "m2r_gym/configs/protocol_locomotion.yaml"} <= data
     agents = sorted(p.name for p in (PACKAGE / "agents").iterdir() if p.is_dir())
     assert agents, "no shipped agents in the source tree"
-    for agent in agents:  # an SB3 run, or a gait student (m2r_gym.policies.gait_student: its weights, no VecNormalize)
+    for agent in agents:  # an SB3 run, or a gait student (m2r_gym.learning.gait_student: its weights, no VecNormalize)
         student = json.loads((PACKAGE / "agents" / agent / "run.json").read_text())["algo"] == "gait_student"
         parts = ("model.pt", "run.json") if student else ("model.zip", "run.json", "vecnormalize.pkl")
         assert {f"m2r_gym/agents/{agent}/{f}" for f in parts} <= names, f"agent {agent} incomplete in the wheel"

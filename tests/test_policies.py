@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from m2r_gym.assembly import Assembly
 from m2r_gym.envs import TrackEnv
+from m2r_gym.robot.assembly import Assembly
 
 ROOT = Path(__file__).resolve().parents[1]
 TREE = Assembly(6, [(0, 1, 10), (2, 0, 1), (3, 2, 4), (4, 0, 5), (5, 3, 4)], locked=[5])  # a branching tree, depth 3
@@ -132,8 +132,8 @@ def modular_agent(tmp_path_factory):
 
 def test_tiny_training_run_with_modular_policy(modular_agent):
     """A loadable agent that acts on a 10-module assembly and is evaluated on any size."""
-    from m2r_gym.evaluation.agent import Agent
     from m2r_gym.evaluation.episodes import padding, run_episode
+    from m2r_gym.learning.agent import Agent
 
     agent = Agent.load(modular_agent)
     assert agent.any_size and agent.model.policy.architecture == "transformer"
@@ -153,7 +153,7 @@ def test_compare_on_other_sizes_with_reconfiguration_events(modular_agent, tmp_p
 
     from test_baselines import small_protocol
 
-    from m2r_gym.compare import compare, with_module_counts
+    from m2r_gym.experiments.compare import compare, with_module_counts
 
     p = with_module_counts(small_protocol(), (7, 8))
     rows = compare(tmp_path, {"residual_rl": modular_agent}, ("adaptive", "residual_rl"), p, progress=False,
@@ -174,7 +174,7 @@ def test_compare_on_other_sizes_with_reconfiguration_events(modular_agent, tmp_p
 def test_the_shipped_transformer_agent_acts_on_any_size():
     import json
 
-    from m2r_gym.evaluation.agent import MODULAR_AGENT, Agent
+    from m2r_gym.learning.agent import MODULAR_AGENT, Agent
 
     agent = Agent.load(MODULAR_AGENT)
     run = json.loads((MODULAR_AGENT / "run.json").read_text())
@@ -201,8 +201,8 @@ def test_compare_with_the_paper_hardware_and_joint_events(tmp_path):
 
     from test_baselines import small_protocol
 
-    from m2r_gym.compare import compare
-    from m2r_gym.evaluation.agent import MODULAR_AGENT
+    from m2r_gym.experiments.compare import compare
+    from m2r_gym.learning.agent import MODULAR_AGENT
 
     p, methods = small_protocol(), ("adaptive", "residual_rl")
     agents = {"residual_rl": MODULAR_AGENT}

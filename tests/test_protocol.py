@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import yaml
 
+from m2r_gym.dynamics.classes import dynamics_signature, split_of
 from m2r_gym.evaluation.protocol import DEFAULT_PROTOCOL, Protocol, default_protocol, held_out_assemblies
-from m2r_gym.params import ConfigError
-from m2r_gym.split import dynamics_signature, split_of
+from m2r_gym.robot.params import ConfigError
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""m2r_gym.provenance: the versions and CPU recorded beside stored results."""
+"""m2r_gym.evaluation.provenance: the versions and CPU recorded beside stored results."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 import m2r_gym
-from m2r_gym.provenance import CPU_FEATURES, LIBRARIES, machine
+from m2r_gym.evaluation.provenance import CPU_FEATURES, LIBRARIES, machine
 
 
 def test_machine_names_the_libraries_that_ran_and_the_cpu():

@@ -122,8 +122,8 @@ def test_informed_events_give_the_controller_the_attached_modules_true_masses():
     has the plant's block masses and every other module the nominal ones (no payload, no friction)."""
     import mujoco
 
-    from m2r_gym.blocks import block_tree
-    from m2r_gym.plant import Mismatch, build_plant
+    from m2r_gym.robot.blocks import block_tree
+    from m2r_gym.sim.plant import Mismatch, build_plant
 
     kw = {**JOINTS, "reconfigure_prob": 0.2, "payload_range": (0.0, 0.0), "mass_spread": 0.3}
     informed, nominal = TrackEnv(**kw, informed_events=True), TrackEnv(**kw)

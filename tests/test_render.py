@@ -1,4 +1,4 @@
-"""Pictures that explain an assembly (m2r_gym.render): labels, base, connectors, floor, pose, SCM beside it."""
+"""Pictures that explain an assembly (m2r_gym.sim.render): labels, base, connectors, floor, pose, SCM beside it."""
 
 import json
 
@@ -9,8 +9,8 @@ import pytest
 
 from m2r_gym import Assembly, sample_assembly
 from m2r_gym.cli import main
-from m2r_gym.model import build_model, joint_modules
-from m2r_gym.render import (
+from m2r_gym.sim.model import build_model, joint_modules
+from m2r_gym.sim.render import (
     ACTIVE_RGBA,
     BASE_RGBA,
     DISPLAY_ANGLE,

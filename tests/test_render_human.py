@@ -1,4 +1,4 @@
-"""``render_mode="human"``: :class:`m2r_gym.render.HumanViewer` over MuJoCo's passive viewer.
+"""``render_mode="human"``: :class:`m2r_gym.sim.render.HumanViewer` over MuJoCo's passive viewer.
 
 No display exists here, so the viewer itself is replaced by a recording stand-in; the no-display and
 failed-launch errors are the real code paths.
@@ -18,8 +18,8 @@ import pytest
 import m2r_gym
 from m2r_gym import Assembly
 from m2r_gym.envs import TrackEnv
-from m2r_gym.model import build_model
-from m2r_gym.render import HumanViewer
+from m2r_gym.sim.model import build_model
+from m2r_gym.sim.render import HumanViewer
 
 
 class FakeHandle:

@@ -15,7 +15,7 @@ def test_gain_text_switches_to_an_error_ratio_past_minus_100_percent():
 
 
 def test_gain_pairs_compare_learned_methods_with_the_best_and_the_adaptive_controller():
-    from m2r_gym.compare import gain_pairs
+    from m2r_gym.experiments.compare import gain_pairs
 
     methods = ("pd", "adaptive", "pd_paper", "residual_rl")
     assert gain_pairs(methods, "pd") == [("residual_rl", "pd"), ("residual_rl", "adaptive"), ("adaptive", "pd"),
@@ -29,8 +29,8 @@ def test_gain_pairs_compare_learned_methods_with_the_best_and_the_adaptive_contr
 
 
 def test_the_best_analytic_method_comes_from_the_gain_set_being_compared():
-    from m2r_gym.compare import best_analytic
     from m2r_gym.control import CONTROLLERS, controller_config
+    from m2r_gym.experiments.compare import best_analytic
 
     cases = (("tuned", ("pd", "adaptive"), ""), ("tuned_realism", ("pd_realism",), "_realism"))
     for gain_set, methods, suffix in cases:
@@ -50,8 +50,8 @@ def test_a_method_name_says_its_gain_set():
 
 def test_episodes_json_names_the_shipped_agents_relative_to_the_repository(tmp_path):
     """Every clone writes the same episodes.json for the shipped agents; other folders stay as given."""
-    from m2r_gym.compare import REPO, agent_label
-    from m2r_gym.evaluation.agent import DEFAULT_AGENTS
+    from m2r_gym.experiments.compare import REPO, agent_label
+    from m2r_gym.learning.agent import DEFAULT_AGENTS
 
     assert agent_label(DEFAULT_AGENTS["residual_rl"]) == "m2r_gym/agents/track_residual_ppo"
     assert agent_label(REPO / "m2r_gym" / "agents" / "x") == "m2r_gym/agents/x"
@@ -76,9 +76,9 @@ class _ZeroResidual:
 def test_a_residual_agent_runs_over_the_gains_it_trained_over():
     """The shipped realism agent trained over the adaptive controller tuned with the hardware on: compare's
     residual_rl runs it over those gains (a zero residual is adaptive_realism, not the ideal plant's adaptive)."""
-    from m2r_gym.compare import REPO
     from m2r_gym.evaluation.episodes import run_method
     from m2r_gym.evaluation.protocol import default_protocol
+    from m2r_gym.experiments.compare import REPO
 
     run = json.loads((REPO / "m2r_gym" / "agents" / "track_residual_realism_tuned_ppo" / "run.json").read_text())
     assert run["env_kwargs"]["controller_gains"] == "tuned_realism" and run["env_kwargs"]["realism"] == "paper"

@@ -61,7 +61,7 @@ def rllib_actions(algo, obs_list) -> np.ndarray:
     from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
     from m2r_gym.envs import TrackEnv
-    from m2r_gym.rllib import observation_connectors
+    from m2r_gym.learning.rllib import observation_connectors
 
     frozen = functools.partial(observation_connectors, update_stats=False)
     config = algo.config.copy(copy_frozen=False).env_runners(env_to_module_connector=frozen)
@@ -88,8 +88,8 @@ def test_training_saves_an_agent_folder_that_m2r_compare_evaluates(trained, tmp_
     import yaml
 
     from m2r_gym.cli import main
-    from m2r_gym.evaluation.agent import Agent
-    from m2r_gym.rllib import RLlibAgent
+    from m2r_gym.learning.agent import Agent
+    from m2r_gym.learning.rllib import RLlibAgent
 
     _, out = trained
     run = json.loads((out / "run.json").read_text())
@@ -123,7 +123,7 @@ def test_training_saves_an_agent_folder_that_m2r_compare_evaluates(trained, tmp_
 
 
 def test_loaded_agent_acts_as_rllib_does_with_the_trained_module(trained):
-    from m2r_gym.evaluation.agent import Agent
+    from m2r_gym.learning.agent import Agent
 
     algo, out = trained
     agent = Agent.load(out)
@@ -138,7 +138,7 @@ def test_residual_policy_starts_at_the_analytic_baseline(ray_local):
     import train_rllib
 
     from m2r_gym.evaluation.episodes import run_episode
-    from m2r_gym.rllib import RLlibAgent
+    from m2r_gym.learning.rllib import RLlibAgent
 
     args = train_rllib.parse_args(TINY)
     hp = train_rllib.load_hyperparams("ppo", args.env) | train_rllib.key_values(args.hyperparams, "--hyperparams")
@@ -166,8 +166,8 @@ def test_residual_policy_starts_at_the_analytic_baseline(ray_local):
 def test_bad_settings_and_folders_are_clear_errors(tmp_path):
     import train_rllib
 
-    from m2r_gym.evaluation.agent import Agent
-    from m2r_gym.rllib import make_env
+    from m2r_gym.learning.agent import Agent
+    from m2r_gym.learning.rllib import make_env
 
     with pytest.raises(ValueError, match="no RLlib mapping for \\['frame_stack'\\]"):
         train_rllib.rllib_settings({"normalize": True, "frame_stack": 4})
@@ -186,7 +186,7 @@ def test_env_creator_applies_the_training_wrappers():
     import gymnasium as gym
 
     from m2r_gym.envs.wrappers import LogTrackingReward
-    from m2r_gym.rllib import make_env
+    from m2r_gym.learning.rllib import make_env
 
     env = make_env("m2r_gym/Track-v0", {"n_modules": (2, 3), "env_wrapper": "m2r_gym.envs.wrappers.LogTrackingReward",
                                         "normalize_reward": 0.98, "flatten_observation": True})  # fmt: skip

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from m2r_gym import Assembly, build_model, enumerate_assemblies, sample_assembly
-from m2r_gym.split import dynamics_signature, invariant_grid, split_of
+from m2r_gym.dynamics.classes import dynamics_signature, invariant_grid, split_of
 
 
 def mujoco_terms(model: mujoco.MjModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

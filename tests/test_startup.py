@@ -8,8 +8,8 @@ import re
 import subprocess
 import sys
 
-from m2r_gym.bench import SUITES
-from m2r_gym.bench.startup import FIRST_STEP, NOTICE, bench_startup
+from m2r_gym.tools.bench import SUITES
+from m2r_gym.tools.bench.startup import FIRST_STEP, NOTICE, bench_startup
 
 
 def _python(code: str, **env: str) -> subprocess.CompletedProcess:
@@ -62,7 +62,7 @@ def test_the_compile_notice_is_printed_once_and_only_when_numba_compiles(tmp_pat
     code = """
 import numpy as np
 import m2r_gym
-from m2r_gym.stability import blown_up  # the package's cheapest kernel to compile (under a second)
+from m2r_gym.sim.stability import blown_up  # the package's cheapest kernel to compile (under a second)
 z = np.zeros(3)
 assert not blown_up(z, z, z, 3, 1.0) and blown_up(z, z + np.inf, z, 3, 1.0)
 """

@@ -72,15 +72,15 @@ def test_sweep_trials_report_their_validation_scores_into_the_table(local_ray, t
     ],
 )
 def test_bad_sweep_configs_are_one_line_errors(change, message, tmp_path):
-    from m2r_gym.params import ConfigError
-    from m2r_gym.sweep import sweep_trials
+    from m2r_gym.robot.params import ConfigError
+    from m2r_gym.tools.sweep import sweep_trials
 
     with pytest.raises(ConfigError, match=message):
         sweep_trials({**TINY, **change}, tmp_path)
 
 
 def test_variants_merge_train_options_into_train_py_arguments(tmp_path, monkeypatch):
-    from m2r_gym.sweep import sweep_trials
+    from m2r_gym.tools.sweep import sweep_trials
 
     monkeypatch.chdir(tmp_path)
 

@@ -104,7 +104,7 @@ def test_bad_options_name_the_argument(kwargs, message):
 def test_an_agent_with_event_features_gets_its_observation_space_back():
     """``Agent.load`` rebuilds the training env's spaces from run.json: the event features and the slots that
     actuated events need are part of them."""
-    from m2r_gym.evaluation.agent import spaces_env
+    from m2r_gym.learning.agent import spaces_env
 
     run = {"env": "m2r_gym/Track-v0", "env_kwargs": {"n_modules": [2, 6], "event_features": True,
            "reconfigure_prob": 0.02, "reconfigure_kinds": ["payload", "actuated"], "residual": "gains"}}  # fmt: skip

@@ -10,7 +10,7 @@ import pytest
 from m2r_gym.control import CONTROLLERS, ControllerConfig, controller_config
 from m2r_gym.evaluation.episodes import run_episode
 from m2r_gym.evaluation.protocol import EpisodeSet, default_protocol
-from m2r_gym.tune import SPACES, score, tune, tune_controllers, with_gains
+from m2r_gym.search.tune import SPACES, score, tune, tune_controllers, with_gains
 
 
 @pytest.fixture(scope="module")

@@ -12,9 +12,9 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.env_util import make_vec_env
 
 import m2r_gym  # noqa: F401
-from m2r_gym.envs.sb3 import SB3VecEnv
 from m2r_gym.envs.vector import M2rVectorEnv, batch_infos
 from m2r_gym.envs.wrappers import LogTrackingReward
+from m2r_gym.learning.sb3 import SB3VecEnv
 
 SHORT = {"n_modules": (2, 4), "split": None, "episode_seconds": 0.2}  # episodes end every 10 steps
 
@@ -231,7 +231,7 @@ def test_bad_arguments_are_clear_errors():
 def test_bench_physics_replay_steps_through_the_envs_own_states():
     """``m2r bench vec``'s physics limit replays the env's own steps: afterwards the plant and the controller
     are where the same number of ``env.step`` calls leave them (so the limit times the same work)."""
-    from m2r_gym.bench.vec import replay_physics
+    from m2r_gym.tools.bench.vec import replay_physics
 
     kwargs = {"n_modules": 4, "split": None, "disturbance_range": (0.1, 0.2)}
     stepped, replayed = gym.make("m2r_gym/Track-v0", **kwargs), gym.make("m2r_gym/Track-v0", **kwargs)

@@ -1,4 +1,4 @@
-"""MuJoCo Warp batch (m2r_gym/warp_batch.py, docs/warp.md): W worlds on Warp's CPU device against CPU MuJoCo.
+"""MuJoCo Warp batch (m2r_gym/experimental/warp.py, docs/warp.md): W worlds on Warp's CPU device against CPU MuJoCo.
 
 The batching layer is checked without Warp; everything else is skipped unless ``mujoco_warp`` is installed
 (``pip install mujoco-warp``); ``M2R_WARP_DEVICE=cuda:0`` runs the same checks on a GPU.
@@ -23,10 +23,7 @@ from m2r_gym.control import make_controller
 from m2r_gym.dynamics import generate
 from m2r_gym.dynamics import kernels as K
 from m2r_gym.envs.physics import MJ_STEP, run_substeps
-from m2r_gym.hardware import Hardware, hardware_buffers
-from m2r_gym.params import default_params
-from m2r_gym.plant import actuator_order
-from m2r_gym.warp_batch import (
+from m2r_gym.experimental.warp import (
     INSTALL,
     World,
     actuator_permutation,
@@ -37,6 +34,9 @@ from m2r_gym.warp_batch import (
     structure_key,
     world_plants,
 )
+from m2r_gym.robot.params import default_params
+from m2r_gym.sim.hardware import Hardware, hardware_buffers
+from m2r_gym.sim.plant import actuator_order
 
 CHAIN = Assembly(n_modules=3, edges=[(1, 0, 5), (2, 1, 9)], base=0)
 BRANCHED = sample_assembly(np.random.default_rng(3), n_modules=(5, 5), branching=True)
@@ -146,7 +146,7 @@ def warp_cpu():
 
 @pytest.mark.parametrize("asm", [CHAIN, BRANCHED], ids=["chain3", "branched5"])
 def test_worlds_match_cpu_mujoco(warp_cpu, asm):
-    from m2r_gym.warp_batch import WarpBatch
+    from m2r_gym.experimental.warp import WarpBatch
 
     models = world_plants(asm, WORLDS)
     ctrl = _open_loop_ctrl(models[0].nu)
@@ -177,7 +177,7 @@ def test_worlds_match_cpu_mujoco(warp_cpu, asm):
 
 
 def test_device_passivity_matches_kernels(warp_cpu):
-    from m2r_gym.warp_batch import device_passivity_torque
+    from m2r_gym.experimental.warp import device_passivity_torque
 
     dyn = generate(BRANCHED, default_params(), "fixed")
     rng = np.random.default_rng(0)
@@ -192,7 +192,7 @@ def test_device_passivity_matches_kernels(warp_cpu):
 
 @pytest.mark.parametrize("law", ["pd", "computed_torque", "adaptive"])
 def test_device_law_matches_run_substeps(warp_cpu, law):
-    from m2r_gym.warp_batch import DeviceLaw, WarpBatch
+    from m2r_gym.experimental.warp import DeviceLaw, WarpBatch
 
     p = default_params()
     models = world_plants(CHAIN, WORLDS)
@@ -243,7 +243,7 @@ def test_device_law_matches_run_substeps(warp_cpu, law):
 
 def test_device_law_on_several_assemblies(warp_cpu):
     """Four different assemblies of one structure in one batch, each world's adaptive law on its own equations."""
-    from m2r_gym.warp_batch import DeviceLaw, batch_for_assemblies
+    from m2r_gym.experimental.warp import DeviceLaw, batch_for_assemblies
 
     p = default_params()
     batch, ctrl_of, dyns = batch_for_assemblies(GROUP, WORLDS, p, device=warp_cpu)

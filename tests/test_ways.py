@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import REF_NORMAL, ref_dmspt
 
-from m2r_gym import ways
+from m2r_gym.robot import ways
 
 D = 0.05
 

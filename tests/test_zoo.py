@@ -12,7 +12,7 @@ import pytest
 
 import m2r_gym  # noqa: F401
 from m2r_gym.envs.wrappers import LogTrackingReward
-from m2r_gym.evaluation.agent import AGENTS, Agent
+from m2r_gym.learning.agent import AGENTS, Agent
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "baselines"))

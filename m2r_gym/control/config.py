@@ -13,11 +13,11 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from m2r_gym import schema
 from m2r_gym.control.gains import AdaptiveGains, ComputedTorqueGains, PDGains
-from m2r_gym.params import ConfigError
+from m2r_gym.robot import schema
+from m2r_gym.robot.params import ConfigError
+from m2r_gym.util.resources import CONFIGS
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 # the paper's gains, those tuned on the ideal plant, and those tuned with the paper's hardware effects on
 # (``m2r tune all --realism paper``)
 GAIN_SETS = {"paper": CONFIGS / "controller.yaml", "tuned": CONFIGS / "tuned.yaml",

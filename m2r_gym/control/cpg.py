@@ -21,12 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from m2r_gym import schema
-from m2r_gym.assembly import Assembly
-from m2r_gym.params import ConfigError
+from m2r_gym.robot import schema
+from m2r_gym.robot.assembly import Assembly
+from m2r_gym.robot.params import ConfigError
+from m2r_gym.util.resources import CONFIGS
 
 PHASE_BY = ("depth", "dfs")
-GAIT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "gait.yaml"
+GAIT_CONFIG = CONFIGS / "gait.yaml"
 MAX_AMPLITUDE = np.pi / 2  #: [rad] the joint limit: a gait's amplitudes stay below it
 
 
@@ -45,8 +46,8 @@ class ModuleGait:
     """A gait for one assembly: module ``m``'s joint follows ``r(t) · (A_m sin(2π f t − φ_m) + o_m)``.
 
     ``amplitudes``, ``phases`` and ``offsets`` have one entry per module of the assembly, in module order;
-    ``offsets`` may be left empty (no offsets). The per-module gait search (:mod:`m2r_gym.gait_search`) and
-    the expert library (:mod:`m2r_gym.experts`) find these; :meth:`CPG.for_assembly` gives the one-for-all
+    ``offsets`` may be left empty (no offsets). The per-module gait search (:mod:`m2r_gym.search.gait`) and
+    the expert library (:mod:`m2r_gym.search.experts`) find these; :meth:`CPG.for_assembly` gives the one-for-all
     gait's."""
 
     frequency: float  #: ``f`` [Hz], common to every joint

@@ -14,13 +14,13 @@ from functools import cache
 
 import numpy as np
 
-from m2r_gym.assembly import Assembly
-from m2r_gym.blocks import Block, block_tree
 from m2r_gym.dynamics.tree import GRAVITY, RigidBodyTree
-from m2r_gym.lie import adjoint, inv_T, trans
-from m2r_gym.model import BASES, connector_rotation
-from m2r_gym.params import ModuleParams, default_params
-from m2r_gym.ways import NORMALS
+from m2r_gym.robot.assembly import Assembly
+from m2r_gym.robot.blocks import Block, block_tree
+from m2r_gym.robot.lie import adjoint, inv_T, trans
+from m2r_gym.robot.params import ModuleParams, default_params
+from m2r_gym.robot.ways import NORMALS
+from m2r_gym.sim.model import BASES, connector_rotation
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ def generate(
 
     ``base_pose`` is the base module's pose in the world for a fixed base (default identity); a floating
     base takes its pose from ``q``. ``mass_factors`` (block name → factor, as
-    :func:`~m2r_gym.plant.build_plant` draws them) scales those blocks' mass and inertia: the equations of a
+    :func:`~m2r_gym.sim.plant.build_plant` draws them) scales those blocks' mass and inertia: the equations of a
     plant whose masses are known.
     """
     if not isinstance(asm, Assembly):

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from m2r_gym.dynamics import kernels as K
-from m2r_gym.lie import adjoint, inv_T, skew
+from m2r_gym.robot.lie import adjoint, inv_T, skew
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 

@@ -13,14 +13,17 @@ import numpy as np
 from gymnasium import spaces
 from numba import njit
 
-from m2r_gym.assembly import Assembly, AssemblyError, Edge
-from m2r_gym.blocks import block_tree
 from m2r_gym.control import Controller, make_controller
 from m2r_gym.dynamics import GeneratedDynamics, generate
+from m2r_gym.dynamics.classes import split_of
 from m2r_gym.envs.config import TIME_TOLERANCE, EnvConfig, check_time_limit
 from m2r_gym.envs.physics import MJ_STEP, run_substeps
 from m2r_gym.envs.sim import MORPHOLOGY_FEATURES, Sim, build_sim
-from m2r_gym.hardware import (
+from m2r_gym.robot.assembly import Assembly, AssemblyError, Edge
+from m2r_gym.robot.blocks import block_tree
+from m2r_gym.robot.sampling import sample_assembly
+from m2r_gym.robot.ways import N_WAYS
+from m2r_gym.sim.hardware import (
     Hardware,
     draw_hardware,
     hardware_buffers,
@@ -28,12 +31,9 @@ from m2r_gym.hardware import (
     remap_hardware,
     with_ripple_phases,
 )
-from m2r_gym.model import TIMESTEP
-from m2r_gym.plant import Mismatch, set_friction
-from m2r_gym.render import FrameRenderer, HumanViewer
-from m2r_gym.sampling import sample_assembly
-from m2r_gym.split import split_of
-from m2r_gym.ways import N_WAYS
+from m2r_gym.sim.model import TIMESTEP
+from m2r_gym.sim.plant import Mismatch, set_friction
+from m2r_gym.sim.render import FrameRenderer, HumanViewer
 
 JOINT_FEATURES = 6  # q, q̇, q_d, q̇_d, q_d − q, τ_base / τ_max
 # a placeholder law for pure RL (never called): kind, gains, kernel model, data, theta, scratch
@@ -157,11 +157,11 @@ class M2rEnv(gym.Env):
     ``width``, ``height``         ``480``, ``360`` frame size [px]
     ============================= ================ =====================================================================
 
-    Hardware effects (:mod:`m2r_gym.hardware`, docs/envs.md) are drawn per episode from their ranges and
+    Hardware effects (:mod:`m2r_gym.sim.hardware`, docs/envs.md) are drawn per episode from their ranges and
     hidden from the controller, which (like the observation) sees the sensors' readings; rewards and
     ``info`` errors use the true state. All zero (the default): the ideal plant.
 
-    Blow-up (:func:`m2r_gym.stability.blown_up`): non-finite state, a coordinate faster than 100 rad/s
+    Blow-up (:func:`m2r_gym.sim.stability.blown_up`): non-finite state, a coordinate faster than 100 rad/s
     (or m/s), a joint 0.5 rad past its limit, a free base outside 1 m below to 10 m above the floor. The
     step ends the episode with ``info["unstable"] = True`` and reward ``−unstable_penalty``.
     """
@@ -187,7 +187,7 @@ class M2rEnv(gym.Env):
         self.params = cfg.module_params
         self.max_dof, self.max_modules = cfg.dof_slots, cfg.module_slots
         self.render_mode = cfg.render_mode
-        self.dt_physics = TIMESTEP  # every model's physics step (m2r_gym.model)
+        self.dt_physics = TIMESTEP  # every model's physics step (m2r_gym.sim.model)
         self.substeps = cfg.substeps
         self.dt = self.substeps * self.dt_physics
         self._substep_offsets = np.arange(self.substeps) * self.dt_physics  # the physics steps' times in a step
@@ -231,7 +231,7 @@ class M2rEnv(gym.Env):
 
     @property
     def hardware(self) -> Hardware:
-        """This episode's hardware effects (:mod:`m2r_gym.hardware`; hidden from the controller)."""
+        """This episode's hardware effects (:mod:`m2r_gym.sim.hardware`; hidden from the controller)."""
         return self._hardware
 
     @property
@@ -558,7 +558,7 @@ class M2rEnv(gym.Env):
     # ------------------------------------------------------------------ rendering
     def render(self):
         """``"rgb_array"``: the current frame, an ``(height, width, 3)`` uint8 array drawn as ``m2r show`` draws
-        (:mod:`m2r_gym.render`: module labels, base box, connector discs, floor; Reach-v0's target in magenta);
+        (:mod:`m2r_gym.sim.render`: module labels, base box, connector discs, floor; Reach-v0's target in magenta);
         ``"human"``: sync the viewer window (done at every reset and step too) and return ``None``."""
         sim = self.sim
         if self._viewer is not None:

@@ -15,17 +15,17 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
-from m2r_gym.assembly import Assembly
 from m2r_gym.control import CONTROLLERS, GAIN_SETS, ControllerConfig
-from m2r_gym.hardware import INTEGER_EFFECTS, RANGE_OPTIONS, REALISM_PRESETS
-from m2r_gym.model import TIMESTEP
-from m2r_gym.params import ModuleParams, default_params
+from m2r_gym.robot.assembly import Assembly
+from m2r_gym.robot.params import ModuleParams, default_params
+from m2r_gym.sim.hardware import INTEGER_EFFECTS, RANGE_OPTIONS, REALISM_PRESETS
+from m2r_gym.sim.model import TIMESTEP
 
 if TYPE_CHECKING:
     from gymnasium.envs.registration import EnvSpec
 
 BASE_CONTROLLERS = (*CONTROLLERS, None)
-PHYSICS_HZ = round(1.0 / TIMESTEP)  # the models' physics rate (m2r_gym.model.TIMESTEP)
+PHYSICS_HZ = round(1.0 / TIMESTEP)  # the models' physics rate (m2r_gym.sim.model.TIMESTEP)
 #: what a reconfiguration event may do: attach or detach a locked payload module ("payload"), an actuated one
 #: ("actuated": a joint appears or vanishes)
 RECONFIGURE_KINDS = ("payload", "actuated")
@@ -34,6 +34,18 @@ MAX_MATE_HZ = 80.0  # the stiffest connector mode that the 1 kHz explicit spring
 TIME_TOLERANCE = 1e-9  # [s] an episode ends at the first agent step with t >= episode_seconds - TIME_TOLERANCE
 
 C = TypeVar("C", bound="EnvConfig")
+#: what a marked option shapes (:func:`option`): ``"action"``, what an agent's actions mean or what it acts on
+#: (an agent is evaluated with its training run's values); ``"observation"``, the observation space's shape
+SPACES = ("action", "observation")
+
+
+def option(default: Any, *spaces: str) -> Any:
+    """A config field whose value shapes an agent's ``spaces`` (:data:`SPACES`): the mark that
+    :meth:`EnvConfig.space_options` reads, so that no list of option names is kept by hand."""
+    unknown = set(spaces) - set(SPACES)
+    if unknown:
+        raise ValueError(f"spaces: expected some of {SPACES}, got {sorted(unknown)}")
+    return dataclasses.field(default=default, metadata={"spaces": frozenset(spaces)})
 
 
 def check_range(name: str, r: Sequence[float]) -> None:
@@ -57,28 +69,28 @@ def _is_int(x: Any) -> bool:
 class EnvConfig:
     """The shared options (the Arguments table of :class:`~m2r_gym.envs.base.M2rEnv` documents each)."""
 
-    n_modules: int | tuple[int, int] = (2, 6)
+    n_modules: int | tuple[int, int] = option((2, 6), "observation")
     branching: bool = True
     locked_terminal: bool = True
     split: str | None = "train"
     assembly: Assembly | None = None
-    max_dof: int | None = None
-    max_modules: int | None = None
+    max_dof: int | None = option(None, "observation")
+    max_modules: int | None = option(None, "observation")
     base_controller: str | None = "adaptive"
     controller_gains: str | ControllerConfig = "tuned"
-    residual_scale: float | None = None
-    friction_feedforward: bool = False
+    residual_scale: float | None = option(None, "action")
+    friction_feedforward: bool = option(False, "action")
     control_hz: int = 50
     episode_seconds: float = 10.0
-    obs_mode: str = "dict"
+    obs_mode: str = option("dict", "action", "observation")
     coulomb_range: tuple[float, float] = (0.0, 0.3)
     viscous_range: tuple[float, float] = (0.0, 0.2)
     disturbance_range: tuple[float, float] = (0.0, 0.2)
     payload_range: tuple[float, float] = (0.0, 0.1)
     mass_spread: float = 0.1
-    reconfigure_prob: float = 0.0
-    reconfigure_kinds: tuple[str, ...] = ("payload",)
-    max_attached: int = 2
+    reconfigure_prob: float = option(0.0, "observation")
+    reconfigure_kinds: tuple[str, ...] = option(("payload",), "observation")
+    max_attached: int = option(2, "observation")
     informed_events: bool = False
     unstable_penalty: float = 10.0
     realism: str | None = None
@@ -94,6 +106,21 @@ class EnvConfig:
     render_mode: str | None = None
     width: int = 480
     height: int = 360
+
+    @classmethod
+    def space_options(cls, space: str) -> tuple[str, ...]:
+        """The options of this config and of every config that extends it that are marked as shaping
+        ``space`` (:func:`option`): ``"action"`` (what an agent's actions mean, the options its evaluation
+        copies from its training run) or ``"observation"`` (the observation space's shape)."""
+        if space not in SPACES:
+            raise ValueError(f"space: expected one of {SPACES}, got {space!r}")
+        names: dict[str, None] = {}
+        todo = [cls]
+        while todo:
+            config = todo.pop(0)
+            todo += config.__subclasses__()
+            names |= {f.name: None for f in dataclasses.fields(config) if space in f.metadata.get("spaces", ())}
+        return tuple(names)
 
     @classmethod
     def from_kwargs(cls: type[C], kwargs: Mapping[str, Any]) -> C:
@@ -225,7 +252,7 @@ class EnvConfig:
 
     @property
     def hardware_ranges(self) -> dict[str, tuple[float, float]]:
-        """Each hardware effect's range (:mod:`m2r_gym.hardware`): the option's own, or the ``realism``
+        """Each hardware effect's range (:mod:`m2r_gym.sim.hardware`): the option's own, or the ``realism``
         preset's where the option was left at its default (off)."""
         preset = REALISM_PRESETS.get(self.realism, {})
         return {o: preset.get(o, getattr(self, o)) if getattr(self, o) == (0, 0) else getattr(self, o)

@@ -8,11 +8,11 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from m2r_gym.assembly import Assembly
 from m2r_gym.control.cpg import CPG, ModuleGait, ramp_profile, waves
 from m2r_gym.envs.base import M2rEnv, stored
-from m2r_gym.envs.config import EnvConfig, check_weights
-from m2r_gym.extras import require
+from m2r_gym.envs.config import EnvConfig, check_weights, option
+from m2r_gym.robot.assembly import Assembly
+from m2r_gym.util.extras import require
 
 COMMANDS = ("distance", "heading")
 RESIDUALS = ("torque", "reference", "gait")
@@ -20,10 +20,10 @@ RESIDUALS = ("torque", "reference", "gait")
 
 @functools.lru_cache(maxsize=4)
 def student_for(folder: str):
-    """The :class:`~m2r_gym.policies.gait_student.GaitStudent` saved in ``folder`` (a path, or the name of a
+    """The :class:`~m2r_gym.learning.gait_student.GaitStudent` saved in ``folder`` (a path, or the name of a
     shipped agent under ``m2r_gym/agents/``), loaded once per process."""
     require("torch", "gait_student")
-    from m2r_gym.policies.gait_student import GaitStudent
+    from m2r_gym.learning.gait_student import GaitStudent
 
     return GaitStudent.load(folder)
 
@@ -41,12 +41,12 @@ class LocomotionConfig(EnvConfig):
     flip_weight: float = 1.0
     flip_degrees: float = 90.0
     gait: CPG | ModuleGait | None = None
-    gait_student: str | None = None
-    residual: str = "torque"
-    reference_scale: float = 0.3
-    amplitude_scale: float = 0.5
-    phase_scale: float = 1.0
-    frequency_scale: float = 0.5
+    gait_student: str | None = option(None, "action")
+    residual: str = option("torque", "action")
+    reference_scale: float = option(0.3, "action")
+    amplitude_scale: float = option(0.5, "action")
+    phase_scale: float = option(1.0, "action")
+    frequency_scale: float = option(0.5, "action")
 
     def __post_init__(self) -> None:
         super().__post_init__()

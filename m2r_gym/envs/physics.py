@@ -18,8 +18,8 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 from m2r_gym.control.laws import control_law
-from m2r_gym.hardware import IDEAL, actuate, previous_command, read_sensors, tick
-from m2r_gym.stability import blown_up
+from m2r_gym.sim.hardware import IDEAL, actuate, previous_command, read_sensors, tick
+from m2r_gym.sim.stability import blown_up
 
 
 def _load_mj_step() -> tuple[ctypes.CDLL, int]:
@@ -62,14 +62,14 @@ def run_substeps(mj_step, m_ptr, d_ptr, has_law, kind, gains, topo, links, out, 
     """Step the plant ``len(disturbance)`` times; returns whether it blew up (then it stops early).
 
     ``qpos, qvel`` are MuJoCo's whole state; ``hw`` is the hardware's state
-    (:func:`m2r_gym.hardware.hardware_buffers`: among it the joints' plant coordinates, which hidden connector
+    (:func:`m2r_gym.sim.hardware.hardware_buffers`: among it the joints' plant coordinates, which hidden connector
     hinges may separate), ``noise`` each physics step's angle-reading noise. The disturbance acts on the
     joints only.
 
-    Per step: the law on what the sensors read (:func:`~m2r_gym.hardware.read_sensors`; the true state on
+    Per step: the law on what the sensors read (:func:`~m2r_gym.sim.hardware.read_sensors`; the true state on
     ideal hardware), ``τ_base = sat(law(q, q̇, reference))``, the command
     ``u = sat(τ_base + residual + feedforward·sign(q̇_d))``, what the motors make of it
-    (:func:`~m2r_gym.hardware.actuate`) into ``ctrl``, the disturbance into ``qfrc_applied``, ``mj_step``.
+    (:func:`~m2r_gym.sim.hardware.actuate`) into ``ctrl``, the disturbance into ``qfrc_applied``, ``mj_step``.
     ``q_d, q̇_d, q̈_d`` are what the law tracks, ``q_task, q̇_task`` the task's reference that the errors are
     measured against (the same arrays, unless the agent moves the law's reference: Track-v0's
     ``residual="reference"``).

@@ -9,7 +9,7 @@ import numpy as np
 
 from m2r_gym.envs.base import M2rEnv, stored
 from m2r_gym.envs.config import EnvConfig, check_weights
-from m2r_gym.plant import terminal_block
+from m2r_gym.sim.plant import terminal_block
 
 
 @dataclass(frozen=True)

@@ -14,12 +14,12 @@ from functools import cached_property
 import mujoco
 import numpy as np
 
-from m2r_gym.assembly import Assembly
 from m2r_gym.dynamics import GeneratedDynamics, generate
-from m2r_gym.model import TIMESTEP
-from m2r_gym.params import ModuleParams
-from m2r_gym.plant import Mismatch, actuator_order, build_plant, rest_on_floor
-from m2r_gym.ways import N_WAYS
+from m2r_gym.robot.assembly import Assembly
+from m2r_gym.robot.params import ModuleParams
+from m2r_gym.robot.ways import N_WAYS
+from m2r_gym.sim.model import TIMESTEP
+from m2r_gym.sim.plant import Mismatch, actuator_order, build_plant, rest_on_floor
 
 MORPHOLOGY_FEATURES = N_WAYS + 5  # way one-hot, reversed, parent slot, depth, locked, present
 _VIEWS = ("_q_view", "_qd_view", "physics_buffers")  # Sim's cached views of its MjData
@@ -126,7 +126,7 @@ def build_sim(
     factors = dict(mass_factors)
     model = build_plant(asm, params, mismatch, rng, factors, base)
     if model.opt.timestep != TIMESTEP:
-        raise RuntimeError(f"model timestep {model.opt.timestep} differs from m2r_gym.model.TIMESTEP ({TIMESTEP})")
+        raise RuntimeError(f"model timestep {model.opt.timestep} differs from m2r_gym.sim.model.TIMESTEP ({TIMESTEP})")
     data = mujoco.MjData(model)
     if previous is not None:
         _carry_state(previous, model, data, dyn)

@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 from m2r_gym.envs.base import M2rEnv
-from m2r_gym.envs.config import EnvConfig, check_range, check_weights
+from m2r_gym.envs.config import EnvConfig, check_range, check_weights, option
 from m2r_gym.envs.sim import Sim
 
 RESIDUALS = ("torque", "reference", "gains")
@@ -29,11 +29,11 @@ class TrackConfig(EnvConfig):
     frequency_range: tuple[float, float] = (0.1, 0.5)
     n_sines: int = 2
     reference_tries: int = 20
-    residual: str = "torque"
-    reference_scale: float = 0.005
-    lead_scale: float = 0.005
-    gain_octaves: float = 1.0
-    event_features: bool = False
+    residual: str = option("torque", "action")
+    reference_scale: float = option(0.005, "action")
+    lead_scale: float = option(0.005, "action")
+    gain_octaves: float = option(1.0, "action")
+    event_features: bool = option(False, "action", "observation")
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -67,7 +67,7 @@ class M2rVectorEnv(gym.vector.VectorEnv):
 
     ``reset(seed=s)`` seeds env ``i`` with ``s + i`` (or takes a list of seeds), as ``SyncVectorEnv`` does;
     ``options={"reset_mask": mask}`` resets only the envs of ``mask``. :meth:`step_envs` is the step with
-    per-env infos (one dict per env), which the SB3 adapter (:class:`m2r_gym.envs.sb3.SB3VecEnv`) uses.
+    per-env infos (one dict per env), which the SB3 adapter (:class:`m2r_gym.learning.sb3.SB3VecEnv`) uses.
     """
 
     env_class: ClassVar[type[M2rEnv]] = M2rEnv

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from m2r_gym.assembly import Assembly
 from m2r_gym.control import CONTROLLERS, ControllerConfig
-from m2r_gym.envs.config import EnvConfig
+from m2r_gym.envs import EnvConfig
+from m2r_gym.robot.assembly import Assembly
 
 GAIN_SUFFIXES = {"_paper": "paper", "_realism": "tuned_realism"}  # method-name suffix → gain set (none: "tuned")
 ANALYTIC = ("pd", "computed_torque", "adaptive_model_free", "adaptive")
@@ -45,19 +45,12 @@ def analytic_controller(method: str) -> tuple[str, str]:
     return name, gains
 
 
-# env options that define what an action means (``residual``, ``reference_scale``: Locomotion-v0's)
-# what an agent acts on and what its actions mean: its evaluation runs with its training run's values
-ACTION_KWARGS = ("residual_scale", "friction_feedforward", "residual", "reference_scale", "amplitude_scale",
-                 "phase_scale", "frequency_scale", "obs_mode", "gait_student", "lead_scale", "gain_octaves",
-                 "event_features")  # fmt: skip
-
-
 def action_kwargs(agent) -> dict:
     """The env options an agent's actions were trained with (its run's ``env_kwargs``), for evaluating it
     in the same action space; ``{}`` without an agent."""
     if agent is None:
         return {}
-    return {k: agent.run["env_kwargs"][k] for k in ACTION_KWARGS if k in agent.run["env_kwargs"]}
+    return {k: agent.run["env_kwargs"][k] for k in EnvConfig.space_options("action") if k in agent.run["env_kwargs"]}
 
 
 @dataclass
@@ -111,7 +104,7 @@ def run_episode(
     informed: bool = False,
 ) -> Episode:
     """One Track-v0 episode on ``asm``: ``controller`` (with ``gains``) as the base, plus ``agent``'s
-    actions if given (an :class:`~m2r_gym.evaluation.agent.Agent`); spaces padded by :func:`padding`.
+    actions if given (an :class:`~m2r_gym.learning.agent.Agent`); spaces padded by :func:`padding`.
     ``informed``: the env's ``informed_events`` oracle (the controller told the attached modules' true masses).
 
     With ``reconfigure_prob > 0`` modules (of ``reconfigure_kinds``: payload, actuated) are attached and
@@ -165,7 +158,8 @@ def run_method(
     """``method`` on every assembly with its seeds (``seeds[a]``): episodes as ``[assembly][episode]``.
 
     ``agent`` is required for the learned methods, ``oracle_gains`` (each assembly's own tuned gains,
-    :func:`m2r_gym.tune.tune_for_assembly`) for ``adaptive_oracle_gains``; ``progress`` is called after each episode;
+    :func:`m2r_gym.search.tune.tune_for_assembly`) for ``adaptive_oracle_gains``;
+    ``progress`` is called after each episode;
     ``reconfigure_prob`` is the chance of a reconfiguration event per agent step, ``reconfigure_kinds`` what it
     may do and ``realism`` the hardware preset (:func:`run_episode`).
     """

@@ -1,12 +1,12 @@
 """Locomotion-v0 episodes: one method on one assembly with one seed, and the metrics of the run.
 
 Methods: ``cpg`` (the one-for-all gait of ``configs/gait.yaml`` tracked by the tuned adaptive controller),
-``cpg_cmaes`` (a gait searched for that assembly alone with CMA-ES, :mod:`m2r_gym.gait_search`: an
+``cpg_cmaes`` (a gait searched for that assembly alone with CMA-ES, :mod:`m2r_gym.search.gait`: an
 upper reference no deployed controller has), ``cpg_cmaes_modules`` (the same with a per-module gait: the
-searches of the expert library, :mod:`m2r_gym.experts`), ``cpg_nearest`` (the expert library's gait of the
-most similar training assembly, :func:`m2r_gym.experts.nearest_expert`: retrieval, no search on the
+searches of the expert library, :mod:`m2r_gym.search.experts`), ``cpg_nearest`` (the expert library's gait of the
+most similar training assembly, :func:`m2r_gym.search.experts.nearest_expert`: retrieval, no search on the
 assembly), ``cpg_distilled`` (the gait a morphology-conditioned network distilled from the expert library
-gives the assembly, :class:`m2r_gym.policies.gait_student.GaitStudent`), ``residual_rl`` (an agent's
+gives the assembly, :class:`m2r_gym.learning.gait_student.GaitStudent`), ``residual_rl`` (an agent's
 residual torques over ``cpg``), ``gait_rl`` (an agent modulating the gait student's gait in closed loop:
 Locomotion-v0's ``residual="gait"`` with ``gait_student``) and ``pure_rl`` (an agent's torques alone).
 Every method of an evaluation sees the same assemblies, friction, disturbance, payload and mass errors:
@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from m2r_gym.assembly import Assembly
 from m2r_gym.control.cpg import CPG, ModuleGait
 from m2r_gym.evaluation.episodes import action_kwargs, padding
+from m2r_gym.robot.assembly import Assembly
 
 GRAVITY = 9.81  # [m/s²], for the cost of transport
 LOCOMOTION_ANALYTIC = ("cpg", "cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest")

@@ -16,17 +16,17 @@ from typing import Any
 
 import numpy as np
 
-from m2r_gym import schema
-from m2r_gym.assembly import Assembly
-from m2r_gym.params import ConfigError
-from m2r_gym.sampling import sample_assembly
-from m2r_gym.split import SPLITS, dynamics_signature, split_of
+from m2r_gym.dynamics.classes import SPLITS, dynamics_signature, split_of
+from m2r_gym.robot import schema
+from m2r_gym.robot.assembly import Assembly
+from m2r_gym.robot.params import ConfigError
+from m2r_gym.robot.sampling import sample_assembly
+from m2r_gym.util.resources import CONFIGS
 
 #: the first seed of the episodes a per-assembly search (a gait, an oracle's gains) runs on, ``SEARCH_SEED + k``:
 #: above every set's seeds (``seed + 1000·a + e``), so no evaluated episode is one a search was fitted to
 SEARCH_SEED = 900_000
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 DEFAULT_PROTOCOL = CONFIGS / "protocol.yaml"
 PROTOCOLS = {"m2r_gym/Track-v0": DEFAULT_PROTOCOL, "m2r_gym/Locomotion-v0": CONFIGS / "protocol_locomotion.yaml"}
 PATIENCE = 300  # draws without a new dynamics class before a stratum reuses the classes it found
@@ -43,7 +43,7 @@ def held_out_assemblies(
 ) -> list[Assembly]:
     """``per_count`` assemblies of ``split`` for each module count, stratum by stratum, fixed by ``seed``.
 
-    Within a stratum the assemblies are distinct dynamics classes (:func:`m2r_gym.split.dynamics_signature`):
+    Within a stratum the assemblies are distinct dynamics classes (:func:`m2r_gym.dynamics.classes.dynamics_signature`):
     dynamically identical assemblies are drawn once. A stratum whose split has fewer classes than
     ``per_count`` (2 modules with a locked leaf have 5 classes, 1 of them test) cycles through the classes it
     found, taking another assembly of the class where there is one; each draw still gets its own episodes.

@@ -32,14 +32,14 @@ from types import ModuleType
 
 import numpy as np
 
-from m2r_gym.extras import require
+from m2r_gym.util.extras import require
 
 __all__ = ["Estimate", "aggregate_iqm", "gains", "normalised_scores", "per_stratum", "performance_profiles", "rliable",
            "score_matrix", "summarize"]  # fmt: skip
 
 
 def rliable() -> tuple[ModuleType, ModuleType]:
-    """rliable's ``library`` and ``metrics`` modules, or a :class:`~m2r_gym.extras.MissingExtra` naming the
+    """rliable's ``library`` and ``metrics`` modules, or a :class:`~m2r_gym.util.extras.MissingExtra` naming the
     ``eval`` extra (``m2r compare`` calls it before any episode, so a missing extra fails at once)."""
     return require("rliable.library", "statistics"), require("rliable.metrics", "statistics")
 

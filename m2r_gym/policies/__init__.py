@@ -2,13 +2,11 @@
 assembly size. ``policy: m2r_gym.policies.ModularPolicy`` in a zoo config selects one (docs/policies.md)."""
 
 from m2r_gym.policies.encoders import ENCODERS, TreeMessagePassing, TreeTransformer
-from m2r_gym.policies.gait_student import GaitStudent
 from m2r_gym.policies.modular import ModularPolicy
 from m2r_gym.policies.tokens import ModuleTokens, Tokens
 
 __all__ = [
     "ENCODERS",
-    "GaitStudent",
     "ModularPolicy",
     "ModuleTokens",
     "Tokens",

@@ -81,7 +81,7 @@ class ModularPolicy(ActorCriticPolicy):
     agent, so step 0 is the analytic baseline.
     """
 
-    any_size = True  #: acts on any number of joint and module slots (m2r_gym.evaluation.agent.Agent reads it)
+    any_size = True  #: acts on any number of joint and module slots (m2r_gym.learning.agent.Agent reads it)
 
     def __init__(
         self,

@@ -21,7 +21,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 from m2r_gym.envs.base import JOINT_FEATURES
-from m2r_gym.ways import N_WAYS
+from m2r_gym.robot.ways import N_WAYS
 
 MAX_TREE_DISTANCE = 16  #: depths and tree distances beyond this share the last embedding
 # morphology columns (m2r_gym.envs.sim.encode_morphology)

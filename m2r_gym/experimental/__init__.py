@@ -1,0 +1,1 @@
+"""Prototypes outside the stable API: the batched MuJoCo Warp simulation (docs/warp.md)."""

@@ -1,0 +1,1 @@
+"""Experiments: the main comparison (``m2r compare``), the benchmark card and the paper's experiments."""

@@ -1,0 +1,1 @@
+"""Learning: loading trained agents, the SB3 and RLlib glue, and the gait student distilled from the experts."""

@@ -1,0 +1,173 @@
+"""Learned agents as evaluation methods: an SB3 model with its observation normalisation and frame stack.
+
+:meth:`Agent.load` is the one way to load an agent folder: by its ``run.json``'s ``algo``, an SB3 run of
+``baselines/train.py`` here, or another kind through the class that :data:`LOADERS` names (an RLlib run:
+:class:`m2r_gym.learning.rllib.RLlibAgent`, docs/rllib.md). Such a class builds on :class:`Agent`, and this module
+imports it only to load such a run, so the dependency goes one way.
+
+Loading an agent unpickles code: only load agent files you trust. ``m2r compare`` loads the agents shipped
+in ``m2r_gym/agents/`` unless told otherwise.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+from pathlib import Path
+
+import numpy as np
+
+from m2r_gym.util.extras import require
+from m2r_gym.util.resources import AGENTS
+
+DEFAULT_AGENTS = {"residual_rl": AGENTS / "track_residual_ppo", "pure_rl": AGENTS / "track_pure_ppo"}
+#: Track-v0 with a hardware preset: the residual trained on that hardware over the gains tuned with it
+#: (``configs/tuned_realism.yaml``, the gains of ``adaptive_realism``); no pure agent was trained there
+REALISM_AGENTS = {"paper": {"residual_rl": AGENTS / "track_residual_realism_tuned_ppo"}}
+MODULAR_AGENT = AGENTS / "track_residual_transformer"  #: the architecture study's shipped agent (docs/policies.md)
+#: Track-v0 with events: the agent trained with payload and actuated events, scheduling the adaptive law's gains
+#: (``residual="gains"``, the event features; docs/results.md, "Headroom"); slots for 2–6 modules and 2 attached
+EVENTS_AGENT = AGENTS / "track_events_gains_ppo"
+LOCOMOTION_AGENTS = {
+    "residual_rl": AGENTS / "locomotion_residual_ppo",
+    "pure_rl": AGENTS / "locomotion_pure_ppo",
+    "cpg_distilled": AGENTS / "locomotion_gait_distilled",
+    "gait_rl": AGENTS / "locomotion_gait_rl",
+}  # cpg_distilled: a GaitStudent (m2r_gym.learning.gait_student), not an SB3 agent
+RLLIB_ALGO = "rllib_ppo"  #: run.json's algo of an RLlib PPO agent (baselines/train_rllib.py, m2r_gym/learning/rllib.py)
+#: run.json's algo → ``"module:Class"`` of the :class:`Agent` subclass whose ``load(path)`` reads such a run,
+#: imported when one is loaded; every other algo is an SB3 one (:data:`SB3_ALGOS`)
+LOADERS = {RLLIB_ALGO: "m2r_gym.learning.rllib:RLlibAgent"}
+#: run.json's algo of a ``baselines/train.py`` run → ``(module, class)`` of its SB3 algorithm
+SB3_ALGOS = {
+    "ppo": ("stable_baselines3", "PPO"),
+    "recurrentppo": ("sb3_contrib", "RecurrentPPO"),
+    "sac": ("stable_baselines3", "SAC"),
+    "td3": ("stable_baselines3", "TD3"),
+    "tqc": ("sb3_contrib", "TQC"),
+    "crossq": ("sb3_contrib", "CrossQ"),
+}
+
+
+class Agent:
+    """A trained SB3 agent with its observation normalisation and frame stack, acting on single observations.
+
+    ``Agent.load(path)`` reads a run saved by ``baselines/train.py``; the constructor wraps a model in
+    memory (``baselines/train.py`` validates its checkpoints this way, with the live normalisation).
+    """
+
+    def __init__(self, model, run: dict, norm=None) -> None:
+        self.model, self.run, self.norm = model, run, norm
+        self.keys = _keys(model.observation_space)
+        self.stack = None
+        n_stack = run["config"].get("frame_stack")
+        if n_stack:  # the model saw the last n_stack (normalised) observations, as VecFrameStack gave them
+            from stable_baselines3.common.vec_env.stacked_observations import StackedObservations
+
+            space = norm.observation_space if norm is not None else spaces_env(run, self.keys).observation_space
+            self.stack = StackedObservations(1, int(n_stack), space)
+        self.reset()
+
+    @classmethod
+    def load(cls, path: str | Path) -> Agent:
+        """The agent saved in run folder ``path``: an SB3 run (``model.zip``, ``run.json``,
+        ``vecnormalize.pkl``) or one whose ``run.json``'s algo is in :data:`LOADERS` (``"rllib_ppo"``: a
+        :class:`~m2r_gym.learning.rllib.RLlibAgent`), loaded by that class.
+
+        Sets torch to one intra-op thread for the process (the fastest for these small policies).
+        """
+        path = Path(path)
+        run = json.loads((path / "run.json").read_text()) if (path / "run.json").exists() else {}
+        if run.get("algo") in LOADERS:
+            module, _, name = LOADERS[run["algo"]].partition(":")
+            return getattr(importlib.import_module(module), name).load(path)
+        if not (path / "model.zip").exists() or not run:
+            raise ValueError(f"agent: {path} has no model.zip and run.json (train one with baselines/train.py)")
+        if run.get("algo") not in SB3_ALGOS:
+            raise ValueError(f"agent: {path}'s run.json has algo {run.get('algo')!r}; expected one of "
+                             f"{(*SB3_ALGOS, *LOADERS)}")  # fmt: skip
+        module, name = SB3_ALGOS[run["algo"]]
+        algo = getattr(require(module, "agent"), name)
+        torch = require("torch", "agent")
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+        # small networks, one observation at a time: intra-op threads only add synchronisation, which on a
+        # loaded 2-core machine dominates each prediction; train.py does the same
+        torch.set_num_threads(1)
+        # an agent only acts: an off-policy run's replay buffer (buffer_size observations, hundreds of MB,
+        # allocated empty at load) is left out, so the agent stays small enough to send to Ray workers
+        model = algo.load(path / "model.zip", device="cpu", custom_objects={"buffer_size": 1})
+        norm = None
+        if (path / "vecnormalize.pkl").exists():
+            env = spaces_env(run, _keys(model.observation_space))
+            norm = VecNormalize.load(str(path / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+            norm.training = False
+        return cls(model, run, norm)
+
+    def reset(self) -> None:
+        """Call at the start of every episode (clears the frame stack and a recurrent policy's state)."""
+        self._first, self._state = True, None
+
+    @property
+    def residual(self) -> bool:
+        return self.run["mode"] == "residual"
+
+    @property
+    def any_size(self) -> bool:
+        """Whether the policy acts on any number of joint and module slots (a morphology-aware policy)."""
+        return bool(getattr(self.model.policy, "any_size", False))
+
+    @property
+    def slots(self) -> tuple[int, int]:
+        """``(joint slots, module slots)`` of the spaces the agent was trained on."""
+        space = self.norm.observation_space if self.norm is not None else self.model.observation_space
+        if self.keys is None:  # a flat observation: the slots of the Dict one it flattens
+            space = spaces_env({**self.run, "env_kwargs": {**self.run["env_kwargs"], "obs_mode": "dict"}})
+            space = space.observation_space
+        return space["mask"].shape[0], space["morphology"].shape[0]
+
+    def predict(self, obs):
+        if self.keys is not None and isinstance(obs, dict):  # keys added to the envs since it was trained
+            obs = {k: obs[k] for k in self.keys}
+        if self.norm is not None:
+            obs = self.norm.normalize_obs(obs)
+        if self.stack is not None:
+            batch = {k: v[None] for k, v in obs.items()}
+            if self._first:
+                obs = self.stack.reset(batch)
+            else:
+                obs, _ = self.stack.update(batch, np.zeros(1, bool), [{}])
+            obs = {k: v[0] for k, v in obs.items()}
+        action, self._state = self.model.predict(obs, state=self._state, episode_start=np.array([self._first]),
+                                                 deterministic=True)  # fmt: skip
+        self._first = False
+        return action
+
+
+def _keys(space) -> tuple[str, ...] | None:
+    """The keys of a Dict observation space (``None`` for a flat one): what a model reads."""
+    return tuple(space.spaces) if hasattr(space, "spaces") else None
+
+
+def spaces_env(run: dict, keys: tuple[str, ...] | None = None):
+    """An env of the agent's env id with the observation space of the agent of ``run`` (single frame), with
+    only the observation ``keys`` the agent reads (all by default)."""
+    import gymnasium as gym
+
+    from m2r_gym.envs import EnvConfig  # (registers the environments)
+
+    kwargs = {k: run["env_kwargs"][k] for k in EnvConfig.space_options("observation") if k in run["env_kwargs"]}
+    kwargs["n_modules"] = tuple(kwargs.get("n_modules", (2, 6)))
+    env = gym.make(run.get("env", "m2r_gym/Track-v0"), split=None, **kwargs)
+    return gym.wrappers.FilterObservation(env, list(keys)) if keys is not None else env.unwrapped
+
+
+def shipped_agents(realism: str | None = None, reconfigure_prob: float = 0.0) -> dict[str, Path]:
+    """Track-v0's shipped agent of each learned method for a condition: those of :data:`DEFAULT_AGENTS`, with
+    the ones trained on the hardware of ``realism`` (:data:`REALISM_AGENTS`) in their place, and with events
+    (``reconfigure_prob > 0``) the agent trained with payload and actuated events, :data:`EVENTS_AGENT` (for
+    assemblies beyond its slots: :data:`MODULAR_AGENT`, of any size)."""
+    agents = {**DEFAULT_AGENTS, **REALISM_AGENTS.get(realism, {})}
+    if reconfigure_prob > 0 and realism is None:
+        agents["residual_rl"] = EVENTS_AGENT
+    return agents

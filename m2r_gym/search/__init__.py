@@ -1,0 +1,1 @@
+"""Search over controllers and gaits: gain tuning (Optuna), gait search (CMA-ES) and the expert library."""

@@ -1,0 +1,1 @@
+"""Simulation: an assembly's MuJoCo model, the plant's physical effects, the hardware presets, rendering."""

@@ -1,0 +1,1 @@
+"""Tools around the package: speed benchmarks, soak tests, training sweeps and the generated doc blocks."""

@@ -1,0 +1,72 @@
+"""The evaluation reproduces the stored figures bit for bit: a sample of the episodes in
+``docs/figures/compare/episodes.json`` (Track-v0) and ``docs/figures/locomotion/episodes.json``
+(Locomotion-v0), re-run through today's evaluation with the shipped agents, must give the stored
+numbers exactly. The stored files are the reference: they were written by earlier versions of the
+code, so a refactor that changes any episode fails here."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from m2r_gym import Assembly
+from m2r_gym.control.cpg import ModuleGait
+from m2r_gym.evaluation.episodes import run_method
+from m2r_gym.evaluation.locomotion import run_locomotion_method
+from m2r_gym.learning.agent import Agent
+
+FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
+ROOT = FIGURES.parents[1]
+
+
+def stored(name: str) -> dict:
+    return json.loads((FIGURES / name / "episodes.json").read_text())
+
+
+def agent(doc: dict, method: str) -> Agent | None:
+    return Agent.load(ROOT / doc["agents"][method]) if method in doc["agents"] else None
+
+
+# (method, assembly index): the analytic controllers with both gain sets and both agents, small and large assemblies
+TRACK = [("adaptive", 0), ("pd_paper", 59), ("residual_rl", 1), ("pure_rl", 58)]
+
+
+@pytest.mark.parametrize(("method", "a"), TRACK)
+def test_track_episodes_match_the_stored_figure(method, a):
+    doc = stored("compare")
+    asm = Assembly.from_dict(doc["assemblies"][a])
+    seed = doc["seeds"][a][0]
+    n_modules = (min(x["n_modules"] for x in doc["assemblies"]), max(x["n_modules"] for x in doc["assemblies"]))
+    episode = run_method(method, [asm], [[seed]], doc["episode_seconds"], n_modules, agent(doc, method))[0][0]
+    assert episode.rms_error == doc["rms_error"][method][a][0]
+
+
+# the one-for-all gait, a searched per-module gait (stored), the student's gait, and the agents over the gait
+LOCOMOTION = [("cpg", 0), ("cpg_cmaes_modules", 35), ("cpg_distilled", 7), ("residual_rl", 12), ("gait_rl", 20)]
+
+
+@pytest.mark.parametrize(("method", "a"), LOCOMOTION)
+def test_locomotion_episodes_match_the_stored_figure(method, a):
+    doc = stored("locomotion")
+    asm = Assembly.from_dict(doc["assemblies"][a])
+    seed = doc["seeds"][a][0]
+    n_modules = (min(x["n_modules"] for x in doc["assemblies"]), max(x["n_modules"] for x in doc["assemblies"]))
+    gaits = None
+    if method in doc["gaits"]:
+        gaits = [ModuleGait.from_dict(doc["gaits"][method][a])]
+    episode = run_locomotion_method(method, [asm], [[seed]], doc["episode_seconds"], n_modules, agent(doc, method),
+                                    gaits)[0][0]  # fmt: skip
+    assert episode.forward_speed == doc["forward_speed"][method][a][0]
+    assert episode.flipped == doc["flipped"][method][a][0]
+
+
+def test_the_gait_student_predicts_the_stored_gaits():
+    from m2r_gym.learning.gait_student import GaitStudent
+
+    doc = stored("locomotion")
+    student = GaitStudent.load(ROOT / doc["agents"]["cpg_distilled"])
+    for a in (0, 17, 35):
+        gait = student.predict_gait(Assembly.from_dict(doc["assemblies"][a]))
+        assert gait == ModuleGait.from_dict(doc["gaits"]["cpg_distilled"][a])

@@ -343,10 +343,11 @@ def test_the_lead_probe_leads_the_controller_and_measures_against_the_reference_
 
 def test_an_agent_is_evaluated_in_the_action_space_it_trained_with():
     """``--env-kwargs residual_scale:0.01`` changes what an action means: evaluation must use it too."""
-    from m2r_gym.evaluation.episodes import action_kwargs, run_episode
+    from m2r_gym.evaluation.episodes import run_episode
     from m2r_gym.evaluation.protocol import default_protocol
+    from m2r_gym.learning.agent import Agent
 
-    class Ones:  # a stand-in agent: always the largest residual
+    class Ones(Agent):  # a stand-in agent: always the largest residual; the run's options read by Agent
         any_size = True  # evaluated in the spaces of the protocol's sizes (5 joint slots)
 
         def __init__(self, env_kwargs):
@@ -360,6 +361,6 @@ def test_an_agent_is_evaluated_in_the_action_space_it_trained_with():
 
     asm = default_protocol().assemblies("validation")[-1]
     small, large = Ones({"residual_scale": 0.001}), Ones({})
-    assert action_kwargs(small) == {"residual_scale": 0.001} and action_kwargs(large) == action_kwargs(None) == {}
+    assert small.env_options() == {"residual_scale": 0.001} and large.env_options() == {}
     errors = [run_episode(asm, 0, 1.0, (2, 6), "adaptive", "tuned", agent).rms_error for agent in (small, large)]
     assert errors[0] < errors[1] / 2  # a 0.01 N·m push moves the joints less than a 1 N·m one

@@ -45,14 +45,6 @@ def analytic_controller(method: str) -> tuple[str, str]:
     return name, gains
 
 
-def action_kwargs(agent) -> dict:
-    """The env options an agent's actions were trained with (its run's ``env_kwargs``), for evaluating it
-    in the same action space; ``{}`` without an agent."""
-    if agent is None:
-        return {}
-    return {k: agent.run["env_kwargs"][k] for k in EnvConfig.space_options("action") if k in agent.run["env_kwargs"]}
-
-
 @dataclass
 class Episode:
     """One episode's metrics and its error trace."""
@@ -120,7 +112,7 @@ def run_episode(
     env = TrackEnv(assembly=asm, base_controller=controller, controller_gains=gains, split=None,
                    episode_seconds=episode_seconds, max_dof=max_dof, max_modules=max_modules,
                    reconfigure_prob=reconfigure_prob, reconfigure_kinds=reconfigure_kinds, realism=realism,
-                   informed_events=informed, **action_kwargs(agent))  # fmt: skip
+                   informed_events=informed, **(agent.env_options() if agent is not None else {}))  # fmt: skip
     obs, _ = env.reset(seed=seed)
     if agent is not None:
         agent.reset()

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from m2r_gym.control.cpg import CPG, ModuleGait
-from m2r_gym.evaluation.episodes import action_kwargs, padding
+from m2r_gym.evaluation.episodes import padding
 from m2r_gym.robot.assembly import Assembly
 
 GRAVITY = 9.81  # [m/s²], for the cost of transport
@@ -118,7 +118,7 @@ def run_locomotion_method(
     if method in GAIT_METHODS and (gaits is None or len(gaits) != len(assemblies)):
         raise ValueError(f"method {method!r} needs one gait per assembly")
     controller = None if method == "pure_rl" else "adaptive"
-    env_kwargs = action_kwargs(agent) | ({"realism": realism} if realism else {})
+    env_kwargs = (agent.env_options() if agent is not None else {}) | ({"realism": realism} if realism else {})
     out = []
     for a, (asm, asm_seeds) in enumerate(zip(assemblies, seeds, strict=True)):
         gait = gaits[a] if gaits is not None else None

@@ -14,6 +14,7 @@ from __future__ import annotations
 import importlib
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -111,6 +112,15 @@ class Agent:
     @property
     def residual(self) -> bool:
         return self.run["mode"] == "residual"
+
+    def env_options(self) -> dict[str, Any]:
+        """The env options the agent's actions were trained with (its run's ``env_kwargs`` of the options
+        marked ``"action"``, :meth:`~m2r_gym.envs.config.EnvConfig.space_options`), for evaluating it in the
+        same action space."""
+        from m2r_gym.envs import EnvConfig
+
+        kwargs = self.run["env_kwargs"]
+        return {k: kwargs[k] for k in EnvConfig.space_options("action") if k in kwargs}
 
     @property
     def any_size(self) -> bool:

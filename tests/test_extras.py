@@ -20,8 +20,8 @@ from m2r_gym.util.extras import INSTALLS, MissingExtra, require
 
 ROOT = Path(__file__).resolve().parents[1]
 PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-# SB3 components: they subclass SB3 and torch classes, so they need the train extra to be imported at all
-SB3_MODULES = ("m2r_gym.policies", "m2r_gym.learning.sb3")
+# SB3 and torch components: they subclass SB3 and torch classes, so they need the train extra to be imported at all
+SB3_MODULES = ("m2r_gym.policies", "m2r_gym.learning.sb3", "m2r_gym.learning.gait_student")
 
 
 def dist_name(requirement: str) -> str:
@@ -146,7 +146,7 @@ def test_the_install_named_for_a_library_brings_it(module):
 def test_agents_depend_on_the_rllib_module_one_way(monkeypatch, tmp_path):
     """agent.py names the RLlib loader by its import path and never imports m2r_gym.learning.rllib (which builds on it);
     Agent.load still loads an RLlib run through it."""
-    tree = ast.parse((ROOT / "m2r_gym" / "evaluation" / "agent.py").read_text())
+    tree = ast.parse((ROOT / "m2r_gym" / "learning" / "agent.py").read_text())
     imported = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
     imported |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
     assert not [m for m in imported if m.startswith("m2r_gym.learning.rllib")]

@@ -46,7 +46,7 @@ def _data_files(root: Path) -> set[str]:
 def test_the_version_is_defined_once():
     assert "version" not in PROJECT and "version" in PROJECT["dynamic"]
     setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
-    assert setuptools["dynamic"]["version"] == {"attr": "m2r_gym.__version__"}
+    assert setuptools["dynamic"]["version"] == {"attr": "m2r_gym.util.version.__version__"}
 
 
 def test_m2r_version_prints_the_package_version(capsys):

@@ -3,7 +3,9 @@ site_name: m2r_gym
 site_description: Gymnasium environments, generated dynamics and adaptive control for the M2rBot modular robot
 docs_dir: docs
 hooks: [docs/hooks.py]  # BENCHMARKS.md as a page (docs/hooks.py)
-exclude_docs: /hooks.py
+exclude_docs: |
+  /hooks.py
+  /layers.py
 not_in_nav: /figures/  # generated tables, linked from the pages
 validation:  # --strict fails on warnings: broken links and anchors, links that leave the docs
   links: {not_found: warn, absolute_links: warn, unrecognized_links: warn, anchors: warn}
@@ -29,6 +31,7 @@ plugins:
             members_order: source
 nav:
   - Home: index.md
+  - Architecture: architecture.md
   - Install: install.md
   - Assemblies: assemblies.md
   - Dynamics: dynamics.md

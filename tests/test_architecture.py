@@ -4,6 +4,7 @@ on a copy of it with an upward import planted at module level, one planted insid
 from __future__ import annotations
 
 import ast
+import importlib.util
 import shutil
 import subprocess
 import sys
@@ -87,3 +88,12 @@ def test_no_module_imports_the_package_root():
             if "m2r_gym" in names:
                 offenders.append(f"{path.relative_to(ROOT)}:{node.lineno}")
     assert not offenders
+
+
+def test_the_layer_picture_describes_the_enforced_layers():
+    """docs/layers.py draws docs/figures/layers.png from the contract; it describes each layer of it, no other."""
+    spec = importlib.util.spec_from_file_location("layers", ROOT / "docs" / "layers.py")
+    layers = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(layers)
+    assert layers.layers() == LAYERS
+    assert list(layers.ROLES) == LAYERS

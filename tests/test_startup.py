@@ -33,7 +33,7 @@ compiled = [f"{name}.{k}" for name, k, v in found if v.signatures]
 assert not compiled, f"compiled at import: {compiled}"
 from numba import float64
 from m2r_gym import Assembly
-from m2r_gym.dynamics import generate, kernels as K
+from m2r_gym.dynamics import generate, kernels as K, layout
 dyn = generate(Assembly.paper_config("a"))
 model, data = dyn.model_buffer, dyn.create_data().buffer
 assert K.gravity_into.signatures == []
@@ -42,7 +42,7 @@ try:  # the first call, with arguments of another type: TypeError, no specialisa
     raise SystemExit("no TypeError")
 except TypeError:
     pass
-assert K.gravity_into(model, np.zeros(dyn.nq), data) == K.OK
+assert K.gravity_into(model, np.zeros(dyn.nq), data) == layout.OK
 assert K.gravity_into.signatures == [(float64[::1],) * 3], K.gravity_into.signatures
 from numba import njit
 from numba.core.errors import TypingError

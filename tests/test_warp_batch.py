@@ -20,8 +20,7 @@ import pytest
 
 from m2r_gym import Assembly, sample_assembly
 from m2r_gym.control import make_controller
-from m2r_gym.dynamics import generate
-from m2r_gym.dynamics import kernels as K
+from m2r_gym.dynamics import generate, layout, recursions
 from m2r_gym.envs.physics import MJ_STEP, run_substeps
 from m2r_gym.experimental.warp import (
     INSTALL,
@@ -183,9 +182,9 @@ def test_device_passivity_matches_kernels(warp_cpu):
     rng = np.random.default_rng(0)
     q, qd, qd_r, qdd_r = (rng.uniform(-1.5, 1.5, (8, dyn.nv)) for _ in range(4))
     ref = np.zeros_like(q)
-    ws = np.zeros(K.workspace_size(dyn.n_links, dyn.nv))
+    ws = np.zeros(layout.workspace_size(dyn.n_links, dyn.nv))
     for b in range(len(q)):
-        K.passivity_torque(*dyn.kernel_model, q[b], qd[b], qd_r[b], qdd_r[b], ref[b], ws)
+        recursions.passivity_torque(*dyn.kernel_model, q[b], qd[b], qd_r[b], qdd_r[b], ref[b], ws)
     out = device_passivity_torque(dyn, q, qd, qd_r, qdd_r, device=warp_cpu)
     np.testing.assert_allclose(out, ref, rtol=1e-10, atol=1e-12)  # both float64
 

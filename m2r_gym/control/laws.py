@@ -20,8 +20,8 @@ import numpy as np
 from numba import njit
 
 from m2r_gym.control.fuzzy import basis
-from m2r_gym.dynamics import kernels as K
-from m2r_gym.dynamics.kernels import WANT_G  # a global, typed as a literal: K.WANT_G would be an int64
+from m2r_gym.dynamics.layout import WANT_G  # a global, typed as a literal: layout.WANT_G would be an int64
+from m2r_gym.dynamics.recursions import passivity_torque, terms
 
 ADAPTIVE, COMPUTED_TORQUE, PD = 0, 1, 2
 # adaptive gains: lam, kd, w, phi, gamma, theta_max, dt, w_q, w_qd, model_based, adapt, n_sets, c_q…, c_qd…, then
@@ -54,7 +54,7 @@ def _shift_joint_torques(tau, n, nvb):
 @njit(cache=True, error_model="numpy")
 def _model_terms(topo, links, q, qd, out, ws, mode):
     n = qd.shape[0]
-    K.terms(topo, links, q, qd, mode, out, ws)
+    terms(topo, links, q, qd, mode, out, ws)
     return out[: n * n].reshape((n, n)), out[n * n : 2 * n * n].reshape((n, n)), out[2 * n * n : 2 * n * n + n]
 
 
@@ -79,7 +79,7 @@ def _adaptive(g, topo, links, out, ws, theta, scratch, q, qd, q_d, qd_d, qdd_d, 
         qdd_r[nvb + i] = qdd_d[i] + lam_i * ed
         tau[i] = 0.0
     if model_based:
-        K.passivity_torque(topo, links, q, qd, qd_r, qdd_r, tau, ws)  # M0 q̈_r + C0 q̇_r + G0, O(n)
+        passivity_torque(topo, links, q, qd, qd_r, qdd_r, tau, ws)  # M0 q̈_r + C0 q̇_r + G0, O(n)
         _shift_joint_torques(tau, n, nvb)
     for i in range(n):
         j = scales + JOINT_SCALES * i
@@ -111,7 +111,7 @@ def _computed_torque(g, topo, links, out, ws, q, qd, q_d, qd_d, qdd_d, tau, v):
         v[c] = 0.0
     for i in range(n):
         v[nvb + i] = qdd_d[i] + kp * (q_d[i] - q[nqb + i]) + kd * (qd_d[i] - qd[nvb + i])
-    K.passivity_torque(topo, links, q, qd, qd, v, tau, ws)  # M0 v + C0 q̇ + G0
+    passivity_torque(topo, links, q, qd, qd, v, tau, ws)  # M0 v + C0 q̇ + G0
     _shift_joint_torques(tau, n, nvb)
 
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from m2r_gym.dynamics import kernels as K
+from m2r_gym.dynamics import layout, recursions
 from m2r_gym.robot.lie import adjoint, inv_T, skew
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -32,7 +33,7 @@ class DynamicsData:
 
     def __init__(self, n_links: int, nv: int) -> None:
         self._n_links = n_links
-        self.buffer = np.zeros(K.data_size(n_links, nv))  # M | C | G | τ | workspace (see kernels.py)
+        self.buffer = np.zeros(layout.data_size(n_links, nv))  # M | C | G | τ | workspace (see layout.py)
         m = nv * nv
         self.out = self.buffer[: 2 * m + nv]
         self.M = self.out[:m].reshape(nv, nv)
@@ -148,11 +149,11 @@ class RigidBodyTree:
                 raise ValueError(f"{name}: expected finite values of shape {shape}, got {arr.shape}")
             arr.flags.writeable = False
             object.__setattr__(self, name, arr)
-        # the kernels' flat layout (see kernels.py): one model buffer, links then topo
+        # the kernels' flat layout (see layout.py): one model buffer, links then topo
         nroot = 6 if self.floating else 0
-        model = np.zeros(nl * (K.LINK_SIZE + 3))
-        links = model[: nl * K.LINK_SIZE].reshape(nl, K.LINK_SIZE)
-        topo = model[nl * K.LINK_SIZE :].view(np.int64).reshape(3, nl)
+        model = np.zeros(nl * (layout.LINK_SIZE + 3))
+        links = model[: nl * layout.LINK_SIZE].reshape(nl, layout.LINK_SIZE)
+        topo = model[nl * layout.LINK_SIZE :].view(np.int64).reshape(3, nl)
         topo[0] = parent
         topo[1] = np.concatenate([[0], nroot + np.arange(nl - 1)])
         topo[2] = np.concatenate([[nroot], nroot + np.arange(1, nl)])
@@ -165,12 +166,19 @@ class RigidBodyTree:
         C[0] = self.home[0]
         Ad = adjoint(N)
         m, h, J = _mass_moment_inertia(np.swapaxes(Ad, 1, 2) @ self.inertia @ Ad)
-        links[:, K.ROT : K.POS], links[:, K.POS : K.JOINT] = C[:, :3, :3].reshape(nl, 9), C[:, :3, 3]
-        links[:, K.JOINT], links[:, K.JOINT + 1] = w, u
-        links[:, K.MASS], links[:, K.MASS + 1 : K.MASS + 4], links[:, K.MASS + 4 : K.ARMATURE] = m, h, J.reshape(nl, 9)
-        links[1:, K.ARMATURE] = self.armature[nroot:]
-        links[0, K.ARMATURE : K.ARMATURE + nroot] = self.armature[:nroot]
-        links[0, K.GRAVITY : K.LINK_SIZE] = self.gravity_vector
+        links[:, layout.ROT : layout.POS], links[:, layout.POS : layout.JOINT] = (
+            C[:, :3, :3].reshape(nl, 9),
+            C[:, :3, 3],
+        )
+        links[:, layout.JOINT], links[:, layout.JOINT + 1] = w, u
+        (
+            links[:, layout.MASS],
+            links[:, layout.MASS + 1 : layout.MASS + 4],
+            links[:, layout.MASS + 4 : layout.ARMATURE],
+        ) = m, h, J.reshape(nl, 9)
+        links[1:, layout.ARMATURE] = self.armature[nroot:]
+        links[0, layout.ARMATURE : layout.ARMATURE + nroot] = self.armature[:nroot]
+        links[0, layout.GRAVITY : layout.LINK_SIZE] = self.gravity_vector
         object.__setattr__(self, "_kernel_model", (topo, links))  # views of ``_model`` for compiled callers
         object.__setattr__(self, "_model", model)
         object.__setattr__(self, "_from_joint_frames", inv_T(N))  # link frame i in N_i
@@ -211,7 +219,7 @@ class RigidBodyTree:
 
     @property
     def kernel_model(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(topo, links)``: the tree as the compiled kernels read it (``m2r_gym.dynamics.kernels``)."""
+        """``(topo, links)``: the tree as the compiled kernels read it (``m2r_gym.dynamics.recursions``)."""
         return self._kernel_model
 
     @property
@@ -268,7 +276,7 @@ class RigidBodyTree:
             raise ValueError(f"data: expected a DynamicsData from create_data(), got {type(d).__name__}")
         arrays = {name: _as_vector(x, name) for name, x in vectors.items()}
         status = kernel(self._model, *arrays.values(), d.buffer)
-        if status == K.BAD_DATA:
+        if status == layout.BAD_DATA:
             raise ValueError("data: this workspace belongs to another tree (use this tree's create_data())")
         if status:
             self._raise(status, **arrays)
@@ -288,7 +296,7 @@ class RigidBodyTree:
         """``M(q)``, ``(nv, nv)``, armature on the diagonal."""
         d = self._data if data is None else data
         try:
-            if K.mass_matrix_into(self._model, q, d.buffer) == K.OK:
+            if K.mass_matrix_into(self._model, q, d.buffer) == layout.OK:
                 return d.M if data is not None else d.M.copy()
         except (TypeError, AttributeError):
             pass
@@ -299,7 +307,7 @@ class RigidBodyTree:
         """``C(q, q̇)`` with ``Ṁ − 2C`` skew-symmetric (Christoffel-consistent)."""
         d = self._data if data is None else data
         try:
-            if K.coriolis_matrix_into(self._model, q, qd, d.buffer) == K.OK:
+            if K.coriolis_matrix_into(self._model, q, qd, d.buffer) == layout.OK:
                 return d.C if data is not None else d.C.copy()
         except (TypeError, AttributeError):
             pass
@@ -310,7 +318,7 @@ class RigidBodyTree:
         """``G(q)``, the generalised gravity force."""
         d = self._data if data is None else data
         try:
-            if K.gravity_into(self._model, q, d.buffer) == K.OK:
+            if K.gravity_into(self._model, q, d.buffer) == layout.OK:
                 return d.G if data is not None else d.G.copy()
         except (TypeError, AttributeError):
             pass
@@ -323,7 +331,7 @@ class RigidBodyTree:
         """``(M, C, G)`` in one pass over the tree (what controllers call at every step)."""
         d = self._data if data is None else data
         try:
-            if K.terms_into(self._model, q, qd, d.buffer) == K.OK:
+            if K.terms_into(self._model, q, qd, d.buffer) == layout.OK:
                 return (d.M, d.C, d.G) if data is not None else (d.M.copy(), d.C.copy(), d.G.copy())
         except (TypeError, AttributeError):
             pass
@@ -336,7 +344,7 @@ class RigidBodyTree:
         """``τ = M q̈ + C q̇ + G`` by recursive Newton–Euler."""
         d = self._data if data is None else data
         try:
-            if K.rnea_into(self._model, q, qd, qdd, d.buffer) == K.OK:
+            if K.rnea_into(self._model, q, qd, qdd, d.buffer) == layout.OK:
                 return d.tau if data is not None else d.tau.copy()
         except (TypeError, AttributeError):
             pass
@@ -348,12 +356,12 @@ class RigidBodyTree:
     ) -> np.ndarray:
         """``τ = M(q) q̈_r + C(q, q̇) q̇_r + G(q)``: the model term of Slotine–Li (passivity-based) controllers.
 
-        O(n) Newton–Euler (:func:`~m2r_gym.dynamics.kernels.passivity_torque`), with the same
+        O(n) Newton–Euler (:func:`~m2r_gym.dynamics.recursions.passivity_torque`), with the same
         Christoffel-consistent ``C`` as :meth:`coriolis_matrix`, without forming ``M`` or ``C``.
         """
         d = self._data if data is None else data
         try:
-            if K.passivity_torque_into(self._model, q, qd, qd_r, qdd_r, d.buffer) == K.OK:
+            if K.passivity_torque_into(self._model, q, qd, qd_r, qdd_r, d.buffer) == layout.OK:
                 return d.tau if data is not None else d.tau.copy()
         except (TypeError, AttributeError):
             pass
@@ -414,7 +422,7 @@ class RigidBodyTree:
         """One workspace per chunk of a batch of ``rows``: ``threads`` chunks (fewer for fewer rows)."""
         if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
             raise ValueError(f"threads: expected an integer >= 1, got {threads!r}")
-        return np.zeros((max(1, min(threads, rows)), K.data_size(self.n_links, self.nv)))
+        return np.zeros((max(1, min(threads, rows)), layout.data_size(self.n_links, self.nv)))
 
     @staticmethod
     def _check_status(status: int) -> None:
@@ -425,7 +433,7 @@ class RigidBodyTree:
         """``q̈ = M⁻¹ (τ − C q̇ − G)`` (Cholesky solve)."""
         tau = _as_vector(tau, "tau")
         if tau.shape != (self.nv,) or not np.isfinite(tau).all():
-            self._raise(K.BAD_SHAPE, tau=tau)
+            self._raise(layout.BAD_SHAPE, tau=tau)
         bias = self.inverse_dynamics(q, qd, self._zeros)
         L = np.linalg.cholesky(self.mass_matrix(q))
         return np.linalg.solve(L.T, np.linalg.solve(L, tau - bias))
@@ -433,11 +441,11 @@ class RigidBodyTree:
     # ---------------------------------------------------------------- kinematics
     def _joint_frame_poses(self, q: np.ndarray) -> np.ndarray:
         q = _as_vector(q, "q")
-        status = K.check_q(self._kernel_model[0], q)
-        if status != K.OK:
+        status = layout.check_q(self._kernel_model[0], q)
+        if status != layout.OK:
             self._raise(status, q=q)
         T = np.empty((self.n_links, 4, 4))
-        K.link_poses(self._kernel_model[0], self._kernel_model[1], q, T)
+        recursions.link_poses(self._kernel_model[0], self._kernel_model[1], q, T)
         return T
 
     def link_poses(self, q: np.ndarray) -> np.ndarray:
@@ -456,8 +464,8 @@ class RigidBodyTree:
         link, offset = self._frame(frame)
         q = _as_vector(q, "q")
         J, T = np.empty((6, self.nv)), np.empty((4, 4))
-        status = K.space_jacobian(self._kernel_model[0], self._kernel_model[1], q, link, J, T)
-        if status != K.OK:
+        status = recursions.space_jacobian(self._kernel_model[0], self._kernel_model[1], q, link, J, T)
+        if status != layout.OK:
             self._raise(status, q=q)
         return adjoint(inv_T(T @ offset)) @ J if kind == "body" else J
 

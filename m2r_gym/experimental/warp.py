@@ -12,7 +12,7 @@ Three layers:
 * :class:`DeviceLaw`: the env's physics loop (:func:`m2r_gym.envs.physics.run_substeps`) as one Warp kernel
   per physics step, one thread per world: the control law (PD with gravity compensation, computed torque or
   the fuzzy robust adaptive law, :mod:`m2r_gym.control.laws`, with the O(n) model term of
-  :func:`m2r_gym.dynamics.kernels.passivity_torque` ported to Warp), saturation, the residual and friction
+  :func:`m2r_gym.dynamics.recursions.passivity_torque` ported to Warp), saturation, the residual and friction
   feed-forward, the disturbance and the episode statistics; ``mujoco_warp.step`` in between. Fixed base only.
 
 ``warp`` and ``mujoco_warp`` are imported on first use (``pip install mujoco-warp``, which brings
@@ -34,7 +34,7 @@ import numpy as np
 
 from m2r_gym.control.base import Controller
 from m2r_gym.control.laws import ADAPTIVE_HEADER, COMPUTED_TORQUE, PD
-from m2r_gym.dynamics import kernels as K
+from m2r_gym.dynamics import layout
 from m2r_gym.robot.assembly import Assembly
 from m2r_gym.robot.blocks import block_tree
 from m2r_gym.robot.params import ModuleParams, default_params
@@ -419,7 +419,7 @@ def device_passivity_torque(
 ) -> np.ndarray:
     """``M(q) q̈_r + C(q, q̇) q̇_r + G(q)`` of every row ``(B, n)`` by the Warp port :class:`DeviceLaw` runs.
 
-    The same quantity as :func:`m2r_gym.dynamics.kernels.passivity_torque` on the fixed-base generated
+    The same quantity as :func:`m2r_gym.dynamics.recursions.passivity_torque` on the fixed-base generated
     equations ``dyn`` (:func:`m2r_gym.dynamics.generate`), in float64 on a Warp device: a check of the port.
     """
     wp, _ = require_warp()
@@ -480,9 +480,9 @@ def structure_key(asm: Assembly, params: ModuleParams | None = None) -> tuple:
 def _kernels(wp: ModuleType) -> SimpleNamespace:
     """The Warp functions and the kernel of :class:`DeviceLaw` (built once Warp is imported)."""
     f64, vec3d, mat33d = wp.float64, wp.vec3d, wp.mat33d
-    # the link layout of m2r_gym.dynamics.kernels: R (9, row-major) | p (3) | w, u | m | h (3) | J (9) | armature | g
-    ROT, POS, JOINT, MASS, ARMATURE, GRAVITY = (wp.constant(c) for c in (K.ROT, K.POS, K.JOINT, K.MASS, K.ARMATURE,
-                                                                        K.GRAVITY))  # fmt: skip
+    # the link layout of m2r_gym.dynamics.layout: R (9, row-major) | p (3) | w, u | m | h (3) | J (9) | armature | g
+    offsets = (layout.ROT, layout.POS, layout.JOINT, layout.MASS, layout.ARMATURE, layout.GRAVITY)
+    ROT, POS, JOINT, MASS, ARMATURE, GRAVITY = (wp.constant(c) for c in offsets)
     PD_, COMPUTED_TORQUE_, HEADER_ = wp.constant(PD), wp.constant(COMPUTED_TORQUE), wp.constant(ADAPTIVE_HEADER)
     A1, A2, A3 = wp.array(dtype=f64), wp.array2d(dtype=f64), wp.array3d(dtype=f64)
     AV, AM = wp.array2d(dtype=vec3d), wp.array2d(dtype=mat33d)
@@ -500,7 +500,7 @@ def _kernels(wp: ModuleType) -> SimpleNamespace:
     def passivity(w: int, topo: wp.array2d(dtype=wp.int32), links: A3, q: A2, qd: A2, qd_r: A2, qdd_r: A2,
                   tau: A2, R: AM, P: AV, Vw: AV, Vv: AV, Ww: AV, Wv: AV, Aw: AV, Av: AV, Fw: AV, Fv: AV,
                   Sw: AV, Sv: AV):  # fmt: skip
-        """``τ = M q̈_r + C q̇_r + G`` of world ``w`` (fixed base): kernels.passivity_torque, line for line."""
+        """``τ = M q̈_r + C q̇_r + G`` of world ``w`` (fixed base): recursions.passivity_torque, line for line."""
         nl = topo.shape[1]
         zero = vec3d(f64(0.0), f64(0.0), f64(0.0))
         R[w, 0] = mat_at(links, w, 0, ROT)

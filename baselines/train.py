@@ -40,6 +40,7 @@ from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecFrameStack, VecNormalize
 
 from m2r_gym.evaluation.provenance import machine
+from m2r_gym.learning.agent import env_kwargs_of_run
 from m2r_gym.learning.sb3 import SB3VecEnv
 
 ALGOS = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3, "tqc": TQC, "crossq": CrossQ}
@@ -289,11 +290,12 @@ def main(argv: list[str] | None = None, on_validation: Callable[[int, float], No
     from m2r_gym.evaluation.protocol import PROTOCOLS
 
     env_kwargs = training_env_kwargs(args.env, args.mode, args.n_modules, key_values(args.env_kwargs, "--env-kwargs"))
+    live = env_kwargs_of_run(env_kwargs)  # what the env takes (a gait_student as its gait); run.json keeps env_kwargs
     if args.vec_env == "threads":  # the same trajectories as DummyVecEnv, the envs stepped in parallel threads
-        env = SB3VecEnv.make(args.env, n_envs, seed=args.seed, env_kwargs=env_kwargs, wrapper_class=wrapper)
+        env = SB3VecEnv.make(args.env, n_envs, seed=args.seed, env_kwargs=live, wrapper_class=wrapper)
     else:
         vec_env_cls = SubprocVecEnv if args.vec_env == "subproc" else DummyVecEnv
-        env = make_vec_env(args.env, n_envs=n_envs, seed=args.seed, env_kwargs=env_kwargs, wrapper_class=wrapper,
+        env = make_vec_env(args.env, n_envs=n_envs, seed=args.seed, env_kwargs=live, wrapper_class=wrapper,
                            vec_env_cls=vec_env_cls)  # fmt: skip
     normalizer = None
     if norm_kwargs is not None:

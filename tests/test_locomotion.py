@@ -219,30 +219,43 @@ def test_gait_residual_zero_is_the_gait_and_an_action_modulates_it():
         LocomotionEnv(residual="gait", base_controller=None)
 
 
-def test_a_gait_student_gives_each_assembly_its_predicted_gait(tmp_path):
-    """``gait_student``: each reset's gait is the student's prediction for the drawn assembly (the references
-    of that gait given explicitly); it excludes ``gait``, and a folder without a student is refused."""
+def test_a_gait_source_gives_each_assembly_its_gait(tmp_path):
+    """``gait=`` a gait source (a gait student): each reset's gait is its gait for the drawn assembly (the
+    references of that gait given explicitly); the env reads no file, and the retired ``gait_student`` option
+    names the new way."""
     torch = pytest.importorskip("torch")
-    from m2r_gym.learning.gait_student import GaitStudent
+    from m2r_gym.learning import GaitStudent
 
     torch.manual_seed(3)
     GaitStudent().save(tmp_path / "student")  # untrained: any gait of the student's will do
     student = GaitStudent.load(tmp_path / "student")
-    env = LocomotionEnv(n_modules=(3, 5), split=None, residual="gait", gait_student=str(tmp_path / "student"),
-                        max_dof=8)  # fmt: skip
+    env = LocomotionEnv(n_modules=(3, 5), split=None, residual="gait", gait=student, max_dof=8)
     for seed in (2, 9):
         env.reset(seed=seed)
         asm = env.sim.assembly
-        given = LocomotionEnv(assembly=asm, split=None, residual="gait", gait=student.predict_gait(asm), max_dof=8)
+        given = LocomotionEnv(assembly=asm, split=None, residual="gait", gait=student.gait_for(asm), max_dof=8)
         given.reset(seed=seed)
         zero = np.zeros(env.action_space.shape)
         for _ in range(10):
             obs, ref = env.step(zero)[0], given.step(zero)[0]
         np.testing.assert_allclose(obs["joints"][: env.n_dof, 2], ref["joints"][: env.n_dof, 2], atol=1e-12)  # q_d
-    with pytest.raises(ValueError, match="gait or gait_student"):
-        LocomotionEnv(gait=CPG(), gait_student=str(tmp_path / "student"))
-    with pytest.raises(FileNotFoundError, match="no gait student"):
-        LocomotionEnv(gait_student=str(tmp_path / "nothing"))
+    with pytest.raises(ValueError, match=r"gait_student: no longer an option: .*gait=GaitStudent.load\(name\)"):
+        LocomotionEnv(gait_student=str(tmp_path / "student"))
+    with pytest.raises(ValueError, match="GaitSource"):
+        LocomotionEnv(gait="locomotion_gait_distilled")
+
+
+class _WrongGaits:
+    """A gait source whose gaits have one module too many."""
+
+    def gait_for(self, asm):
+        return ModuleGait(1.0, (0.3,) * (asm.n_modules + 1), (0.0,) * (asm.n_modules + 1))
+
+
+def test_a_gait_source_must_give_a_gait_of_the_assembly():
+    env = LocomotionEnv(n_modules=3, split=None, gait=_WrongGaits())
+    with pytest.raises(ValueError, match="_WrongGaits.gait_for gave .* an assembly of 3 modules"):
+        env.reset(seed=0)
 
 
 def test_gait_residual_passes_the_gymnasium_checker():

@@ -10,14 +10,15 @@ position along the tree: its depth from the base (``phase_by = "depth"``: module
 together, branches in step) or its rank in the depth-first order (``"dfs"``: a wave that runs down one
 branch after the other). :meth:`CPG.for_assembly` gives its :class:`ModuleGait`. The ramp starts the gait
 from rest without a jump in the reference. A controller tracks the references (Locomotion-v0's analytic
-gait).
+gait). Locomotion-v0 takes either, or any :class:`GaitSource` (a learned gait student, say), which gives a
+:class:`ModuleGait` for each assembly.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -29,6 +30,9 @@ from m2r_gym.util.resources import CONFIGS
 PHASE_BY = ("depth", "dfs")
 GAIT_CONFIG = CONFIGS / "gait.yaml"
 MAX_AMPLITUDE = np.pi / 2  #: [rad] the joint limit: a gait's amplitudes stay below it
+#: the searched range of each gait parameter, ``(low, high)``: the gait searches' boxes
+#: (:mod:`m2r_gym.search.gait`, ``m2r tune cpg``), and where the gait student's outputs stay
+GAIT_BOUNDS = {"amplitude": (0.1, 1.4), "frequency": (0.2, 3.0), "phase_lag": (-np.pi, np.pi)}
 
 
 def _check_ramp(ramp_seconds: float) -> None:
@@ -107,6 +111,16 @@ class ModuleGait:
             return cls(**doc)
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"{where}: {exc}") from None
+
+
+@runtime_checkable
+class GaitSource(Protocol):
+    """Anything that gives each assembly a gait: Locomotion-v0's ``gait`` option takes one (a
+    :class:`~m2r_gym.learning.gait_student.GaitStudent`, say) besides a :class:`CPG` or a :class:`ModuleGait`."""
+
+    def gait_for(self, asm: Assembly) -> ModuleGait:
+        """The gait of ``asm``."""
+        ...
 
 
 @dataclass(frozen=True)

@@ -17,8 +17,9 @@ from m2r_gym.control import Controller, make_controller
 from m2r_gym.dynamics import GeneratedDynamics, generate
 from m2r_gym.dynamics.classes import split_of
 from m2r_gym.envs.config import TIME_TOLERANCE, EnvConfig, check_time_limit
+from m2r_gym.envs.observation import assemble, joint_features, observation_space
 from m2r_gym.envs.physics import MJ_STEP, run_substeps
-from m2r_gym.envs.sim import MORPHOLOGY_FEATURES, Sim, build_sim
+from m2r_gym.envs.sim import Sim, build_sim
 from m2r_gym.robot.assembly import Assembly, AssemblyError, Edge
 from m2r_gym.robot.blocks import block_tree
 from m2r_gym.robot.sampling import sample_assembly
@@ -35,41 +36,9 @@ from m2r_gym.sim.model import TIMESTEP
 from m2r_gym.sim.plant import Mismatch, set_friction
 from m2r_gym.sim.render import FrameRenderer, HumanViewer
 
-JOINT_FEATURES = 6  # q, q̇, q_d, q̇_d, q_d − q, τ_base / τ_max
 # a placeholder law for pure RL (never called): kind, gains, kernel model, data, theta, scratch
 _NO_LAW = (0, np.zeros(1), np.zeros((3, 1), np.int64), np.zeros((1, 1)), np.zeros(1), np.zeros(1),
            np.zeros((1, 1)), np.zeros(1))  # fmt: skip
-
-
-@njit(cache=True)
-def _joint_features(q, qd, iq, iqd, q_d, qd_d, tau_base, tau_max, slots):
-    """A new ``(slots, 6)`` float32 array: rows ``q, q̇, q_d, q̇_d, q_d − q, τ_base/τ_max`` of the assembly's
-    joints (the first ``len(q_d)`` slots; zero padding), joint ``i``'s angle and velocity read as
-    ``q[iq[i]]``, ``qd[iqd[i]]``.
-
-    After a blow-up, NaN becomes 0 and ±inf (or a float32 overflow) ±1e6, so observations stay finite.
-    """
-    joints = np.zeros((slots, 6), np.float32)
-    for i in range(q_d.shape[0]):
-        qi, qdi = q[iq[i]], qd[iqd[i]]
-        row = (qi, qdi, q_d[i], qd_d[i], q_d[i] - qi, tau_base[i] / tau_max)
-        for k in range(6):
-            joints[i, k] = row[k]
-            x = joints[i, k]
-            if not np.isfinite(x):
-                joints[i, k] = 0.0 if np.isnan(x) else (1e6 if x > 0 else -1e6)
-    return joints
-
-
-@njit(cache=True)
-def finite(x: np.ndarray) -> np.ndarray:
-    """``x`` as a new float32 array with NaN → 0 and ±inf (or a float32 overflow) → ±1e6: observations stay
-    finite after a blow-up."""
-    out = x.astype(np.float32)
-    for i in range(out.shape[0]):
-        if not np.isfinite(out[i]):
-            out[i] = 0.0 if np.isnan(out[i]) else (1e6 if out[i] > 0 else -1e6)
-    return out
 
 
 @njit(cache=True)
@@ -197,20 +166,8 @@ class M2rEnv(gym.Env):
         self._torque_scale = cfg.action_scale * self.tau_max  # [N·m] per unit of action
         self._feedforward_start = self.max_dof if cfg.friction_feedforward else -1  # the action's second half
         self.action_space = spaces.Box(-1.0, 1.0, (n_actions,), np.float32)
-        parts = {
-            "joints": spaces.Box(-np.inf, np.inf, (self.max_dof, JOINT_FEATURES), np.float32),
-            "mask": spaces.Box(0.0, 1.0, (self.max_dof,), np.float32),
-            "joint_module": spaces.Box(-1.0, self.max_modules - 1, (self.max_dof,), np.float32),
-            "morphology": spaces.Box(-1.0, 1.0, (self.max_modules, MORPHOLOGY_FEATURES), np.float32),
-        }
-        if self.base_dim:
-            parts["base"] = spaces.Box(-np.inf, np.inf, (self.base_dim,), np.float32)
-        parts["task"] = spaces.Box(-np.inf, np.inf, (max(self.task_dim, 1),), np.float32)
-        self._keys = tuple(parts)
-        flat = sum(int(np.prod(s.shape)) for s in parts.values())
-        self.observation_space = (
-            spaces.Dict(parts) if cfg.obs_mode == "dict" else spaces.Box(-np.inf, np.inf, (flat,), np.float32)
-        )
+        self.observation_space = observation_space(self.max_dof, self.max_modules, self.base_dim, self.task_dim,
+                                                   cfg.obs_mode)  # fmt: skip
         self._controller: Controller | None = (
             make_controller(cfg.base_controller, cfg.controller_gains) if cfg.base_controller else None
         )
@@ -440,20 +397,11 @@ class M2rEnv(gym.Env):
         return a
 
     def _observation(self):
-        sim = self.sim
-        joints = _joint_features(*self._readings, self._q_d, self._qd_d, self._tau_base, self.tau_max, self.max_dof)
-        obs = {
-            "joints": joints,
-            "mask": sim.mask.copy(),
-            "joint_module": sim.joint_module.copy(),
-            "morphology": sim.morphology.copy(),
-        }
-        if self.base_dim:
-            obs["base"] = finite(self._base_observation())
-        obs["task"] = finite(self._task_observation()) if self.task_dim else np.zeros(1, np.float32)
-        if self.config.obs_mode == "dict":
-            return obs
-        return np.concatenate([obs[k].ravel() for k in self._keys])
+        """The observation now (:mod:`m2r_gym.envs.observation`'s layout), as the sensors read the joints."""
+        joints = joint_features(*self._readings, self._q_d, self._qd_d, self._tau_base, self.tau_max, self.max_dof)
+        base = self._base_observation() if self.base_dim else None
+        task = self._task_observation() if self.task_dim else np.zeros(0)
+        return assemble(self.sim, joints, base, task, self.config.obs_mode)
 
     def _info(self, extra: dict[str, Any]) -> dict[str, Any]:
         return {"assembly": self.sim.assembly_json, "n_dof": self.n_dof, "time": self.t, **extra}

@@ -11,7 +11,7 @@ import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 
@@ -106,6 +106,8 @@ class EnvConfig:
     render_mode: str | None = None
     width: int = 480
     height: int = 360
+    #: options the env no longer takes → what to do instead (the error that a caller passing one gets)
+    retired_options: ClassVar[Mapping[str, str]] = {}
 
     @classmethod
     def space_options(cls, space: str) -> tuple[str, ...]:
@@ -124,7 +126,11 @@ class EnvConfig:
 
     @classmethod
     def from_kwargs(cls: type[C], kwargs: Mapping[str, Any]) -> C:
-        """The config of ``gym.make``'s keyword arguments; unknown names are a ``ValueError`` listing the valid ones."""
+        """The config of ``gym.make``'s keyword arguments; unknown names are a ``ValueError`` listing the valid ones
+        (a retired one's, :attr:`retired_options`, says what to do instead)."""
+        retired = sorted(set(kwargs) & set(cls.retired_options))
+        if retired:
+            raise ValueError("; ".join(f"{k}: no longer an option: {cls.retired_options[k]}" for k in retired))
         names = [f.name for f in dataclasses.fields(cls)]
         unknown = sorted(set(kwargs) - set(names))
         if unknown:

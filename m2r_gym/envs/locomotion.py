@@ -2,30 +2,19 @@
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
+from typing import ClassVar
 
-import mujoco
 import numpy as np
 
-from m2r_gym.control.cpg import CPG, ModuleGait, ramp_profile, waves
+from m2r_gym.control.cpg import CPG, GaitSource, ModuleGait, ramp_profile, waves
 from m2r_gym.envs.base import M2rEnv, stored
 from m2r_gym.envs.config import EnvConfig, check_weights, option
+from m2r_gym.envs.observation import FREE_BASE_FEATURES, base_rotation, free_base_features
 from m2r_gym.robot.assembly import Assembly
-from m2r_gym.util.extras import require
 
 COMMANDS = ("distance", "heading")
 RESIDUALS = ("torque", "reference", "gait")
-
-
-@functools.lru_cache(maxsize=4)
-def student_for(folder: str):
-    """The :class:`~m2r_gym.learning.gait_student.GaitStudent` saved in ``folder`` (a path, or the name of a
-    shipped agent under ``m2r_gym/agents/``), loaded once per process."""
-    require("torch", "gait_student")
-    from m2r_gym.learning.gait_student import GaitStudent
-
-    return GaitStudent.load(folder)
 
 
 @dataclass(frozen=True)
@@ -40,13 +29,17 @@ class LocomotionConfig(EnvConfig):
     torque_weight: float = 0.01
     flip_weight: float = 1.0
     flip_degrees: float = 90.0
-    gait: CPG | ModuleGait | None = None
-    gait_student: str | None = option(None, "action")
+    gait: CPG | ModuleGait | GaitSource | None = option(None, "action")  # noqa: RUF009  (a field; default None)
     residual: str = option("torque", "action")
     reference_scale: float = option(0.3, "action")
     amplitude_scale: float = option(0.5, "action")
     phase_scale: float = option(1.0, "action")
     frequency_scale: float = option(0.5, "action")
+
+    retired_options: ClassVar[dict[str, str]] = {
+        "gait_student": "pass the student as the gait: gait=GaitStudent.load(name) (from m2r_gym.learning); a run's "
+        "stored env_kwargs with gait_student go through m2r_gym.learning.env_kwargs_of_run(...)",
+    }
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -56,17 +49,15 @@ class LocomotionConfig(EnvConfig):
                       flip_weight=self.flip_weight)  # fmt: skip
         if not 0.0 < self.flip_degrees <= 180.0:
             raise ValueError(f"flip_degrees: expected an angle in (0, 180], got {self.flip_degrees}")
-        if self.gait is not None and not isinstance(self.gait, (CPG, ModuleGait)):
-            raise ValueError(f"gait: expected a CPG, a ModuleGait or None, got {type(self.gait).__name__}")
+        if self.gait is not None and not isinstance(self.gait, (CPG, ModuleGait, GaitSource)):
+            raise ValueError(f"gait: expected a CPG, a ModuleGait, a GaitSource (an object with gait_for(assembly): "
+                             f"GaitStudent.load(name) from m2r_gym.learning, say) or None, got "
+                             f"{type(self.gait).__name__}")  # fmt: skip
         if isinstance(self.gait, ModuleGait) and self.assembly is None:
             raise ValueError("gait: a ModuleGait is one assembly's gait: give the assembly too")
         if isinstance(self.gait, ModuleGait) and self.gait.n_modules != self.assembly.n_modules:
             raise ValueError(f"gait: a ModuleGait of {self.gait.n_modules} modules for an assembly of "
                              f"{self.assembly.n_modules}")  # fmt: skip
-        if self.gait_student is not None and self.gait is not None:
-            raise ValueError("gait_student: the gait comes from the student; give gait or gait_student, not both")
-        if self.gait_student is not None:
-            student_for(self.gait_student)  # a missing folder or extra fails here, not at the first reset
         if self.residual not in RESIDUALS:
             raise ValueError(f"residual: expected one of {RESIDUALS}, got {self.residual!r}")
         if self.residual != "torque" and (self.base_controller is None or self.friction_feedforward):
@@ -84,13 +75,19 @@ class LocomotionConfig(EnvConfig):
             raise ValueError("reconfigure_prob: reconfiguration events are not supported on a free base yet")
 
     def gait_for(self, asm: Assembly) -> ModuleGait:
-        """The gait of ``asm``: ``gait`` (a :class:`ModuleGait` as it is, a :class:`CPG` on ``asm``), the
-        ``gait_student``'s prediction for ``asm``, or the shipped one-for-all parameter set
-        (``configs/gait.yaml``) on ``asm``."""
-        if self.gait_student is not None:
-            return student_for(self.gait_student).predict_gait(asm)
+        """The gait of ``asm``: ``gait`` (a :class:`ModuleGait` as it is, a :class:`CPG` on ``asm``, a
+        :class:`GaitSource`'s gait for ``asm``), or the shipped one-for-all parameter set (``configs/gait.yaml``)
+        on ``asm``."""
         gait = CPG.from_yaml() if self.gait is None else self.gait
-        return gait if isinstance(gait, ModuleGait) else gait.for_assembly(asm)
+        if isinstance(gait, ModuleGait):
+            return gait
+        if isinstance(gait, CPG):
+            return gait.for_assembly(asm)
+        given = gait.gait_for(asm)
+        if not isinstance(given, ModuleGait) or given.n_modules != asm.n_modules:
+            raise ValueError(f"gait: {type(gait).__name__}.gait_for gave {given!r} for an assembly of {asm.n_modules} "
+                             "modules; expected a ModuleGait of as many")  # fmt: skip
+        return given
 
 
 class LocomotionEnv(M2rEnv):
@@ -157,10 +154,10 @@ class LocomotionEnv(M2rEnv):
     ``torque_weight``   ``0.01``    weight of the torque term
     ``flip_weight``     ``1.0``     share of the episode's progress reward a flip takes back
     ``flip_degrees``    ``90.0``    a base turned this far from its start has flipped
-    ``gait``            ``None``    a :class:`~m2r_gym.control.cpg.CPG` (default ``configs/gait.yaml``), or
-                                    a :class:`~m2r_gym.control.cpg.ModuleGait` of the given ``assembly``
-    ``gait_student``    ``None``    a gait student's folder (or a shipped agent's name, e.g.
-                                    ``"locomotion_gait_distilled"``): each assembly's gait is its prediction
+    ``gait``            ``None``    a :class:`~m2r_gym.control.cpg.CPG` (default ``configs/gait.yaml``), a
+                                    :class:`~m2r_gym.control.cpg.ModuleGait` of the given ``assembly``, or a
+                                    :class:`~m2r_gym.control.cpg.GaitSource`, a gait for each assembly (a
+                                    gait student: ``GaitStudent.load("locomotion_gait_distilled")``)
     ``residual``        ``"torque"`` ``"torque"``, ``"reference"`` or ``"gait"``: what the action changes
                                     (the torques, the gait's references, or the gait's parameters)
     ``reference_scale`` ``0.3``     [rad]: the largest reference offset (``"reference"``, ``"gait"``)
@@ -172,7 +169,7 @@ class LocomotionEnv(M2rEnv):
 
     Config = LocomotionConfig
     base = "free"
-    base_dim = 10
+    base_dim = FREE_BASE_FEATURES
     task_dim = 4
     reward_terms = ("progress", "torque", "flip")
 
@@ -196,7 +193,7 @@ class LocomotionEnv(M2rEnv):
         self._heading = np.array([np.cos(theta), np.sin(theta), 0.0])
         self._com_start = self._com().copy()
         self._credited = 0.0  # the distance (or displacement along the heading) credited so far [m]
-        self._up_start = self._base_rotation()[:, 2].copy()  # the base module's z axis in the world
+        self._up_start = base_rotation(sim.data.qpos)[:, 2].copy()  # the base module's z axis in the world
         self._flip = False
 
     @property
@@ -247,14 +244,8 @@ class LocomotionEnv(M2rEnv):
         moved = com - self._com_start
         return float(moved @ self._heading[:2]) if self.config.command == "heading" else float(np.linalg.norm(moved))
 
-    def _base_rotation(self) -> np.ndarray:
-        """The base module's orientation now, from the free joint's quaternion (``xmat`` lags a physics step)."""
-        R = np.empty(9)
-        mujoco.mju_quat2Mat(R, self.sim.data.qpos[3:7])
-        return R.reshape(3, 3)
-
     def _flipped(self) -> bool:
-        up = self._base_rotation()[:, 2]
+        up = base_rotation(self.sim.data.qpos)[:, 2]
         return bool(up @ self._up_start < np.cos(np.radians(self.config.flip_degrees)))
 
     def _reward(self, stats: dict[str, float]) -> tuple[float, dict[str, float]]:
@@ -275,11 +266,9 @@ class LocomotionEnv(M2rEnv):
         return self._flip  # decided once per step, by _reward
 
     def _base_observation(self) -> np.ndarray:
-        d = self.sim.data
-        R = self._base_rotation()
-        gravity = R.T @ np.array([0.0, 0.0, -1.0])
-        return np.concatenate([gravity, R.T @ d.qvel[:3], d.qvel[3:6], d.qpos[2:3]])
+        return free_base_features(self.sim.data)
 
     def _task_observation(self) -> np.ndarray:
-        heading = self._base_rotation().T @ self._heading if self.config.command == "heading" else np.zeros(3)
+        R = base_rotation(self.sim.data.qpos)
+        heading = R.T @ self._heading if self.config.command == "heading" else np.zeros(3)
         return np.concatenate([heading, [self.t / self.config.episode_seconds]])

@@ -11,8 +11,10 @@ in ``m2r_gym/agents/`` unless told otherwise.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import json
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -119,7 +121,7 @@ class Agent:
         same action space."""
         from m2r_gym.envs import EnvConfig
 
-        kwargs = self.run["env_kwargs"]
+        kwargs = env_kwargs_of_run(self.run["env_kwargs"])
         return {k: kwargs[k] for k in EnvConfig.space_options("action") if k in kwargs}
 
     @property
@@ -152,6 +154,29 @@ class Agent:
                                                  deterministic=True)  # fmt: skip
         self._first = False
         return action
+
+
+@functools.lru_cache(maxsize=4)
+def _student(folder: str):
+    """The gait student saved in ``folder`` (or a shipped one's name), loaded once per process."""
+    require("torch", "gait_student")
+    from m2r_gym.learning.gait_student import GaitStudent
+
+    return GaitStudent.load(folder)
+
+
+def env_kwargs_of_run(stored: Mapping[str, Any]) -> dict[str, Any]:
+    """A run's stored env options (run.json's or a zoo file's ``env_kwargs``, ``baselines/train.py
+    --env-kwargs``) as an env takes them: a ``gait_student`` (a student's folder, or a shipped one's name such
+    as ``"locomotion_gait_distilled"``, which Locomotion-v0 took before it took any gait source) becomes
+    ``gait=GaitStudent.load(it)``, loaded once per process."""
+    kwargs = dict(stored)
+    folder = kwargs.pop("gait_student", None)
+    if folder is not None:
+        if kwargs.get("gait") is not None:
+            raise ValueError("gait_student: the gait comes from the student; give gait or gait_student, not both")
+        kwargs["gait"] = _student(str(folder))
+    return kwargs
 
 
 def _keys(space) -> tuple[str, ...] | None:

@@ -2,14 +2,15 @@
 
 The expert library (:mod:`m2r_gym.search.experts`) holds a per-module gait searched with CMA-ES for each of
 many training assemblies. The student learns the map *assembly → gait*, so that an assembly never
-searched gets a gait in one forward pass. It reads the assembly's Locomotion-v0 observation at rest
-(:func:`observation_of`) as :class:`~m2r_gym.policies.ModularPolicy` does (docs/policies.md): one token
-per module (:class:`~m2r_gym.policies.ModuleTokens`), mixed by a
+searched gets a gait in one forward pass: it is a :class:`~m2r_gym.control.cpg.GaitSource`, which
+Locomotion-v0 takes as its ``gait`` (``gait=GaitStudent.load(name)``). It reads the assembly's Locomotion-v0
+observation at rest (:func:`observation_of`, no env built) as :class:`~m2r_gym.policies.ModularPolicy` does
+(docs/policies.md): one token per module (:class:`~m2r_gym.policies.ModuleTokens`), mixed by a
 :class:`~m2r_gym.policies.TreeTransformer`, the same weights for any assembly size. A head shared by
 every module gives that module's amplitude and phase; a head on the mean of the tokens and the module
 count gives the frequency. ``baselines/distill.py`` trains it.
 
-Outputs stay in the gait search's box (:mod:`m2r_gym.search.gait`): amplitude
+Outputs stay in the gait search's box (:data:`~m2r_gym.control.cpg.GAIT_BOUNDS`): amplitude
 ``A = lo + (hi − lo)·sigmoid(z)``, frequency ``log f = log lo + (log hi − log lo)·sigmoid(z)`` (octaves
 matter, not hertz), and the phase as a unit vector ``(cos φ, sin φ)`` (no wrap-around at ±π to learn).
 Phases are relative to the base module's: adding one angle to every phase is the same gait shifted in
@@ -27,31 +28,27 @@ import numpy as np
 import torch
 from torch import nn
 
-from m2r_gym.control.cpg import ModuleGait
+from m2r_gym.control.cpg import GAIT_BOUNDS, ModuleGait
+from m2r_gym.envs.locomotion import LocomotionEnv
+from m2r_gym.envs.observation import observation_space, rest_observation
 from m2r_gym.policies.encoders import TreeTransformer
 from m2r_gym.policies.tokens import ModuleTokens
 from m2r_gym.robot.assembly import Assembly
-from m2r_gym.search.gait import BOXES
 from m2r_gym.util.resources import AGENTS
 
 SHIPPED = AGENTS  #: the shipped agents' folder
 ALGO = "gait_student"  #: run.json's ``algo`` of a student's folder
 SLOTS = 8  #: joint and module slots of the observation: Locomotion-v0's largest assembly (8 modules)
-AMPLITUDE, FREQUENCY = BOXES["amplitude"], BOXES["frequency"]
+AMPLITUDE, FREQUENCY = GAIT_BOUNDS["amplitude"], GAIT_BOUNDS["frequency"]
 LOG_FREQUENCY = (float(np.log(FREQUENCY[0])), float(np.log(FREQUENCY[1])))
 
 
 def observation_of(asm: Assembly) -> dict[str, np.ndarray]:
-    """``asm``'s Locomotion-v0 observation at rest (``SLOTS`` joint and module slots): its morphology and
-    the pose it rests in. Nominal masses and no payload, so the observation is the assembly's alone, not
-    one episode's random draw (a mass draw can tip a robot onto another face)."""
-    from m2r_gym.envs import LocomotionEnv
-
-    env = LocomotionEnv(assembly=asm, split=None, max_dof=SLOTS, max_modules=SLOTS, payload_range=(0.0, 0.0),
-                        mass_spread=0.0)  # fmt: skip
-    obs, _ = env.reset(seed=0)
-    env.close()
-    return obs
+    """``asm``'s Locomotion-v0 observation at rest (``SLOTS`` joint and module slots), built without an env
+    (:func:`~m2r_gym.envs.observation.rest_observation`): its morphology and the pose it rests in. Nominal
+    masses and no payload, so the observation is the assembly's alone, not one episode's random draw (a mass
+    draw can tip a robot onto another face)."""
+    return rest_observation(asm, SLOTS, SLOTS, LocomotionEnv.base, LocomotionEnv.task_dim)
 
 
 def stack(observations: list[dict[str, np.ndarray]]) -> dict[str, torch.Tensor]:
@@ -89,11 +86,9 @@ class GaitStudent(nn.Module):
     """Assembly → per-module gait: module tokens, a Tree Transformer, a per-module and a pooled head."""
 
     def __init__(self, d_model: int = 64, layers: int = 2, heads: int = 4, ff: int = 128) -> None:
-        from m2r_gym.envs import LocomotionEnv
-
         super().__init__()
         self.config = {"d_model": d_model, "layers": layers, "heads": heads, "ff": ff}
-        space = LocomotionEnv(split=None, max_dof=SLOTS, max_modules=SLOTS).observation_space
+        space = observation_space(SLOTS, SLOTS, LocomotionEnv.base_dim, LocomotionEnv.task_dim, "dict")
         self.tokens = ModuleTokens(space)
         self.tokens.eval()  # its standardisation is set by calibrate(), not by each training batch
         self.encoder = TreeTransformer(self.tokens.features_dim, d_model, layers, heads, ff)
@@ -127,15 +122,18 @@ class GaitStudent(nn.Module):
         return GaitOutput(_into(out[..., 0], AMPLITUDE), phase, _into(self.frequency_head(pooled)[:, 0], LOG_FREQUENCY))
 
     @torch.no_grad()
-    def predict_gait(self, asm: Assembly) -> ModuleGait:
-        """The student's gait for ``asm``: module ``m``'s values from module slot ``m`` (the env gives each
-        joint its module's wave); phases in (−π, π], the base's 0; the gait search's 1 s ramp."""
+    def gait_for(self, asm: Assembly) -> ModuleGait:
+        """The student's gait for ``asm`` (what makes it a :class:`~m2r_gym.control.cpg.GaitSource`): module
+        ``m``'s values from module slot ``m`` (the env gives each joint its module's wave); phases in (−π, π],
+        the base's 0; the gait search's 1 s ramp."""
         out = self(stack([observation_of(asm)]))
         n = asm.n_modules
         cos, sin = out.phase[0, :n].double().unbind(-1)
         return ModuleGait(frequency=float(torch.exp(out.log_frequency[0])),
                           amplitudes=tuple(out.amplitude[0, :n].tolist()),
                           phases=tuple(torch.atan2(sin, cos).tolist()))  # fmt: skip
+
+    predict_gait = gait_for  #: the name the scripts and the comparison used before it was a GaitSource
 
     def save(self, folder: str | Path, run: dict[str, Any] | None = None) -> None:
         """``model.pt`` (the state dict) and ``run.json`` (``algo``, the constructor's ``student`` config and

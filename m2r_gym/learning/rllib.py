@@ -21,7 +21,7 @@ import gymnasium as gym
 import numpy as np
 
 from m2r_gym.envs import ENV_IDS
-from m2r_gym.learning.agent import Agent, spaces_env
+from m2r_gym.learning.agent import Agent, env_kwargs_of_run, spaces_env
 from m2r_gym.util.extras import require
 
 CHECKPOINT = "checkpoint"  #: the RLlib algorithm checkpoint inside an agent folder (``Algorithm.save_to_path``)
@@ -62,8 +62,9 @@ def make_env(env_id: str, config: Mapping[str, Any] | None = None) -> gym.Env:
     * ``flatten_observation``: the Dict observation as one vector, ``gymnasium.spaces.flatten`` of it (the
       keys in the Dict space's order), for RLlib's default MLP.
 
-    ``config`` may be RLlib's ``EnvContext`` (a dict); its other keys are validated by the env
-    (a misspelled option is a ``ValueError`` listing the valid ones, docs/envs.md).
+    ``config`` may be RLlib's ``EnvContext`` (a dict); its other keys are a run's stored env options
+    (:func:`~m2r_gym.learning.agent.env_kwargs_of_run`), validated by the env (a misspelled option is a
+    ``ValueError`` listing the valid ones, docs/envs.md).
     """
     import m2r_gym.envs  # noqa: F401  (registers the envs: RLlib's env runners are fresh processes)
 
@@ -72,7 +73,7 @@ def make_env(env_id: str, config: Mapping[str, Any] | None = None) -> gym.Env:
     flatten = kwargs.pop("flatten_observation", False)
     if env_id not in ENV_IDS:
         raise ValueError(f"env_id: expected one of {ENV_IDS}, got {env_id!r}")
-    env = gym.make(env_id, **kwargs)
+    env = gym.make(env_id, **env_kwargs_of_run(kwargs))  # a run's gait_student as the env's gait
     if wrapper is not None:
         module, _, name = str(wrapper).rpartition(".")
         env = getattr(importlib.import_module(module), name)(env)

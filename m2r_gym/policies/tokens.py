@@ -20,7 +20,7 @@ import torch
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
-from m2r_gym.envs.base import JOINT_FEATURES
+from m2r_gym.envs.observation import JOINT_FEATURES
 from m2r_gym.robot.ways import N_WAYS
 
 MAX_TREE_DISTANCE = 16  #: depths and tree distances beyond this share the last embedding

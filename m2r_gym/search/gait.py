@@ -22,7 +22,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from m2r_gym.control.cpg import CPG, PHASE_BY, ModuleGait
+from m2r_gym.control.cpg import CPG, GAIT_BOUNDS, PHASE_BY, ModuleGait
 from m2r_gym.evaluation.locomotion import run_locomotion_episode
 from m2r_gym.evaluation.protocol import SEARCH_SEED
 from m2r_gym.robot.assembly import Assembly
@@ -31,7 +31,7 @@ from m2r_gym.util.extras import require
 G = TypeVar("G", CPG, ModuleGait)
 
 # searched parameters: name → (low, high); CMA-ES works in [0, 1]^d, mapped linearly onto these boxes
-BOXES = {"amplitude": (0.1, 1.4), "frequency": (0.2, 3.0), "phase_lag": (-np.pi, np.pi)}
+BOXES = GAIT_BOUNDS
 PHASE_BOX = (-np.pi, np.pi)  # a per-module phase (a phase outside it is the same wave)
 BUDGET = 24  # evaluations per assembly (m2r compare's default): the shipped gait, then about 4 generations per ordering
 MODULE_BUDGET = 96  # the per-module search's evaluations: about 12 generations of 8

@@ -31,7 +31,7 @@ import yaml
 
 from m2r_gym.control import CONTROLLERS, ControllerConfig, controller_config
 from m2r_gym.control.config import GAIN_SETS
-from m2r_gym.control.cpg import CPG, GAIT_CONFIG, PHASE_BY
+from m2r_gym.control.cpg import CPG, GAIT_BOUNDS, GAIT_CONFIG, PHASE_BY
 from m2r_gym.evaluation.episodes import Episode, oracle_gain_set, run_episode
 from m2r_gym.evaluation.locomotion import run_locomotion_method
 from m2r_gym.evaluation.protocol import SEARCH_SEED, Protocol, default_protocol
@@ -241,7 +241,7 @@ def tune_for_assembly(
 
 
 # Locomotion-v0's gait: the searched CPG parameters (ramp_seconds keeps its default)
-GAIT_SPACE: Space = {"amplitude": (0.1, 1.4, False), "frequency": (0.2, 3.0, True), "phase_lag": (-np.pi, np.pi, False),
+GAIT_SPACE: Space = {**{k: (*box, k == "frequency") for k, box in GAIT_BOUNDS.items()},  # the frequency log-scaled
                      "phase_by": PHASE_BY}  # fmt: skip
 
 

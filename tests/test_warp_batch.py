@@ -1,4 +1,4 @@
-"""MuJoCo Warp batch (m2r_gym/experimental/warp.py, docs/warp.md): W worlds on Warp's CPU device against CPU MuJoCo.
+"""MuJoCo Warp batch (m2r_gym/experimental/warp/, docs/warp.md): W worlds on Warp's CPU device against CPU MuJoCo.
 
 The batching layer is checked without Warp; everything else is skipped unless ``mujoco_warp`` is installed
 (``pip install mujoco-warp``); ``M2R_WARP_DEVICE=cuda:0`` runs the same checks on a GPU.
@@ -279,3 +279,29 @@ def test_device_law_on_several_assemblies(warp_cpu):
           f"last base torques within {tau_dev:.3g} N·m (worlds apart by {tau_spread:.3g} N·m)")  # fmt: skip
     assert deviation < CLOSED_LOOP_TOL
     assert tau_dev < 1e-3 * tau_spread
+
+
+# ---------------------------------------------------------------------------------------------- m2r bench warp
+
+
+def test_bench_warp_is_a_suite_that_all_leaves_out():
+    from m2r_gym.tools.bench import NEEDS, NOT_IN_ALL, SUITES
+
+    assert SUITES["warp"][:2] == ("warp", "bench_warp") and NEEDS["warp"] == ("mujoco_warp",)
+    assert NOT_IN_ALL == {"warp"}
+
+
+def test_bench_warp_runs_the_device_law_beside_one_cpu_core(warp_cpu, tmp_path):
+    """``m2r bench warp`` on a few worlds: one record per world count, world 0 on the device following world 0
+    on the CPU to the float32 bound of the closed-loop checks above."""
+    import json
+
+    from m2r_gym.cli import main
+
+    js = tmp_path / "warp.json"
+    assert main(["bench", "warp", "--quick", "--device", warp_cpu, "--worlds", "1", "3", "--json", str(js)]) == 0
+    records = json.loads(js.read_text())
+    assert [r["details"]["worlds"] for r in records] == [1, 3] and {r["suite"] for r in records} == {"warp"}
+    for r in records:
+        assert r["value"] > 0 and r["reference_value"] > 0 and r["details"]["env_steps"] == 5
+        assert r["details"]["max_q_deviation_world0_rad"] < CLOSED_LOOP_TOL  # measured 2.7e-8 rad

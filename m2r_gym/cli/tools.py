@@ -40,7 +40,8 @@ def cmd_bench(args: argparse.Namespace) -> None:
     from m2r_gym.tools.bench import run
 
     run(args.suite, quick=args.quick, json_path=args.json, plot=args.plot, sizes=args.sizes,
-        markdown_path=args.markdown, baseline=args.baseline, update=args.update)  # fmt: skip
+        markdown_path=args.markdown, baseline=args.baseline, update=args.update, device=args.device,
+        worlds=args.worlds)  # fmt: skip
 
 
 def cmd_docs(args: argparse.Namespace) -> None:
@@ -88,6 +89,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--update", type=out_file(".json"),
                    help="a stored run (docs/benchmarks.json): replace its records of this suite")  # fmt: skip
     p.add_argument("--plot", type=out_file(".png"), help="scaling: write the cost-vs-modules plot to this PNG")
+    p.add_argument("--device", help="warp: the Warp device, e.g. cuda:0 or cpu (default: Warp's, a GPU if any)")
+    p.add_argument("--worlds", nargs="+", type=int, help="warp: world counts (default 1 64 1024)")
     p.add_argument("--sizes", nargs="+", type=int, help="scaling: module counts (default 2 4 6 8 12 16)")
     p.set_defaults(func=cmd_bench)
 

@@ -25,6 +25,7 @@ INSTALLS = {
     "pinocchio": "pin",  # only m2r bench dynamics' reference; in no extra but dev
 }
 
+    "mujoco_warp": "m2r_gym[warp]",
 
 class MissingExtra(ImportError, RuntimeError):
     """An optional library is not installed. An :class:`ImportError`, and a :class:`RuntimeError` so that

@@ -15,6 +15,7 @@ vec        M2rVectorEnv (threads), 1 and 2 worker processes vs one in-process en
 memory     RSS per env vs Ant-v5, RSS growth over 10 000 resets (:mod:`.memory`)
 policies   inference per agent step at 10 modules: Transformer, GNN and MLP policies vs 1 ms (:mod:`.policies`)
 startup    import m2r_gym, the first Track-v0 step: cold (empty numba cache), warm; vs import mujoco (:mod:`.startup`)
+warp       Track-v0's physics for W worlds on a Warp device vs one CPU core; only when named (:mod:`.warp`)
 ========== ==========================================================================================
 """
 
@@ -43,13 +44,17 @@ SUITES: dict[str, tuple[str, str, dict[str, Any], dict[str, Any]]] = {
     "memory": ("memory", "bench_memory", {}, {"count": 3, "resets": 300}),
     "policies": ("policies", "bench_policies", {}, {"repeats": 3, "inner": 10}),
     "startup": ("startup", "bench_startup", {}, {"repeats": 2, "cold_repeats": 1}),
+    "warp": ("warp", "bench_warp", {}, {"worlds": (1, 64), "env_steps": 5, "repeats": 1}),
 }
+#: suites that ``all`` leaves out: the MuJoCo Warp prototype's, meant for a GPU (docs/warp.md)
+NOT_IN_ALL = frozenset({"warp"})
 #: suite → the optional libraries it measures against or with (:data:`m2r_gym.util.extras.INSTALLS`), checked
 #: before any suite runs
 NEEDS: dict[str, tuple[str, ...]] = {
     "dynamics": ("pinocchio",),
     "vec": ("stable_baselines3",),
     "policies": ("stable_baselines3", "torch"),
+    "warp": ("mujoco_warp",),
 }
 
 
@@ -62,6 +67,8 @@ def run(
     markdown_path: str | Path | None = None,
     baseline: str | Path | None = None,
     update: str | Path | None = None,
+    device: str | None = None,
+    worlds: tuple[int, ...] | None = None,
 ) -> list[dict[str, Any]]:
     """Run one suite (or ``"all"``), print each figure with its ratio, optionally write the records as JSON
     and as a markdown table.
@@ -70,18 +77,21 @@ def run(
     ``baseline``: a JSON file of an earlier run (e.g. ``docs/benchmarks.json``) whose ratios are printed
     beside this run's, figure by figure. ``update``: a JSON file of records whose records of the suites
     run here are replaced by this run's (the others kept, in order): re-measuring one suite of a stored run.
+    ``device`` (a Warp device, ``"cuda:0"``) and ``worlds`` (world counts) are the warp suite's.
     """
     if suite not in (*SUITES, "all"):
         raise ValueError(f"suite: expected one of {[*SUITES, 'all']}, got {suite!r}")
     if sizes is not None and (not sizes or min(sizes) < 1):
         raise ValueError(f"sizes: expected module counts ≥ 1, got {list(sizes)}")
+    if worlds is not None and (not worlds or min(worlds) < 1):
+        raise ValueError(f"worlds: expected world counts ≥ 1, got {list(worlds)}")
     stored = {}
     if baseline is not None:
         try:
             stored = {(r["suite"], r["name"]): r["ratio"] for r in json.loads(Path(baseline).read_text())}
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise ValueError(f"baseline: cannot read benchmark records from {baseline}: {exc}") from None
-    names = tuple(SUITES) if suite == "all" else (suite,)
+    names = tuple(s for s in SUITES if s not in NOT_IN_ALL) if suite == "all" else (suite,)
     for name in names:
         for module in NEEDS.get(name, ()):
             require(module, f"bench {name}")
@@ -96,6 +106,10 @@ def run(
             kwargs["plot"] = plot
             if sizes is not None:
                 kwargs["sizes"] = tuple(sizes)
+        if name == "warp":
+            kwargs["device"] = device
+            if worlds is not None:
+                kwargs["worlds"] = tuple(worlds)
         suite_records = fn(**kwargs)
         for r in suite_records:
             r["suite"] = name

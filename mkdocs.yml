@@ -54,5 +54,8 @@ nav:
       - m2r_gym.dynamics: api/dynamics.md
       - m2r_gym.control: api/control.md
       - m2r_gym.envs: api/envs.md
+      - m2r_gym.learning: api/learning.md
+      - m2r_gym.search: api/search.md
       - m2r_gym.evaluation: api/evaluation.md
+      - m2r_gym.experiments: api/experiments.md
       - m2r_gym.policies: api/policies.md

@@ -22,7 +22,7 @@ import json
 from pathlib import Path
 
 from m2r_gym.envs import LocomotionEnv, TrackEnv
-from m2r_gym.evaluation.episodes import ORACLES
+from m2r_gym.evaluation.methods import ORACLES
 from m2r_gym.evaluation.report import gain_text, markdown_table
 from m2r_gym.learning.agent import SB3_ALGOS
 

@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from m2r_gym.evaluation.tasks import LOCOMOTION, TRACK
+
 ROOT = Path(__file__).resolve().parents[1]
 ARCHITECTURES = {"transformer": "configs/ppo_transformer.yml", "gnn": "configs/ppo_gnn.yml", "mlp": "configs/ppo.yml"}
 SEEDS = (0, 1, 2)
@@ -33,7 +35,6 @@ STEPS = 200_000
 VAL_FREQ = 40_000
 EVENTS = 0.02  # reconfiguration events per agent step, in training, validation and evaluation (c)
 ENV_KWARGS = (f"reconfigure_prob:{EVENTS}", "max_dof:9", "max_modules:10")
-LOCOMOTION = "m2r_gym/Locomotion-v0"
 
 
 def train_jobs(out: Path, seeds: tuple[int, ...], locomotion: bool) -> list[tuple[Path, list[str]]]:
@@ -94,20 +95,21 @@ def evaluate(job: tuple[str, Path, Path]) -> Path:
     condition, agent, out = job
     n_modules, events, _ = CONDITIONS[condition]
     if not (out / "episodes.json").exists():
-        compare(out, {"residual_rl": agent}, ("adaptive", "residual_rl"),
-                with_module_counts(default_protocol(), n_modules), progress=False, reconfigure_prob=events)  # fmt: skip
+        compare(out, TRACK, {"residual_rl": agent}, ("adaptive", "residual_rl"),
+                with_module_counts(default_protocol(), n_modules), {"reconfigure_prob": events} if events else {},
+                progress=False)  # fmt: skip
     return out
 
 
 def evaluate_locomotion(job: tuple[Path, Path, tuple[int, int] | None]) -> Path:
     """``m2r compare --env m2r_gym/Locomotion-v0 --methods cpg residual_rl --agent AGENT [--n-modules ...]``."""
     from m2r_gym.evaluation.protocol import default_protocol
-    from m2r_gym.experiments.compare import compare_locomotion, with_module_counts
+    from m2r_gym.experiments.compare import compare, with_module_counts
 
     agent, out, n_modules = job
     if not (out / "episodes.json").exists():
         p = with_module_counts(default_protocol(LOCOMOTION), n_modules)
-        compare_locomotion(out, {"residual_rl": agent}, ("cpg", "residual_rl"), p, progress=False)
+        compare(out, LOCOMOTION, {"residual_rl": agent}, ("cpg", "residual_rl"), p, progress=False)
     return out
 
 

@@ -45,8 +45,8 @@ from tqdm import tqdm
 from train import git_commit
 
 from m2r_gym.control.cpg import CPG
-from m2r_gym.evaluation.locomotion import run_locomotion_episode
 from m2r_gym.evaluation.protocol import default_protocol
+from m2r_gym.evaluation.tasks import run_episode
 from m2r_gym.learning.gait_student import GaitOutput, GaitStudent, gait_targets, observation_of, stack
 from m2r_gym.search.experts import ENV, EXPERTS, Expert
 
@@ -119,9 +119,8 @@ def episode_speeds(student: GaitStudent, experts: list[Expert]) -> dict[str, obj
     for k, e in enumerate(tqdm(experts, desc="validation episodes")):
         gaits = {"student": student.predict_gait(e.assembly), "cpg": cpg, "expert": e.gait}
         for name, gait in gaits.items():
-            ep = run_locomotion_episode(
-                e.assembly, EPISODE_SEED + k, protocol.episode_seconds, protocol.n_modules, gait
-            )
+            ep = run_episode(ENV, e.assembly, EPISODE_SEED + k, protocol.episode_seconds, protocol.n_modules,
+                             {"gait": gait})  # fmt: skip
             speeds[name].append(ep.forward_speed)
     mean = {name: float(np.mean(v)) for name, v in speeds.items()}
     ratio = {

@@ -17,8 +17,9 @@ import numpy as np
 
 from m2r_gym.envs import TrackEnv
 from m2r_gym.envs.config import RECONFIGURE_KINDS
-from m2r_gym.evaluation.episodes import oracle_gain_set, padding
+from m2r_gym.evaluation.methods import oracle_gain_set
 from m2r_gym.evaluation.protocol import default_protocol
+from m2r_gym.evaluation.rollout import padding
 from m2r_gym.sim.hardware import REALISM_PRESETS
 
 
@@ -31,7 +32,7 @@ def main(argv: list[str] | None = None) -> None:
                     help="a hardware preset (then the gains tuned with it, adaptive_realism's)")  # fmt: skip
     args = ap.parse_args(argv)
     p, kinds = default_protocol(), tuple(args.kinds)
-    max_dof, max_modules = padding(p.n_modules, args.reconfigure_prob, reconfigure_kinds=kinds)
+    max_dof, max_modules = padding(p.n_modules, reconfigure_prob=args.reconfigure_prob, reconfigure_kinds=kinds)
     errors, touched = [], []
     for asm, seeds in zip(p.assemblies(args.set), p.seeds(args.set), strict=True):
         for seed in seeds:

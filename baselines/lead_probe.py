@@ -15,8 +15,8 @@ import argparse
 import numpy as np
 
 from m2r_gym.envs import TrackEnv
-from m2r_gym.evaluation.episodes import padding
 from m2r_gym.evaluation.protocol import default_protocol
+from m2r_gym.evaluation.rollout import padding
 
 
 def main(argv: list[str] | None = None) -> None:

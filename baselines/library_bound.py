@@ -29,8 +29,8 @@ import numpy as np
 from tqdm import tqdm
 
 from m2r_gym.control.cpg import CPG
-from m2r_gym.evaluation.locomotion import run_locomotion_episode
 from m2r_gym.evaluation.protocol import default_protocol
+from m2r_gym.evaluation.tasks import run_episode
 from m2r_gym.search.experts import ENV, EXPERTS, read_library, transferred_gait
 from m2r_gym.util.distributed import map_jobs, workers_session
 
@@ -49,7 +49,7 @@ def bound_of(job: tuple[int, str, list[str]]) -> dict[str, object]:
     gaits = [transferred_gait(Expert.from_line(line, "library"), asm) for line in lines]
 
     def run(seed: int, gait) -> float:
-        return run_locomotion_episode(asm, seed, gait=gait, **kw).forward_speed
+        return run_episode(ENV, asm, seed, options={"gait": gait}, **kw).forward_speed
 
     return {"n_modules": asm.n_modules, "cpg": run(validation_seed, CPG.from_yaml()),
             "selection": [run(SELECTION_SEED + a, g) for g in gaits],

@@ -44,7 +44,6 @@ from m2r_gym.learning.agent import env_kwargs_of_run
 from m2r_gym.learning.sb3 import SB3VecEnv
 
 ALGOS = {"ppo": PPO, "recurrentppo": RecurrentPPO, "sac": SAC, "td3": TD3, "tqc": TQC, "crossq": CrossQ}
-LOCOMOTION = "m2r_gym/Locomotion-v0"
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -149,9 +148,11 @@ class Validation(BaseCallback):
         from m2r_gym.evaluation.protocol import default_protocol
 
         self.out, self.run, self.freq, self.normalizer, self.on_score = out, run, freq, normalizer, on_score
+        from m2r_gym.evaluation.tasks import task
+
         self.protocol = p = default_protocol(run["env"])
-        self.locomotion = run["env"] == LOCOMOTION
-        self.metric = "forward_speed" if self.locomotion else "rms_error"
+        self.task = task(run["env"])
+        self.metric = self.task.metric
         self.assemblies, self.seeds = p.assemblies("validation"), p.seeds("validation")
         self.best, self.best_step, self.history, self._next = None, -1, [], 0
 
@@ -161,24 +162,20 @@ class Validation(BaseCallback):
         self.agent = Agent(self.model, self.run, self.normalizer)  # the live model and normalisation
 
     def score(self) -> float:
-        from m2r_gym.evaluation.episodes import run_method
-        from m2r_gym.evaluation.locomotion import run_locomotion_method
+        from m2r_gym.evaluation.tasks import run_method
 
         method = "residual_rl" if self.run["mode"] == "residual" else "pure_rl"
-        p, args = self.protocol, (self.assemblies, self.seeds, self.protocol.episode_seconds)
-        if self.locomotion:
-            episodes = run_locomotion_method(method, *args, p.n_modules, self.agent)
-        else:  # with the reconfiguration events and the hardware the agent trains with
-            options = self.run["env_kwargs"]
-            episodes = run_method(method, *args, p.n_modules, self.agent, realism=options.get("realism"),
-                                  reconfigure_prob=options.get("reconfigure_prob", 0.0),
-                                  reconfigure_kinds=tuple(options.get("reconfigure_kinds", ("payload",))))  # fmt: skip
+        p, options = self.protocol, self.run["env_kwargs"]
+        # the events and hardware it trains with (run.json stores tuples as lists)
+        condition = {k: tuple(v) if isinstance(v, list) else v for k, v in options.items() if k in self.task.overrides}
+        episodes = run_method(self.task, method, self.assemblies, self.seeds, p.episode_seconds, p.n_modules,
+                              self.agent, condition)  # fmt: skip
         return float(np.mean([getattr(ep, self.metric) for row in episodes for ep in row]))
 
     def better(self, value: float) -> bool:
         if self.best is None:
             return True
-        return value > self.best if self.locomotion else value < self.best
+        return value > self.best if self.task.higher_is_better else value < self.best
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:

@@ -75,8 +75,8 @@ def test_thread_vector_env_trains_the_same_agent_as_dummy_vec_env(agents, tmp_pa
 
 def test_validation_keeps_a_checkpoint_scored_on_train_split_assemblies_only(agents):
     from m2r_gym.dynamics.classes import split_of
-    from m2r_gym.evaluation.episodes import run_episode
     from m2r_gym.evaluation.protocol import default_protocol
+    from m2r_gym.evaluation.tasks import TRACK, run_episode
     from m2r_gym.learning.agent import Agent
 
     path = agents["residual_rl"]
@@ -91,8 +91,9 @@ def test_validation_keeps_a_checkpoint_scored_on_train_split_assemblies_only(age
                                                                             p.assemblies("test")}  # fmt: skip
     # the stored score is what m2r compare's episode runner gives the saved checkpoint on those episodes
     agent = Agent.load(path / "best")
-    errors = [run_episode(a, p.episode_seed("validation", i, 0), p.episode_seconds, p.n_modules, "adaptive",
-                          "tuned", agent).rms_error for i, a in enumerate(p.assemblies("validation"))]  # fmt: skip
+    options = {"base_controller": "adaptive", "controller_gains": "tuned"}
+    errors = [run_episode(TRACK, a, p.episode_seed("validation", i, 0), p.episode_seconds, p.n_modules, options,
+                          agent).rms_error for i, a in enumerate(p.assemblies("validation"))]  # fmt: skip
     assert np.mean(errors) == pytest.approx(best["best_rms_error"], rel=1e-12)
 
 
@@ -118,8 +119,8 @@ def test_residual_agents_start_from_a_zero_residual():
 def test_off_policy_gait_agents_train_and_are_evaluated_in_their_action_space(tmp_path, algo, extra):
     """TQC and CrossQ (sb3-contrib) on Locomotion-v0's gait modulation: a tiny run loads as an agent whose
     episodes run in the action space (and observation mode) it trained with, starting from the gait itself."""
-    from m2r_gym.evaluation.locomotion import run_locomotion_method
     from m2r_gym.evaluation.protocol import default_protocol
+    from m2r_gym.evaluation.tasks import LOCOMOTION, run_method
     from m2r_gym.learning.agent import Agent
 
     out = _train(tmp_path / algo, "residual", "--algo", algo, "--env", "m2r_gym/Locomotion-v0", "--steps", "120",
@@ -132,7 +133,7 @@ def test_off_policy_gait_agents_train_and_are_evaluated_in_their_action_space(tm
     assert len(pickle.dumps(agent)) < 2 * (out / "model.zip").stat().st_size + 1e6
     p = default_protocol("m2r_gym/Locomotion-v0")
     asm = p.assemblies("validation")[0]
-    [[ep]] = run_locomotion_method("residual_rl", [asm], [[5]], 0.2, p.n_modules, agent=agent)
+    [[ep]] = run_method(LOCOMOTION, "residual_rl", [asm], [[5]], 0.2, p.n_modules, agent=agent)
     assert np.isfinite(ep.distance) and not ep.unstable
 
 
@@ -144,7 +145,8 @@ def test_gait_rl_starts_from_the_gait_students_gait(tmp_path):
     import torch
 
     from m2r_gym.evaluation.protocol import default_protocol
-    from m2r_gym.experiments.compare import compare_locomotion
+    from m2r_gym.evaluation.tasks import LOCOMOTION
+    from m2r_gym.experiments.compare import compare
     from m2r_gym.learning.gait_student import GaitStudent
 
     torch.manual_seed(1)
@@ -158,14 +160,15 @@ def test_gait_rl_starts_from_the_gait_students_gait(tmp_path):
         sets={**p.sets, "test": dataclasses.replace(p.sets["test"], assemblies_per_count=1, episodes=1)},
     )  # fmt: skip
     agents = {"cpg_distilled": tmp_path / "student", "gait_rl": out}
-    compare_locomotion(tmp_path / "cmp", agents, ("cpg", "cpg_distilled", "gait_rl"), tiny, progress=False)
+    compare(tmp_path / "cmp", LOCOMOTION, agents, ("cpg", "cpg_distilled", "gait_rl"), tiny, progress=False)
     speeds = json.loads((tmp_path / "cmp" / "episodes.json").read_text())["forward_speed"]
     assert speeds["gait_rl"] == speeds["cpg_distilled"] != speeds["cpg"]
 
 
 def test_compare_writes_well_formed_results_and_gains_and_is_deterministic(agents, tmp_path):
     from m2r_gym.evaluation.report import COLUMNS, GAIN_COLUMNS
-    from m2r_gym.experiments.compare import DEFAULT_METHODS, OUTPUTS, compare
+    from m2r_gym.evaluation.tasks import TASKS, TRACK
+    from m2r_gym.experiments.compare import compare, outputs
 
     kw = {"agents": agents, "protocol": small_protocol(), "progress": False}
     compare(tmp_path / "a", **kw)
@@ -173,7 +176,7 @@ def test_compare_writes_well_formed_results_and_gains_and_is_deterministic(agent
     for name in ("results.csv", "gains.csv", "results.md"):
         assert (tmp_path / "a" / name).read_text() == (tmp_path / "b" / name).read_text()
     rows = list(csv.DictReader((tmp_path / "a" / "results.csv").read_text().splitlines()))
-    assert tuple(rows[0]) == COLUMNS and [r["method"] for r in rows] == list(DEFAULT_METHODS)
+    assert tuple(rows[0]) == COLUMNS and [r["method"] for r in rows] == list(TASKS[TRACK].default_methods)
     for r in rows:
         assert int(r["n_episodes"]) == 2 and 0 <= float(r["success_rate"]) <= 1 and float(r["rms_error_mean"]) > 0
         assert float(r["ci_low"]) <= float(r["rms_error_mean"]) <= float(r["ci_high"])
@@ -185,7 +188,7 @@ def test_compare_writes_well_formed_results_and_gains_and_is_deterministic(agent
     mean = {r["method"]: float(r["rms_error_mean"]) for r in rows}
     g = next(g for g in gains if (g["method"], g["reference"]) == ("residual_rl", "adaptive"))
     assert float(g["gain_mean"]) == pytest.approx(1 - mean["residual_rl"] / mean["adaptive"], rel=1e-9)
-    assert all((tmp_path / "a" / name).exists() for name in OUTPUTS)
+    assert all((tmp_path / "a" / name).exists() for name in outputs(TRACK))
 
 
 def test_compare_cli_loads_only_what_it_is_told(agents, tmp_path, capsys):
@@ -343,8 +346,8 @@ def test_the_lead_probe_leads_the_controller_and_measures_against_the_reference_
 
 def test_an_agent_is_evaluated_in_the_action_space_it_trained_with():
     """``--env-kwargs residual_scale:0.01`` changes what an action means: evaluation must use it too."""
-    from m2r_gym.evaluation.episodes import run_episode
     from m2r_gym.evaluation.protocol import default_protocol
+    from m2r_gym.evaluation.tasks import TRACK, run_episode
     from m2r_gym.learning.agent import Agent
 
     class Ones(Agent):  # a stand-in agent: always the largest residual; the run's options read by Agent
@@ -362,5 +365,5 @@ def test_an_agent_is_evaluated_in_the_action_space_it_trained_with():
     asm = default_protocol().assemblies("validation")[-1]
     small, large = Ones({"residual_scale": 0.001}), Ones({})
     assert small.env_options() == {"residual_scale": 0.001} and large.env_options() == {}
-    errors = [run_episode(asm, 0, 1.0, (2, 6), "adaptive", "tuned", agent).rms_error for agent in (small, large)]
+    errors = [run_episode(TRACK, asm, 0, 1.0, (2, 6), agent=agent).rms_error for agent in (small, large)]
     assert errors[0] < errors[1] / 2  # a 0.01 N·m push moves the joints less than a 1 N·m one

@@ -70,8 +70,8 @@ def test_the_card_is_the_compare_runs_numbers_and_refuses_another_benchmark(tmp_
     rows = benchmark(out, quick=True, path=path, progress=False)
     bench = Benchmark.from_yaml(path)
     c = bench.conditions["events"]
-    compare(tmp_path / "single", methods=c.methods, protocol=condition_protocol(c, bench.quick), progress=False,
-            reconfigure_prob=c.reconfigure_prob, reconfigure_kinds=c.reconfigure_kinds)  # fmt: skip
+    compare(tmp_path / "single", methods=c.methods, protocol=condition_protocol(c, bench.quick), overrides=c.overrides,
+            progress=False)  # fmt: skip
     single = json.loads((tmp_path / "single" / "episodes.json").read_text())["rms_error"]
     with open(out / "card.csv") as f:
         card = list(csv.DictReader(f))

@@ -14,7 +14,7 @@ import yaml
 
 from m2r_gym import Assembly
 from m2r_gym.cli import main, parser
-from m2r_gym.evaluation.report import locomotion_markdown, results_markdown
+from m2r_gym.evaluation.report import LOCOMOTION_REPORT, TRACK_REPORT, results_markdown
 from m2r_gym.evaluation.statistics import Estimate
 from m2r_gym.tools.bench import text_table
 
@@ -51,7 +51,7 @@ def _results(gain: float) -> str:
            "iqm": 0.01, "max_error_mean": 0.02, "rms_torque_mean": 0.5, "success_rate": 0.5}  # fmt: skip
     g = {"method": "residual_rl", "reference": "adaptive", "gain_mean": gain, "ci_low": gain - 0.05,
          "ci_high": gain + 0.05}  # fmt: skip
-    return results_markdown([row], [g], {"residual_rl": {2: _estimate(0.01)}}, 2, 2, 0.005, "adaptive")
+    return results_markdown(TRACK_REPORT, [row], [g], {"residual_rl": {2: _estimate(0.01)}}, 2, 2, 0.005, "adaptive")
 
 
 def test_the_gain_sentence_says_a_worse_method_is_worse():
@@ -67,7 +67,7 @@ def test_the_results_tables_say_what_success_means():
     assert _results(0.1).splitlines()[0].endswith("| success (stable, RMS error < 5 mrad) |")
     row = {"method": "cpg", "n_episodes": 2, "forward_speed_mean": 0.05, "ci_low": 0.04, "ci_high": 0.06, "iqm": 0.05,
            "distance_mean": 0.5, "flip_rate": 0.0, "cost_of_transport_mean": 3.0, "success_rate": 1.0}  # fmt: skip
-    text = locomotion_markdown([row], [], {"cpg": {3: _estimate(0.05)}}, 1, 2, 0.01)
+    text = results_markdown(LOCOMOTION_REPORT, [row], [], {"cpg": {3: _estimate(0.05)}}, 1, 2, 0.01)
     assert text.splitlines()[0].endswith("| success (faster than 0.01 m/s) |")
 
 

@@ -40,10 +40,10 @@ def same_files(a, b) -> None:
 
 
 def test_compare_on_ray_is_bit_identical_to_the_serial_run(local_ray, remote_calls, tmp_path):
-    from m2r_gym.experiments.compare import DEFAULT_METHODS, compare
+    from m2r_gym.experiments.compare import compare
 
     # every method, the shipped agents included: 20 (method, assembly) tasks on 2 workers, in another order
-    kw = {"methods": DEFAULT_METHODS, "protocol": tiny("m2r_gym/Track-v0", (2, 4)), "progress": False}
+    kw = {"protocol": tiny("m2r_gym/Track-v0", (2, 4)), "progress": False}
     compare(tmp_path / "serial", **kw)
     assert not remote_calls
     compare(tmp_path / "ray", **kw, use_ray=True)
@@ -52,13 +52,15 @@ def test_compare_on_ray_is_bit_identical_to_the_serial_run(local_ray, remote_cal
 
 
 def test_locomotion_compare_on_ray_is_bit_identical_to_the_serial_run(local_ray, remote_calls, tmp_path):
-    from m2r_gym.experiments.compare import compare_locomotion
+    from m2r_gym.experiments.compare import compare
+    from m2r_gym.experiments.preparation import Budgets
 
     # the CMA-ES searches are Ray tasks too (one per assembly), then the episodes
-    kw = {"methods": ("cpg", "cpg_cmaes", "residual_rl"), "protocol": tiny("m2r_gym/Locomotion-v0", (3, 4)),
-          "budget": 4, "progress": False}  # fmt: skip
-    compare_locomotion(tmp_path / "serial", **kw)
-    compare_locomotion(tmp_path / "ray", **kw, use_ray=True)
+    kw = {"env": "m2r_gym/Locomotion-v0", "methods": ("cpg", "cpg_cmaes", "residual_rl"),
+          "protocol": tiny("m2r_gym/Locomotion-v0", (3, 4)), "budgets": Budgets(cmaes_budget=4),
+          "progress": False}  # fmt: skip
+    compare(tmp_path / "serial", **kw)
+    compare(tmp_path / "ray", **kw, use_ray=True)
     assert len(remote_calls) == 2
     same_files(tmp_path / "serial", tmp_path / "ray")
 

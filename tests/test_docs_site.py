@@ -19,7 +19,10 @@ API = {
     "dynamics": ("generate", "GeneratedDynamics", "RigidBodyTree.terms"),
     "control": ("make_controller", "FuzzyRobustAdaptiveController", "PDController", "ComputedTorqueController"),
     "envs": ("TrackEnv", "LocomotionEnv", "ReachEnv", "EnvConfig", "M2rVectorEnv", "AnalyticBaseline"),
-    "evaluation": ("protocol.Protocol", "agent.Agent", "episodes.run_episode", "statistics.gains"),
+    "learning": ("agent.Agent", "gait_student.GaitStudent"),
+    "search": ("tune.tune", "gait.search_module_gait", "experts.build_library"),
+    "evaluation": ("protocol.Protocol", "tasks.Task", "tasks.run_episode", "rollout.rollout", "statistics.gains"),
+    "experiments": ("compare.compare", "benchmark.benchmark"),
     "policies": ("ModularPolicy", "TreeTransformer"),
 }
 

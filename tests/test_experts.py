@@ -9,8 +9,8 @@ import pytest
 from m2r_gym.cli import main
 from m2r_gym.control.cpg import CPG, ModuleGait
 from m2r_gym.dynamics.classes import dynamics_signature, split_of
-from m2r_gym.evaluation.locomotion import run_locomotion_episode
 from m2r_gym.evaluation.protocol import default_protocol
+from m2r_gym.evaluation.tasks import LOCOMOTION, run_episode
 from m2r_gym.robot.params import ConfigError
 from m2r_gym.search import experts
 from m2r_gym.search.gait import search_module_gait
@@ -45,8 +45,8 @@ def test_a_library_is_appended_to_resumed_and_read_back(tmp_path, monkeypatch):
     assert grown[:2] == built
     # each line is the assembly's search: the gait's speed on the library's search episode is the line's
     e = grown[2]
-    episode = run_locomotion_episode(e.assembly, experts.LIBRARY_SEED, 10.0, default_protocol(experts.ENV).n_modules,
-                                     e.gait)  # fmt: skip
+    episode = run_episode(LOCOMOTION, e.assembly, experts.LIBRARY_SEED, 10.0,
+                          default_protocol(experts.ENV).n_modules, {"gait": e.gait})  # fmt: skip
     assert episode.forward_speed == pytest.approx(e.speed, abs=1e-12)
     assert e.speed >= e.cpg_speed  # the search starts from the one-for-all gait
     doc = json.loads(path.read_text().splitlines()[2])
@@ -86,7 +86,7 @@ def test_module_gait_search_is_reproducible_and_never_worse_than_its_start():
     assert summary["forward_speed"] >= summary["start_forward_speed"] and summary["evaluations"] == 6
     assert search_module_gait(asm, **kw) == (gait, summary)
     start = CPG.from_yaml().for_assembly(asm)
-    episode = run_locomotion_episode(asm, 900_000, 2.0, (asm.n_modules,) * 2, start)
+    episode = run_episode(LOCOMOTION, asm, 900_000, 2.0, (asm.n_modules,) * 2, {"gait": start})
     assert summary["start_forward_speed"] == pytest.approx(episode.forward_speed, abs=1e-12)
     with pytest.raises(ValueError, match="start: a gait of 2 modules"):
         search_module_gait(asm, start=ModuleGait(1.0, (0.1, 0.1), (0.0, 0.0)), **kw)
@@ -127,8 +127,12 @@ def test_the_library_bound_runs_each_candidate_on_both_episodes(tmp_path):
                   for k, a in enumerate(experts.library_assemblies(12)) if a.n_modules == asm.n_modules]  # fmt: skip
     row = library_bound.bound_of((0, asm.to_json(), [e.to_line() for e in candidates]))
     seed, kw = protocol.seeds("validation")[0][0], {"episode_seconds": 10.0, "n_modules": protocol.n_modules}
-    assert row["cpg"] == run_locomotion_episode(asm, seed, gait=CPG.from_yaml(), **kw).forward_speed
+    assert row["cpg"] == run_episode(LOCOMOTION, asm, seed, options={"gait": CPG.from_yaml()}, **kw).forward_speed
     moved = [experts.transferred_gait(e, asm) for e in candidates]
-    assert row["validation"] == [run_locomotion_episode(asm, seed, gait=g, **kw).forward_speed for g in moved]
+    assert row["validation"] == [
+        run_episode(LOCOMOTION, asm, seed, options={"gait": g}, **kw).forward_speed for g in moved
+    ]
     selection = library_bound.SELECTION_SEED
-    assert row["selection"] == [run_locomotion_episode(asm, selection, gait=g, **kw).forward_speed for g in moved]
+    assert row["selection"] == [
+        run_episode(LOCOMOTION, asm, selection, options={"gait": g}, **kw).forward_speed for g in moved
+    ]

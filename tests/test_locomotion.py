@@ -12,8 +12,8 @@ from m2r_gym.control import cpg
 from m2r_gym.control.cpg import CPG, ModuleGait
 from m2r_gym.envs import LocomotionEnv
 from m2r_gym.evaluation import statistics
-from m2r_gym.evaluation.locomotion import run_locomotion_episode, run_locomotion_method
 from m2r_gym.evaluation.protocol import default_protocol
+from m2r_gym.evaluation.tasks import LOCOMOTION, run_episode, run_method
 from m2r_gym.robot.params import ConfigError
 from m2r_gym.search import experts
 from m2r_gym.sim.model import COLLISION_GROUP
@@ -274,9 +274,9 @@ def test_gait_search_is_reproducible_and_never_worse_than_its_start():
     assert g1 == g2 and s1 == s2 and s1["evaluations"] == 5
     assert s1["forward_speed"] >= s1["start_forward_speed"]
     # the reported speed is the gait's own on the search seed
-    assert run_locomotion_episode(asm, 900_000, 2.0, (asm.n_modules,) * 2, g1).forward_speed == pytest.approx(
-        s1["forward_speed"]
-    )
+    assert run_episode(
+        LOCOMOTION, asm, 900_000, 2.0, (asm.n_modules,) * 2, {"gait": g1}
+    ).forward_speed == pytest.approx(s1["forward_speed"])
 
 
 def test_speed_gains_are_ratios_of_means():
@@ -289,7 +289,8 @@ def test_speed_gains_are_ratios_of_means():
 
 
 def test_compare_locomotion_writes_every_output(tmp_path):
-    from m2r_gym.experiments.compare import LOCOMOTION_OUTPUTS, compare_locomotion
+    from m2r_gym.experiments.compare import compare, outputs
+    from m2r_gym.experiments.preparation import Budgets
 
     p = default_protocol("m2r_gym/Locomotion-v0")
     tiny = dataclasses.replace(
@@ -304,10 +305,11 @@ def test_compare_locomotion_writes_every_output(tmp_path):
     GaitStudent().save(tmp_path / "student")  # untrained: its gaits are what the method must run
     student = GaitStudent.load(tmp_path / "student")
     methods = ("cpg", "cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest", "cpg_distilled")
-    rows = compare_locomotion(tmp_path, {"cpg_distilled": tmp_path / "student"}, methods, tiny, budget=3,
-                              module_budget=3, progress=False, library=tmp_path / "lib.jsonl")  # fmt: skip
+    budgets = Budgets(cmaes_budget=3, module_budget=3, library=tmp_path / "lib.jsonl")
+    rows = compare(tmp_path, LOCOMOTION, {"cpg_distilled": tmp_path / "student"}, methods, tiny, budgets=budgets,
+                   progress=False)  # fmt: skip
     assert [r["method"] for r in rows] == list(methods)
-    assert all((tmp_path / name).exists() for name in LOCOMOTION_OUTPUTS)
+    assert all((tmp_path / name).exists() for name in outputs(LOCOMOTION))
     text = (tmp_path / "results.md").read_text()
     # every method over the CPG; what an unsearched assembly gets over the searches on it; student over retrieval
     for pair in ("cpg_cmaes vs cpg:", "cpg_nearest vs cpg_cmaes_modules:", "cpg_distilled vs cpg_cmaes:",
@@ -320,20 +322,15 @@ def test_compare_locomotion_writes_every_output(tmp_path):
     nearest = [next(e for e in library if e.assembly.n_modules == a.n_modules) for a in tiny.assemblies("test")]
     assert meta["gaits"]["cpg_nearest"] == [experts.transferred_gait(e, a).to_dict()
                                             for e, a in zip(nearest, tiny.assemblies("test"), strict=True)]  # fmt: skip
-    assert meta["gaits"]["cpg_distilled"] == [student.predict_gait(a).to_dict() for a in tiny.assemblies("test")]
-    distilled = run_locomotion_method(
-        "cpg_distilled",
-        tiny.assemblies("test"),
-        tiny.seeds("test"),
-        1.0,
-        tiny.n_modules,
-        gaits=[student.predict_gait(a) for a in tiny.assemblies("test")],
-    )
+    assert meta["gaits"]["cpg_distilled"] == [student.gait_for(a).to_dict() for a in tiny.assemblies("test")]
+    own = [{"gait": student.gait_for(a)} for a in tiny.assemblies("test")]
+    distilled = run_method(LOCOMOTION, "cpg_distilled", tiny.assemblies("test"), tiny.seeds("test"), 1.0,
+                           tiny.n_modules, per_assembly=own)  # fmt: skip
     assert rows[-1]["forward_speed_mean"] == pytest.approx(np.mean([e.forward_speed for r in distilled for e in r]))
     assert all(len(g["amplitudes"]) == a.n_modules for g, a in zip(meta["gaits"]["cpg_cmaes_modules"],
                                                                    tiny.assemblies("test"), strict=True))  # fmt: skip
     # the same assemblies and seeds give the same episodes as running the method directly
-    eps = run_locomotion_method("cpg", tiny.assemblies("test"), tiny.seeds("test"), 1.0, tiny.n_modules)
+    eps = run_method(LOCOMOTION, "cpg", tiny.assemblies("test"), tiny.seeds("test"), 1.0, tiny.n_modules)
     assert rows[0]["forward_speed_mean"] == pytest.approx(np.mean([e.forward_speed for row in eps for e in row]))
 
 
@@ -342,7 +339,8 @@ def test_compare_locomotion_with_the_hardware_on_runs_every_method_on_it(tmp_pat
     of running the method on the preset's env directly, and differ from the ideal plant's."""
     import json
 
-    from m2r_gym.experiments.compare import compare_locomotion
+    from m2r_gym.experiments.compare import compare
+    from m2r_gym.experiments.preparation import Budgets
     from m2r_gym.search.gait import search_gait
 
     p = default_protocol("m2r_gym/Locomotion-v0")
@@ -350,11 +348,11 @@ def test_compare_locomotion_with_the_hardware_on_runs_every_method_on_it(tmp_pat
         p, module_counts=(3, 3), episode_seconds=1.0,
         sets={**p.sets, "test": dataclasses.replace(p.sets["test"], assemblies_per_count=2, episodes=1)},
     )  # fmt: skip
-    rows = compare_locomotion(tmp_path, methods=("cpg", "cpg_cmaes"), protocol=tiny, budget=3, progress=False,
-                              realism="paper")  # fmt: skip
+    rows = compare(tmp_path, LOCOMOTION, methods=("cpg", "cpg_cmaes"), protocol=tiny, overrides={"realism": "paper"},
+                   budgets=Budgets(cmaes_budget=3), progress=False)  # fmt: skip
     asms, seeds = tiny.assemblies("test"), tiny.seeds("test")
-    real = run_locomotion_method("cpg", asms, seeds, 1.0, tiny.n_modules, realism="paper")
-    ideal = run_locomotion_method("cpg", asms, seeds, 1.0, tiny.n_modules)
+    real = run_method(LOCOMOTION, "cpg", asms, seeds, 1.0, tiny.n_modules, overrides={"realism": "paper"})
+    ideal = run_method(LOCOMOTION, "cpg", asms, seeds, 1.0, tiny.n_modules)
     speeds = [e.forward_speed for row in real for e in row]
     assert rows[0]["forward_speed_mean"] == pytest.approx(np.mean(speeds))
     assert speeds != [e.forward_speed for row in ideal for e in row]
@@ -364,7 +362,7 @@ def test_compare_locomotion_with_the_hardware_on_runs_every_method_on_it(tmp_pat
     kw = {"episode_seconds": 1.0, "n_modules": tiny.n_modules}
     assert search_gait(asms[0], 3, realism="paper", **kw)[1] != search_gait(asms[0], 3, **kw)[1]  # it searched on it
     with pytest.raises(ValueError, match="realism"):
-        compare_locomotion(tmp_path, methods=("cpg",), protocol=tiny, progress=False, realism="lab")
+        compare(tmp_path, LOCOMOTION, methods=("cpg",), protocol=tiny, overrides={"realism": "lab"}, progress=False)
 
 
 def test_reference_residual_moves_the_gait_and_zero_is_the_gait():

@@ -6,6 +6,8 @@ import json
 import numpy as np
 import pytest
 
+from m2r_gym.experiments.preparation import Budgets
+
 pytest.importorskip("optuna")
 pytest.importorskip("rliable")
 
@@ -26,7 +28,7 @@ def test_oracles_run_in_compare_and_report_their_headroom(tmp_path):
     from m2r_gym.experiments.compare import compare
 
     methods = ("adaptive", "adaptive_informed", "adaptive_oracle_gains")
-    compare(tmp_path, methods=methods, protocol=tiny_protocol(), progress=False, oracle_trials=1)
+    compare(tmp_path, methods=methods, protocol=tiny_protocol(), budgets=Budgets(oracle_trials=1), progress=False)
     meta = json.loads((tmp_path / "episodes.json").read_text())
     errors = {m: np.array(meta["rms_error"][m]) for m in methods}
     # one trial is trial 0, the shipped gains; no events: nothing to be told. Both bounds are then the adaptive law
@@ -42,8 +44,8 @@ def test_oracle_gains_are_tuned_on_the_assembly_and_never_worse_there(tmp_path):
     """On the assembly's own search episodes (run again here, independently of the study) the tuned gains do no
     worse than the shipped ones (trial 0), which is what makes them a bound; the study reports that error."""
     from m2r_gym.control import controller_config
-    from m2r_gym.evaluation.episodes import run_episode
     from m2r_gym.evaluation.protocol import SEARCH_SEED
+    from m2r_gym.evaluation.tasks import TRACK, run_episode
     from m2r_gym.search.tune import tune_for_assembly
 
     p = tiny_protocol()
@@ -51,8 +53,9 @@ def test_oracle_gains_are_tuned_on_the_assembly_and_never_worse_there(tmp_path):
     gains, study = tune_for_assembly(asm, p.episode_seconds, p.n_modules, trials=6, episodes=2)
 
     def error(config) -> float:
-        return float(np.mean([run_episode(asm, SEARCH_SEED + k, p.episode_seconds, p.n_modules, "adaptive",
-                                          config).rms_error for k in range(2)]))  # fmt: skip
+        options = {"base_controller": "adaptive", "controller_gains": config}
+        return float(np.mean([run_episode(TRACK, asm, SEARCH_SEED + k, p.episode_seconds, p.n_modules,
+                                          options).rms_error for k in range(2)]))  # fmt: skip
 
     tuned, shipped = error(gains), error(controller_config("tuned"))
     assert tuned <= shipped and study["trials"] == 6
@@ -71,21 +74,21 @@ def test_search_seeds_are_never_evaluated():
 
 
 def test_oracle_input_errors_are_one_line(tmp_path):
-    from m2r_gym.evaluation.episodes import run_method
+    from m2r_gym.evaluation.tasks import TRACK, run_method
     from m2r_gym.experiments.compare import compare
 
     with pytest.raises(ValueError, match="oracle_trials: expected at least 1"):
-        compare(tmp_path, methods=("adaptive_oracle_gains",), protocol=tiny_protocol(), progress=False,
-                oracle_trials=0)  # fmt: skip
-    with pytest.raises(ValueError, match="adaptive_oracle_gains: needs oracle_gains"):
-        run_method("adaptive_oracle_gains", tiny_protocol().assemblies("test"), [[1], [2]], 0.1, (2, 4))
+        compare(tmp_path, methods=("adaptive_oracle_gains",), protocol=tiny_protocol(),
+                budgets=Budgets(oracle_trials=0), progress=False)  # fmt: skip
+    with pytest.raises(ValueError, match="adaptive_oracle_gains: needs options of each assembly's own"):
+        run_method(TRACK, "adaptive_oracle_gains", tiny_protocol().assemblies("test"), [[1], [2]], 0.1, (2, 4))
 
 
 def test_with_events_the_informed_bound_and_the_post_event_gains_are_reported(tmp_path):
     from m2r_gym.experiments.compare import compare
 
     compare(tmp_path, methods=("adaptive", "adaptive_informed"), protocol=tiny_protocol(), progress=False,
-            reconfigure_prob=0.2, reconfigure_kinds=("payload", "actuated"))  # fmt: skip
+            overrides={"reconfigure_prob": 0.2, "reconfigure_kinds": ("payload", "actuated")})  # fmt: skip
     meta = json.loads((tmp_path / "episodes.json").read_text())
     assert min(min(row) for row in meta["events"]["adaptive_informed"]) > 0  # every episode met events
     assert meta["events"]["adaptive_informed"] == meta["events"]["adaptive"]  # the same schedule

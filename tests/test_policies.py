@@ -132,16 +132,17 @@ def modular_agent(tmp_path_factory):
 
 def test_tiny_training_run_with_modular_policy(modular_agent):
     """A loadable agent that acts on a 10-module assembly and is evaluated on any size."""
-    from m2r_gym.evaluation.episodes import padding, run_episode
+    from m2r_gym.evaluation.rollout import padding
+    from m2r_gym.evaluation.tasks import TRACK, run_episode
     from m2r_gym.learning.agent import Agent
 
     agent = Agent.load(modular_agent)
     assert agent.any_size and agent.model.policy.architecture == "transformer"
-    assert padding((7, 10), 0.02, agent) == (9, 12)
+    assert padding((7, 10), agent, reconfigure_prob=0.02) == (9, 12)
     big = TrackEnv(n_modules=10, split=None).reset(seed=0)[0]
     assert agent.predict(big).shape == (9,)
-    ep = run_episode(Assembly.from_json(TrackEnv(n_modules=8, split=None).reset(seed=2)[1]["assembly"]), 0, 1.0,
-                     (7, 8), agent=agent)  # fmt: skip
+    asm = Assembly.from_json(TrackEnv(n_modules=8, split=None).reset(seed=2)[1]["assembly"])
+    ep = run_episode(TRACK, asm, 0, 1.0, (7, 8), agent=agent)
     assert np.isfinite(ep.rms_error) and not ep.unstable
 
 
@@ -153,11 +154,12 @@ def test_compare_on_other_sizes_with_reconfiguration_events(modular_agent, tmp_p
 
     from test_baselines import small_protocol
 
+    from m2r_gym.evaluation.tasks import TRACK
     from m2r_gym.experiments.compare import compare, with_module_counts
 
     p = with_module_counts(small_protocol(), (7, 8))
-    rows = compare(tmp_path, {"residual_rl": modular_agent}, ("adaptive", "residual_rl"), p, progress=False,
-                   reconfigure_prob=0.1)  # fmt: skip
+    rows = compare(tmp_path, TRACK, {"residual_rl": modular_agent}, ("adaptive", "residual_rl"), p,
+                   {"reconfigure_prob": 0.1}, progress=False)  # fmt: skip
     with open(tmp_path / "results.csv") as f:
         table = {r["method"]: r for r in csv.DictReader(f)}
     assert set(table) == {"adaptive", "residual_rl"} and {r["n_episodes"] for r in rows} == {2}
@@ -168,7 +170,8 @@ def test_compare_on_other_sizes_with_reconfiguration_events(modular_agent, tmp_p
     assert "RMS error 1 s after an event" in (tmp_path / "results.md").read_text()
     shipped = ROOT / "m2r_gym" / "agents" / "track_residual_ppo"
     with pytest.raises(ValueError, match="max_dof:7 max_modules:10"):
-        compare(tmp_path, {"residual_rl": shipped}, ("residual_rl",), p, progress=False, reconfigure_prob=0.1)
+        compare(tmp_path, TRACK, {"residual_rl": shipped}, ("residual_rl",), p, {"reconfigure_prob": 0.1},
+                progress=False)  # fmt: skip
 
 
 def test_the_shipped_transformer_agent_acts_on_any_size():
@@ -201,14 +204,15 @@ def test_compare_with_the_paper_hardware_and_joint_events(tmp_path):
 
     from test_baselines import small_protocol
 
+    from m2r_gym.evaluation.tasks import TRACK
     from m2r_gym.experiments.compare import compare
     from m2r_gym.learning.agent import MODULAR_AGENT
 
     p, methods = small_protocol(), ("adaptive", "residual_rl")
     agents = {"residual_rl": MODULAR_AGENT}
-    ideal = compare(tmp_path / "ideal", agents, methods, p, progress=False)
-    real = compare(tmp_path / "real", agents, methods, p, progress=False, realism="paper", reconfigure_prob=0.1,
-                   reconfigure_kinds=("payload", "actuated"))  # fmt: skip
+    ideal = compare(tmp_path / "ideal", TRACK, agents, methods, p, progress=False)
+    condition = {"realism": "paper", "reconfigure_prob": 0.1, "reconfigure_kinds": ("payload", "actuated")}
+    real = compare(tmp_path / "real", TRACK, agents, methods, p, condition, progress=False)
     rms = {r["method"]: r["rms_error_mean"] for r in ideal}, {r["method"]: r["rms_error_mean"] for r in real}
     assert rms[1]["adaptive"] > rms[0]["adaptive"]
     meta = json.loads((tmp_path / "real" / "episodes.json").read_text())
@@ -216,7 +220,7 @@ def test_compare_with_the_paper_hardware_and_joint_events(tmp_path):
     assert meta["events"]["adaptive"] == meta["events"]["residual_rl"] and sum(map(sum, meta["events"]["adaptive"]))
     assert not any(map(any, meta["unstable"]["adaptive"]))
     with pytest.raises(ValueError, match="realism: expected None or one of"):
-        compare(tmp_path / "bad", agents, methods, p, progress=False, realism="lab")
+        compare(tmp_path / "bad", TRACK, agents, methods, p, {"realism": "lab"}, progress=False)
 
 
 def test_compare_cli_takes_realism_and_kinds_only_where_they_exist(capsys):

@@ -15,22 +15,23 @@ def test_gain_text_switches_to_an_error_ratio_past_minus_100_percent():
 
 
 def test_gain_pairs_compare_learned_methods_with_the_best_and_the_adaptive_controller():
-    from m2r_gym.experiments.compare import gain_pairs
+    from m2r_gym.evaluation.methods import best_analytic, tracking_pairs
 
-    methods = ("pd", "adaptive", "pd_paper", "residual_rl")
-    assert gain_pairs(methods, "pd") == [("residual_rl", "pd"), ("residual_rl", "adaptive"), ("adaptive", "pd"),
-                                         ("adaptive", "pd_paper")]  # fmt: skip
-    assert gain_pairs(methods, "adaptive")[0] == ("residual_rl", "adaptive")
+    best = best_analytic()  # the tuning set's best analytic controller, the first reference of a learned method
+    methods = tuple(dict.fromkeys((best, "pd", "adaptive", "pd_paper", "residual_rl")))
+    pairs = tracking_pairs(methods, {})
+    assert pairs[0] == ("residual_rl", best) and ("residual_rl", "adaptive") in pairs
+    assert ("adaptive", "pd") in pairs and ("adaptive", "pd_paper") in pairs and ("pd", "adaptive") not in pairs
     # the adaptive controller tuned with the hardware on is a reference of every learned method when compared
     realism = ("adaptive", "adaptive_realism", "residual_rl")
-    assert gain_pairs(realism, "adaptive") == [("residual_rl", "adaptive"), ("residual_rl", "adaptive_realism"),
-                                               ("adaptive", "adaptive_realism")]  # fmt: skip
-    assert gain_pairs(("pd_realism", "adaptive_realism"), "pd_realism") == [("adaptive_realism", "pd_realism")]
+    assert tracking_pairs(realism, {})[-3:] == [("residual_rl", "adaptive"), ("residual_rl", "adaptive_realism"),
+                                                ("adaptive", "adaptive_realism")]  # fmt: skip
+    assert tracking_pairs(("pd_realism", "adaptive_realism"), {}) == [("adaptive_realism", "pd_realism")]
 
 
 def test_the_best_analytic_method_comes_from_the_gain_set_being_compared():
     from m2r_gym.control import CONTROLLERS, controller_config
-    from m2r_gym.experiments.compare import best_analytic
+    from m2r_gym.evaluation.methods import best_analytic
 
     cases = (("tuned", ("pd", "adaptive"), ""), ("tuned_realism", ("pd_realism",), "_realism"))
     for gain_set, methods, suffix in cases:
@@ -40,7 +41,8 @@ def test_the_best_analytic_method_comes_from_the_gain_set_being_compared():
 
 
 def test_a_method_name_says_its_gain_set():
-    from m2r_gym.evaluation.episodes import METHODS, analytic_controller
+    from m2r_gym.evaluation.methods import TRACK_METHODS as METHODS
+    from m2r_gym.evaluation.methods import analytic_controller
 
     assert analytic_controller("pd") == ("pd", "tuned")
     assert analytic_controller("adaptive_model_free_paper") == ("adaptive_model_free", "paper")
@@ -50,8 +52,11 @@ def test_a_method_name_says_its_gain_set():
 
 def test_episodes_json_names_the_shipped_agents_relative_to_the_repository(tmp_path):
     """Every clone writes the same episodes.json for the shipped agents; other folders stay as given."""
-    from m2r_gym.experiments.compare import REPO, agent_label
+    from m2r_gym.experiments.compare import agent_label
     from m2r_gym.learning.agent import DEFAULT_AGENTS
+    from m2r_gym.util.resources import checkout
+
+    REPO = checkout()
 
     assert agent_label(DEFAULT_AGENTS["residual_rl"]) == "m2r_gym/agents/track_residual_ppo"
     assert agent_label(REPO / "m2r_gym" / "agents" / "x") == "m2r_gym/agents/x"
@@ -69,6 +74,9 @@ class _ZeroResidual:
     def reset(self) -> None:
         pass
 
+    def env_options(self) -> dict:
+        return {}
+
     def predict(self, obs):
         return np.zeros_like(obs["mask"])
 
@@ -76,9 +84,11 @@ class _ZeroResidual:
 def test_a_residual_agent_runs_over_the_gains_it_trained_over():
     """The shipped realism agent trained over the adaptive controller tuned with the hardware on: compare's
     residual_rl runs it over those gains (a zero residual is adaptive_realism, not the ideal plant's adaptive)."""
-    from m2r_gym.evaluation.episodes import run_method
     from m2r_gym.evaluation.protocol import default_protocol
-    from m2r_gym.experiments.compare import REPO
+    from m2r_gym.evaluation.tasks import TRACK, run_method
+    from m2r_gym.util.resources import checkout
+
+    REPO = checkout()
 
     run = json.loads((REPO / "m2r_gym" / "agents" / "track_residual_realism_tuned_ppo" / "run.json").read_text())
     assert run["env_kwargs"]["controller_gains"] == "tuned_realism" and run["env_kwargs"]["realism"] == "paper"
@@ -87,7 +97,7 @@ def test_a_residual_agent_runs_over_the_gains_it_trained_over():
     args = (asm, [[3]], 1.0, p.n_modules)
 
     def error(method, agent=None):
-        return run_method(method, *args, agent, realism="paper")[0][0].rms_error
+        return run_method(TRACK, method, *args, agent, {"realism": "paper"})[0][0].rms_error
 
     zero = error("residual_rl", _ZeroResidual(run))
     assert zero == error("adaptive_realism") != error("adaptive")

@@ -137,7 +137,7 @@ def test_loaded_agent_acts_as_rllib_does_with_the_trained_module(trained):
 def test_residual_policy_starts_at_the_analytic_baseline(ray_local):
     import train_rllib
 
-    from m2r_gym.evaluation.episodes import run_episode
+    from m2r_gym.evaluation.tasks import TRACK, run_episode
     from m2r_gym.learning.rllib import RLlibAgent
 
     args = train_rllib.parse_args(TINY)
@@ -159,7 +159,7 @@ def test_residual_policy_starts_at_the_analytic_baseline(ray_local):
     finally:
         algo.stop()
     asm = __import__("m2r_gym").sample_assembly(np.random.default_rng(4), (3, 4))
-    with_agent, baseline = (run_episode(asm, 0, 0.5, (2, 6), "adaptive", "tuned", a) for a in (agent, None))
+    with_agent, baseline = (run_episode(TRACK, asm, 0, 0.5, (2, 6), agent=a) for a in (agent, None))
     assert with_agent.rms_error == baseline.rms_error
 
 

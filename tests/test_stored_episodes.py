@@ -13,8 +13,8 @@ import pytest
 
 from m2r_gym import Assembly
 from m2r_gym.control.cpg import ModuleGait
-from m2r_gym.evaluation.episodes import run_method
-from m2r_gym.evaluation.locomotion import run_locomotion_method
+from m2r_gym.evaluation import tasks
+from m2r_gym.evaluation.tasks import run_method
 from m2r_gym.learning.agent import Agent
 
 FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
@@ -26,7 +26,9 @@ def stored(name: str) -> dict:
 
 
 def agent(doc: dict, method: str) -> Agent | None:
-    return Agent.load(ROOT / doc["agents"][method]) if method in doc["agents"] else None
+    """The stored agent of a learned method (``cpg_distilled``'s entry is the gait student, not an agent)."""
+    learned = tasks.task(doc.get("env", tasks.TRACK)).learned
+    return Agent.load(ROOT / doc["agents"][method]) if method in learned else None
 
 
 # (method, assembly index): the analytic controllers with both gain sets and both agents, small and large assemblies
@@ -39,7 +41,8 @@ def test_track_episodes_match_the_stored_figure(method, a):
     asm = Assembly.from_dict(doc["assemblies"][a])
     seed = doc["seeds"][a][0]
     n_modules = (min(x["n_modules"] for x in doc["assemblies"]), max(x["n_modules"] for x in doc["assemblies"]))
-    episode = run_method(method, [asm], [[seed]], doc["episode_seconds"], n_modules, agent(doc, method))[0][0]
+    episode = run_method(tasks.TRACK, method, [asm], [[seed]], doc["episode_seconds"], n_modules,
+                         agent(doc, method))[0][0]  # fmt: skip
     assert episode.rms_error == doc["rms_error"][method][a][0]
 
 
@@ -53,11 +56,9 @@ def test_locomotion_episodes_match_the_stored_figure(method, a):
     asm = Assembly.from_dict(doc["assemblies"][a])
     seed = doc["seeds"][a][0]
     n_modules = (min(x["n_modules"] for x in doc["assemblies"]), max(x["n_modules"] for x in doc["assemblies"]))
-    gaits = None
-    if method in doc["gaits"]:
-        gaits = [ModuleGait.from_dict(doc["gaits"][method][a])]
-    episode = run_locomotion_method(method, [asm], [[seed]], doc["episode_seconds"], n_modules, agent(doc, method),
-                                    gaits)[0][0]  # fmt: skip
+    own = [{"gait": ModuleGait.from_dict(doc["gaits"][method][a])}] if method in doc["gaits"] else None
+    episode = run_method(tasks.LOCOMOTION, method, [asm], [[seed]], doc["episode_seconds"], n_modules,
+                         agent(doc, method), per_assembly=own)[0][0]  # fmt: skip
     assert episode.forward_speed == doc["forward_speed"][method][a][0]
     assert episode.flipped == doc["flipped"][method][a][0]
 

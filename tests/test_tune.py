@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from m2r_gym.control import CONTROLLERS, ControllerConfig, controller_config
-from m2r_gym.evaluation.episodes import run_episode
 from m2r_gym.evaluation.protocol import EpisodeSet, default_protocol
+from m2r_gym.evaluation.tasks import TRACK, run_episode
 from m2r_gym.search.tune import SPACES, score, tune, tune_controllers, with_gains
 
 
@@ -33,7 +33,8 @@ def test_with_gains_changes_only_the_named_controller():
 def test_score_is_the_mean_over_the_tuning_episodes_and_flags_chattering(tiny):
     paper = controller_config("paper")
     s = score("pd", paper, tiny)
-    episodes = [run_episode(a, tiny.episode_seed("tuning", i, 0), 2.0, tiny.n_modules, "pd", paper)
+    options = {"base_controller": "pd", "controller_gains": paper}
+    episodes = [run_episode(TRACK, a, tiny.episode_seed("tuning", i, 0), 2.0, tiny.n_modules, options)
                 for i, a in enumerate(tiny.assemblies("tuning"))]  # fmt: skip
     assert s.rms_error == pytest.approx(np.mean([ep.rms_error for ep in episodes]), rel=1e-12)
     assert s.feasible()

@@ -1,10 +1,8 @@
-"""Episodes: one method on one assembly with one seed, on Track-v0, and the metrics of the run.
+"""Episode records: what one episode of each task measured, read off its rollout (:mod:`m2r_gym.evaluation.rollout`).
 
-A method is an analytic controller with a gain set (``"adaptive"`` = tuned gains, ``"adaptive_paper"`` =
-the paper's, ``"adaptive_realism"`` = tuned with the paper's hardware effects on), or a learned agent
-(``"residual_rl"`` over the adaptive controller with the gains it trained over, ``"pure_rl"``).
-Every method of an evaluation sees the same assemblies, references, friction, disturbance, payload and
-mass errors: they depend only on the episode seed.
+Every record has ``from_rollout`` (the record of a finished rollout), ``watch`` (what the rollout reads off the env
+after each agent step besides its ``info``; ``None``: nothing) and ``success(threshold)`` (the protocol's success
+criterion, :attr:`~m2r_gym.evaluation.protocol.Protocol.success`).
 """
 
 from __future__ import annotations
@@ -13,41 +11,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from m2r_gym.control import CONTROLLERS, ControllerConfig
-from m2r_gym.envs import EnvConfig
-from m2r_gym.robot.assembly import Assembly
+from m2r_gym.envs.observation import finite
+from m2r_gym.evaluation.rollout import Rollout
 
-GAIN_SUFFIXES = {"_paper": "paper", "_realism": "tuned_realism"}  # method-name suffix → gain set (none: "tuned")
-ANALYTIC = ("pd", "computed_torque", "adaptive_model_free", "adaptive")
-ANALYTIC_PAPER, ANALYTIC_REALISM = (tuple(m + suffix for m in ANALYTIC) for suffix in GAIN_SUFFIXES)
-LEARNED = ("pure_rl", "residual_rl")
-#: bounds, not deployable methods: the adaptive controller with gains tuned on the evaluated assembly itself, or told
-#: the attached modules' true masses at each event (docs/results.md, "Headroom")
-ORACLES = ("adaptive_oracle_gains", "adaptive_informed")
-METHODS = (*ANALYTIC, *ANALYTIC_PAPER, *ANALYTIC_REALISM, *LEARNED, *ORACLES)
-
-
-def oracle_gain_set(realism: str | None) -> str:
-    """The gain set an oracle starts from: the condition's one-for-all tuned gains (``tuned_realism`` with a
-    hardware preset, as ``adaptive_realism``'s; else ``tuned``, as ``adaptive``'s)."""
-    return "tuned_realism" if realism else "tuned"
-
-
-def analytic_controller(method: str) -> tuple[str, str]:
-    """``(controller, gain set)`` of an analytic method: ``"pd"`` → ``("pd", "tuned")``, ``"pd_paper"`` →
-    ``("pd", "paper")``, ``"pd_realism"`` → ``("pd", "tuned_realism")``."""
-    name, gains = method, "tuned"
-    for suffix, gain_set in GAIN_SUFFIXES.items():
-        if method.endswith(suffix):
-            name, gains = method[: -len(suffix)], gain_set
-    if name not in CONTROLLERS:
-        raise ValueError(f"method: expected one of {METHODS}, got {method!r}")
-    return name, gains
+GRAVITY = 9.81  # [m/s²], for the cost of transport
 
 
 @dataclass
-class Episode:
-    """One episode's metrics and its error trace."""
+class TrackEpisode:
+    """One Track-v0 episode's metrics and its error trace."""
 
     rms_error: float  #: [rad] over the joints and the physics steps
     max_error: float  #: [rad] largest |q_d − q| over the joints and the physics steps
@@ -59,120 +31,87 @@ class Episode:
     events: int = 0  #: reconfiguration events (attach or detach) that happened
     post_event_rms: float = float("nan")  #: [rad] RMS error over the 1 s after each event (NaN without events)
 
+    @staticmethod
+    def watch(env) -> np.ndarray:
+        """The joint errors after a step, as the observation would show the true state."""
+        return finite(env.joint_errors)
 
-def padding(
-    n_modules: tuple[int, int], reconfigure_prob: float = 0.0, agent=None, locked_terminal: bool = True,
-    reconfigure_kinds: tuple[str, ...] = ("payload",),
-) -> tuple[int, int]:  # fmt: skip
-    """``(max_dof, max_modules)`` of an evaluation's spaces: the env's own slots for ``n_modules`` and its
-    reconfiguration events (:class:`~m2r_gym.envs.config.EnvConfig`); an agent that is not size-agnostic
-    gets the slots it was trained with, which must be enough."""
-    cfg = EnvConfig(n_modules=tuple(n_modules), locked_terminal=locked_terminal, reconfigure_prob=reconfigure_prob,
-                    reconfigure_kinds=reconfigure_kinds)  # fmt: skip
-    need = (cfg.dof_slots, cfg.module_slots)
-    if agent is None or agent.any_size:
-        return need
-    have = agent.slots
-    if have[0] < need[0] or have[1] < need[1]:
-        hi = n_modules[1]
-        raise ValueError(f"agent: trained with {have[0]} joint and {have[1]} module slots; {n_modules[0]}–{hi} "
-                         f"modules{' with reconfiguration' if reconfigure_prob > 0 else ''} need {need[0]} and "
-                         f"{need[1]} (train with --env-kwargs max_dof:{need[0]} max_modules:{need[1]}, or a "
-                         "ModularPolicy)")  # fmt: skip
-    return have
+    @classmethod
+    def from_rollout(cls, run: Rollout) -> TrackEpisode:
+        env, infos = run.env, run.infos
+        mse = [i["mse_error"] for i in infos]
+        events = [k + 1 for k, i in enumerate(infos) if i["reconfigured"]]  # the first step after each event
+        width = max(len(e) for e in run.watched)  # the joints changed mid-episode: shorter rows NaN-padded
+        err = np.array([np.pad(e, (0, width - len(e)), constant_values=np.nan) for e in run.watched])
+        rms_torque = float(np.sqrt(np.mean([i["mse_torque"] for i in infos])) * env.tau_max)
+        rate = float(np.sqrt(np.mean([i["mse_torque_step"] for i in infos])) / env.dt_physics)
+        window = round(1.0 / env.dt)  # agent steps in 1 s
+        after = [m for k in events for m in mse[k : k + window]]
+        post = float(np.sqrt(np.mean(after))) if after else float("nan")
+        return cls(float(np.sqrt(np.mean(mse))), float(max([0.0, *(i["max_error"] for i in infos)])), rms_torque, rate,
+                   any(i["unstable"] for i in infos), err, len(events), post)  # fmt: skip
 
-
-def run_episode(
-    asm: Assembly,
-    seed: int,
-    episode_seconds: float,
-    n_modules: tuple[int, int],
-    controller: str | None = "adaptive",
-    gains: str | ControllerConfig = "tuned",
-    agent=None,
-    reconfigure_prob: float = 0.0,
-    realism: str | None = None,
-    reconfigure_kinds: tuple[str, ...] = ("payload",),
-    informed: bool = False,
-) -> Episode:
-    """One Track-v0 episode on ``asm``: ``controller`` (with ``gains``) as the base, plus ``agent``'s
-    actions if given (an :class:`~m2r_gym.learning.agent.Agent`); spaces padded by :func:`padding`.
-    ``informed``: the env's ``informed_events`` oracle (the controller told the attached modules' true masses).
-
-    With ``reconfigure_prob > 0`` modules (of ``reconfigure_kinds``: payload, actuated) are attached and
-    detached mid-episode on the schedule of the episode seed (the same for every method), and the error over
-    the 1 s after each event is kept.
-    ``realism`` is the env's hardware preset (``"paper"``: delays, encoders, motor limits; the same draws
-    for every method); errors are the true ones, not the sensors' readings.
-    """
-    from m2r_gym.envs import TrackEnv
-    from m2r_gym.envs.base import finite
-
-    max_dof, max_modules = padding(n_modules, reconfigure_prob, agent, reconfigure_kinds=reconfigure_kinds)
-    env = TrackEnv(assembly=asm, base_controller=controller, controller_gains=gains, split=None,
-                   episode_seconds=episode_seconds, max_dof=max_dof, max_modules=max_modules,
-                   reconfigure_prob=reconfigure_prob, reconfigure_kinds=reconfigure_kinds, realism=realism,
-                   informed_events=informed, **(agent.env_options() if agent is not None else {}))  # fmt: skip
-    obs, _ = env.reset(seed=seed)
-    if agent is not None:
-        agent.reset()
-    zero = np.zeros(env.action_space.shape, np.float32)
-    mse, mse_tau, mse_step, errors, events, unstable, max_error = [], [], [], [], [], False, 0.0
-    while True:
-        action = zero if agent is None else agent.predict(obs)
-        obs, _, terminated, truncated, info = env.step(action)
-        unstable |= info["unstable"]
-        mse.append(info["mse_error"])
-        mse_tau.append(info["mse_torque"])
-        mse_step.append(info["mse_torque_step"])
-        max_error = max(max_error, info["max_error"])
-        errors.append(finite(env.joint_errors))  # as the observation would show the true state
-        if info["reconfigured"]:
-            events.append(len(mse))  # the first step after the event
-        if terminated or truncated:
-            break
-    width = max(len(e) for e in errors)  # the joints changed mid-episode: shorter rows NaN-padded
-    err = np.array([np.pad(e, (0, width - len(e)), constant_values=np.nan) for e in errors])
-    rms_torque = float(np.sqrt(np.mean(mse_tau)) * env.tau_max)
-    rate = float(np.sqrt(np.mean(mse_step)) / env.dt_physics)
-    window = round(1.0 / env.dt)  # agent steps in 1 s
-    after = [m for k in events for m in mse[k : k + window]]
-    post = float(np.sqrt(np.mean(after))) if after else float("nan")
-    return Episode(float(np.sqrt(np.mean(mse))), float(max_error), rms_torque, rate, bool(unstable), err, len(events),
-                   post)  # fmt: skip
+    def success(self, threshold: float) -> bool:
+        """Stable, with an RMS error below ``threshold`` [rad]."""
+        return not self.unstable and self.rms_error < threshold
 
 
-def run_method(
-    method: str, assemblies: list[Assembly], seeds: list[list[int]], episode_seconds: float,
-    n_modules: tuple[int, int], agent=None, progress=None, reconfigure_prob: float = 0.0, realism: str | None = None,
-    reconfigure_kinds: tuple[str, ...] = ("payload",), oracle_gains: list[ControllerConfig] | None = None,
-) -> list[list[Episode]]:  # fmt: skip
-    """``method`` on every assembly with its seeds (``seeds[a]``): episodes as ``[assembly][episode]``.
+@dataclass
+class ReachEpisode:
+    """One Reach-v0 episode's metrics."""
 
-    ``agent`` is required for the learned methods, ``oracle_gains`` (each assembly's own tuned gains,
-    :func:`m2r_gym.search.tune.tune_for_assembly`) for ``adaptive_oracle_gains``;
-    ``progress`` is called after each episode;
-    ``reconfigure_prob`` is the chance of a reconfiguration event per agent step, ``reconfigure_kinds`` what it
-    may do and ``realism`` the hardware preset (:func:`run_episode`).
-    """
-    if method in LEARNED:
-        if agent is None:
-            raise ValueError(f"method {method!r} needs an agent")
-        controller = "adaptive" if agent.residual else None
-        gains = agent.run["env_kwargs"].get("controller_gains", "tuned")  # the base it trained over
-    elif method in ORACLES:
-        controller, gains, agent = "adaptive", oracle_gain_set(realism), None
-        if method == "adaptive_oracle_gains" and (oracle_gains is None or len(oracle_gains) != len(assemblies)):
-            raise ValueError("adaptive_oracle_gains: needs oracle_gains, each assembly's tuned gains")
-    else:
-        (controller, gains), agent = analytic_controller(method), None
-    out = []
-    for a, (asm, asm_seeds) in enumerate(zip(assemblies, seeds, strict=True)):
-        row, own = [], oracle_gains[a] if method == "adaptive_oracle_gains" else gains
-        for seed in asm_seeds:
-            row.append(run_episode(asm, seed, episode_seconds, n_modules, controller, own, agent, reconfigure_prob,
-                                   realism, reconfigure_kinds, method == "adaptive_informed"))  # fmt: skip
-            if progress is not None:
-                progress()
-        out.append(row)
-    return out
+    final_distance: float  #: [m] tip–target distance at the end (at the last stable step of an unstable episode)
+    mean_distance: float  #: [m] over the agent steps
+    rms_error: float  #: [rad] tracking error of the IK reference
+    rms_torque: float  #: [N·m]
+    unstable: bool
+
+    watch = None
+
+    @classmethod
+    def from_rollout(cls, run: Rollout) -> ReachEpisode:
+        distances = [i["distance"] for i in run.infos if "distance" in i] or [float("nan")]
+        return cls(float(distances[-1]), float(np.mean(distances)),
+                   float(np.sqrt(np.mean([i["mse_error"] for i in run.infos]))),
+                   float(np.sqrt(np.mean([i["mse_torque"] for i in run.infos])) * run.env.tau_max),
+                   any(i["unstable"] for i in run.infos))  # fmt: skip
+
+    def success(self, threshold: float) -> bool:
+        """Stable, with the tip closer than ``threshold`` [m] to the target at the end."""
+        return not self.unstable and self.final_distance < threshold
+
+
+@dataclass
+class LocomotionEpisode:
+    """One Locomotion-v0 episode's metrics. A flipped or blown-up episode travels nothing: its ``forward_speed`` is 0,
+    whatever it covered before."""
+
+    forward_speed: float  #: [m/s] horizontal CoM displacement from the start ÷ episode time; 0 if flipped or unstable
+    distance: float  #: [m] horizontal CoM displacement at the end (at the flip for a flipped episode)
+    flipped: bool
+    unstable: bool
+    energy: float  #: [J] Σ |τ q̇| Δt of the motors
+    mass: float  #: [kg] of the robot (payload included)
+    rms_torque: float  #: [N·m]
+
+    watch = None
+
+    @classmethod
+    def from_rollout(cls, run: Rollout) -> LocomotionEpisode:
+        env, last = run.env, run.infos[-1]
+        energy = sum((i["energy"] for i in run.infos if not i["unstable"]), 0.0)  # a blown-up step's is garbage
+        flipped, unstable = bool(last.get("flipped", False)), bool(last["unstable"])
+        distance = float(last.get("distance", 0.0))
+        speed = 0.0 if flipped or unstable else distance / env.config.episode_seconds
+        mass = float(env.sim.model.body_subtreemass[0])
+        return cls(speed, distance, flipped, unstable, energy, mass,
+                   float(np.sqrt(np.mean([i["mse_torque"] for i in run.infos])) * env.tau_max))  # fmt: skip
+
+    @property
+    def cost_of_transport(self) -> float:
+        """``E / (m g d)``: energy per weight and distance (``inf`` without progress)."""
+        return self.energy / (self.mass * GRAVITY * self.distance) if self.forward_speed > 0 else np.inf
+
+    def success(self, threshold: float) -> bool:
+        """Faster than ``threshold`` [m/s] (a flipped or blown-up episode has speed 0)."""
+        return self.forward_speed > threshold

@@ -28,7 +28,10 @@ from m2r_gym.util.resources import CONFIGS
 SEARCH_SEED = 900_000
 
 DEFAULT_PROTOCOL = CONFIGS / "protocol.yaml"
-PROTOCOLS = {"m2r_gym/Track-v0": DEFAULT_PROTOCOL, "m2r_gym/Locomotion-v0": CONFIGS / "protocol_locomotion.yaml"}
+PROTOCOLS = {"m2r_gym/Track-v0": DEFAULT_PROTOCOL, "m2r_gym/Reach-v0": CONFIGS / "protocol_reach.yaml",
+             "m2r_gym/Locomotion-v0": CONFIGS / "protocol_locomotion.yaml"}  # fmt: skip
+#: the protocol keys of the success thresholds, one per task: a protocol has exactly one
+SUCCESS_KEYS = ("success_rms", "success_distance", "success_speed")
 PATIENCE = 300  # draws without a new dynamics class before a stratum reuses the classes it found
 
 
@@ -88,7 +91,8 @@ class EpisodeSet:
 @dataclass(frozen=True)
 class Protocol:
     """The evaluation protocol: env, episode length, module counts, the three episode sets, the bootstrap,
-    and what success is (``success_rms`` for tracking, ``success_speed`` for locomotion)."""
+    and what success is (``success_rms`` for tracking, ``success_distance`` for reaching, ``success_speed`` for
+    locomotion)."""
 
     version: int
     env: str
@@ -99,6 +103,12 @@ class Protocol:
     bootstrap: dict[str, Any]  #: ``reps``, ``seed``, ``confidence``: the keyword arguments of the statistics
     success_rms: float | None = None  #: [rad]: a tracking episode succeeds when stable with an RMS error below it
     success_speed: float | None = None  #: [m/s]: a locomotion episode succeeds when it travels faster, unflipped
+    success_distance: float | None = None  #: [m]: a reaching episode succeeds when stable and its tip ends closer
+
+    @property
+    def success(self) -> float:
+        """The success threshold of the protocol's task, whichever of the three it is."""
+        return next(getattr(self, k) for k in SUCCESS_KEYS if getattr(self, k) is not None)
 
     @property
     def n_modules(self) -> tuple[int, int]:
@@ -132,11 +142,11 @@ class Protocol:
     def from_dict(cls, doc: Any, where: str = "protocol") -> Protocol:
         """Strict: missing or unknown keys and wrong types raise :class:`ConfigError` naming the field."""
         keys = {"version", "env", "episode_seconds", "module_counts", "locked_terminal", "sets", "bootstrap"}
-        doc = schema.check_keys(doc, keys, {"success_rms", "success_speed"}, where, ConfigError)
-        success = {k: schema.as_float(doc[k], f"{where}.{k}", ConfigError) for k in ("success_rms", "success_speed")
-                   if k in doc}  # fmt: skip
+        doc = schema.check_keys(doc, keys, set(SUCCESS_KEYS), where, ConfigError)
+        success = {k: schema.as_float(doc[k], f"{where}.{k}", ConfigError) for k in SUCCESS_KEYS if k in doc}
         if len(success) != 1:
-            raise ConfigError(f"{where}: expected one of success_rms (tracking) or success_speed (locomotion)")
+            raise ConfigError(f"{where}: expected one of success_rms (tracking), success_distance (reaching) or "
+                              "success_speed (locomotion)")  # fmt: skip
         sets = schema.check_keys(doc["sets"], {"test", "validation", "tuning"}, set(), f"{where}.sets", ConfigError)
         parsed = {}
         for name, d in sets.items():
@@ -177,7 +187,8 @@ def _assemblies(split: str, seed: int, counts: tuple[int, ...], per: int, locked
 
 @cache
 def default_protocol(env: str = "m2r_gym/Track-v0") -> Protocol:
-    """The shipped protocol of ``env``: ``configs/protocol.yaml`` (Track-v0) or ``configs/protocol_locomotion.yaml``."""
+    """The shipped protocol of ``env``: ``configs/protocol.yaml`` (Track-v0), ``configs/protocol_reach.yaml`` or
+    ``configs/protocol_locomotion.yaml``."""
     if env not in PROTOCOLS:
         raise ValueError(f"env: expected one of {tuple(PROTOCOLS)}, got {env!r}")
     return Protocol.from_yaml(PROTOCOLS[env])

@@ -3,20 +3,29 @@
 from __future__ import annotations
 
 import csv
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from m2r_gym.evaluation.episodes import Episode
+from m2r_gym.evaluation.episodes import TrackEpisode
 from m2r_gym.evaluation.statistics import Estimate
 
 COLUMNS = ("method", "env", "n_episodes", "rms_error_mean", "rms_error_ci95", "max_error_mean", "rms_torque_mean",
            "success_rate", "iqm", "ci_low", "ci_high")  # fmt: skip
 EVENT_COLUMNS = ("events", "post_event_rms_mean", "unstable_episodes")  # evaluations with reconfiguration events
+REACH_COLUMNS = ("method", "env", "n_episodes", "final_distance_mean", "final_distance_ci95", "ci_low", "ci_high",
+                 "iqm", "mean_distance_mean", "tracking_rms_mean", "rms_torque_mean", "unstable_episodes",
+                 "success_rate")  # fmt: skip
+LOCOMOTION_COLUMNS = ("method", "env", "n_episodes", "forward_speed_mean", "forward_speed_ci95", "ci_low", "ci_high",
+                      "iqm", "distance_mean", "flip_rate", "unstable_rate", "cost_of_transport_mean",
+                      "success_rate")  # fmt: skip
 GAIN_COLUMNS = ("method", "reference", "gain_mean", "ci_low", "ci_high")
 ANALYTIC_COLOR, LEARNED_COLORS = "#999999", {"pure_rl": "#000000", "residual_rl": "#2ca02c"}
 PROFILE_COLORS = {"pd": "C0", "computed_torque": "C1", "adaptive_model_free": "C4", "adaptive": "C3"}
+BOOTSTRAP_NOTE = ("{n} held-out assemblies × {episodes} episodes; CIs: stratified bootstrap over assemblies (strata: "
+                  "module counts; episodes averaged per assembly first).")  # fmt: skip
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]], align: str | None = None) -> str:
@@ -34,29 +43,126 @@ def write_csv(path: Path, rows: list[dict], columns: Sequence[str]) -> None:
         writer.writerows(rows)
 
 
-def result_rows(
-    episodes: dict[str, list[list[Episode]]], summary: dict[str, dict[str, Estimate]], env: str, success_rms: float
-) -> list[dict]:
-    """One ``results.csv`` row per method: bootstrap mean (and its CI's half width), IQM, max error, torque."""
-    rows = []
+def _mean(values) -> float:
+    values = list(values)
+    return float(np.mean(values)) if values else float("nan")
+
+
+def _track_columns(eps: list, success: float) -> dict:
+    """Track-v0's columns besides the score: the largest error, the torque, and the events with the error after them."""
+    return {"max_error_mean": _mean(ep.max_error for ep in eps), "rms_torque_mean": _mean(ep.rms_torque for ep in eps),
+            "events": sum(ep.events for ep in eps),
+            "post_event_rms_mean": _mean(ep.post_event_rms for ep in eps if ep.events),  # NaN without events
+            "unstable_episodes": sum(ep.unstable for ep in eps)}  # fmt: skip
+
+
+def _reach_columns(eps: list, success: float) -> dict:
+    return {"mean_distance_mean": _mean(ep.mean_distance for ep in eps),
+            "tracking_rms_mean": _mean(ep.rms_error for ep in eps),
+            "rms_torque_mean": _mean(ep.rms_torque for ep in eps),
+            "unstable_episodes": sum(ep.unstable for ep in eps)}  # fmt: skip
+
+
+def _locomotion_columns(eps: list, success: float) -> dict:
+    """Locomotion-v0's columns besides the score; the cost of transport over the successful episodes (it is
+    infinite without progress)."""
+    return {"distance_mean": _mean(ep.distance for ep in eps), "flip_rate": _mean(ep.flipped for ep in eps),
+            "unstable_rate": _mean(ep.unstable for ep in eps),
+            "cost_of_transport_mean": _mean(ep.cost_of_transport for ep in eps if ep.success(success))}  # fmt: skip
+
+
+def _err(x: float) -> str:
+    """An RMS error [rad] with 3 significant digits: errors span micro- to deci-radians."""
+    return f"{x:.3g}"
+
+
+def _speed(x: float) -> str:
+    return f"{x:.4f}"
+
+
+def _track_table(rows: list[dict], success: float, events: bool) -> tuple[list[str], list[list]]:
+    header = ["method", "episodes", "RMS error [rad], mean (95 % CI)", "IQM", "max error [rad]", "RMS torque [N·m]",
+              f"success (stable, RMS error < {success * 1000:g} mrad)"]  # fmt: skip
+    table = [[r["method"], r["n_episodes"], f"{_err(r['rms_error_mean'])} ({_err(r['ci_low'])} … {_err(r['ci_high'])})",
+              _err(r["iqm"]), _err(r["max_error_mean"]), f"{r['rms_torque_mean']:.3f}", f"{r['success_rate']:.2f}"]
+             for r in rows]  # fmt: skip
+    if events:
+        header += ["events", "RMS error 1 s after an event [rad]", "unstable episodes"]
+        for line, r in zip(table, rows, strict=True):
+            line += [r["events"], _err(r["post_event_rms_mean"]), r["unstable_episodes"]]
+    return header, table
+
+
+def _reach_table(rows: list[dict], success: float, events: bool) -> tuple[list[str], list[list]]:
+    header = ["method", "episodes", "final distance [m], mean (95 % CI)", "IQM", "mean distance [m]",
+              "RMS torque [N·m]", "unstable", f"success (stable, closer than {success * 1000:g} mm)"]  # fmt: skip
+    table = [[r["method"], r["n_episodes"], f"{_err(r['final_distance_mean'])} ({_err(r['ci_low'])} … "
+              f"{_err(r['ci_high'])})", _err(r["iqm"]), _err(r["mean_distance_mean"]), f"{r['rms_torque_mean']:.3f}",
+              r["unstable_episodes"], f"{r['success_rate']:.2f}"] for r in rows]  # fmt: skip
+    return header, table
+
+
+def _locomotion_table(rows: list[dict], success: float, events: bool) -> tuple[list[str], list[list]]:
+    header = ["method", "episodes", "forward speed [m/s], mean (95 % CI)", "IQM", "distance [m]", "flips",
+              "cost of transport", f"success (faster than {success:g} m/s)"]  # fmt: skip
+    table = [[r["method"], r["n_episodes"], f"{r['forward_speed_mean']:.4f} ({r['ci_low']:.4f} … {r['ci_high']:.4f})",
+              f"{r['iqm']:.4f}", f"{r['distance_mean']:.3f}", f"{r['flip_rate']:.2f}",
+              f"{r['cost_of_transport_mean']:.3g}", f"{r['success_rate']:.2f}"] for r in rows]  # fmt: skip
+    return header, table
+
+
+@dataclass(frozen=True)
+class Report:
+    """How a task's results are written: the score's name, the CSV columns, the markdown table and its notes,
+    the gains' wording, the figure's axis."""
+
+    metric: str  #: the score every method is ranked by, an episode record's field
+    higher_is_better: bool
+    columns: tuple[str, ...]  #: ``results.csv``
+    columns_of: Callable[[list, float], dict]  #: ``(episodes, success threshold)`` → the row's other columns
+    table: Callable[[list[dict], float, bool], tuple[list[str], list[list]]]  #: ``(rows, success, events)``
+    note: str  #: what the score and success are, after the table (``{success:g}``, ``{mrad:g}``, ``{mm:g}``)
+    label: str  #: the score with its unit
+    fmt: Callable[[float], str]  #: a score as text
+    gains_intro: str
+    per_episode: tuple[str, ...] = ()  #: the episode records' fields ``episodes.json`` keeps besides the score
+
+    def gain_sentence(self, g: dict) -> str:
+        """One line per gain: a speed ratio for a higher-is-better score, else the error's gain."""
+        return _ratio_sentence(g) if self.higher_is_better else _gain_sentence(g)
+
+
+GAINS_INTRO = ("Gain = 1 − mean RMS error / the reference's (> 0: lower error than the reference; paired bootstrap "
+               "over the same assemblies):")  # fmt: skip
+TRACK_REPORT = Report("rms_error", False, COLUMNS, _track_columns, _track_table,
+                      "Success: stable, RMS error below {mrad:g} mrad.", "RMS tracking error [rad]", _err,
+                      GAINS_INTRO, ("events", "post_event_rms", "unstable"))  # fmt: skip
+REACH_REPORT = Report("final_distance", False, REACH_COLUMNS, _reach_columns, _reach_table,
+                      "Score: the tip–target distance at the end. Success: stable, closer than {mm:g} mm.",
+                      "final tip–target distance [m]", _err,
+                      "Gain = 1 − mean final distance / the reference's (> 0: closer than the reference; paired "
+                      "bootstrap over the same assemblies):", ("unstable",))  # fmt: skip
+LOCOMOTION_REPORT = Report("forward_speed", True, LOCOMOTION_COLUMNS, _locomotion_columns, _locomotion_table,
+                           "Forward speed: horizontal CoM displacement from the start ÷ episode time, 0 for a flipped "
+                           "or blown-up episode. Success: faster than {success:g} m/s. Cost of transport: motor "
+                           "energy / (m g distance), over the successful episodes.", "forward speed [m/s]", _speed,
+                           "Speed ratios (mean forward speed ÷ the reference's; paired bootstrap over the same "
+                           "assemblies):", ("flipped",))  # fmt: skip
+
+
+def result_rows(report: Report, episodes: dict[str, list[list]], summary: dict[str, dict[str, Estimate]], env: str,
+                success: float) -> list[dict]:  # fmt: skip
+    """One ``results.csv`` row per method: the score's bootstrap mean (its CI and the CI's half width), IQM,
+    success rate, and the task's other columns."""
+    rows, m = [], report.metric
     for method, per_assembly in episodes.items():
         eps = [ep for row in per_assembly for ep in row]
         mean, iqm = summary[method]["mean"], summary[method]["iqm"]
-        rows.append({"method": method, "env": env, "n_episodes": len(eps), "rms_error_mean": mean.value,
-                     "rms_error_ci95": (mean.ci_high - mean.ci_low) / 2,
-                     "max_error_mean": float(np.mean([ep.max_error for ep in eps])),
-                     "rms_torque_mean": float(np.mean([ep.rms_torque for ep in eps])),
-                     "success_rate": float(np.mean([not ep.unstable and ep.rms_error < success_rms for ep in eps])),
-                     "iqm": iqm.value, "ci_low": mean.ci_low, "ci_high": mean.ci_high,
-                     "events": sum(ep.events for ep in eps), "post_event_rms_mean": _post_event_mean(eps),
-                     "unstable_episodes": sum(ep.unstable for ep in eps)})  # fmt: skip
+        rows.append({**report.columns_of(eps, success), "method": method, "env": env, "n_episodes": len(eps),
+                     f"{m}_mean": mean.value, f"{m}_ci95": (mean.ci_high - mean.ci_low) / 2, "ci_low": mean.ci_low,
+                     "ci_high": mean.ci_high, "iqm": iqm.value,
+                     "success_rate": float(np.mean([ep.success(success) for ep in eps]))})  # fmt: skip
     return rows
-
-
-def _post_event_mean(episodes: list[Episode]) -> float:
-    """The mean over the episodes with events of their RMS error in the 1 s after each (NaN without any)."""
-    values = [ep.post_event_rms for ep in episodes if ep.events]
-    return float(np.mean(values)) if values else float("nan")
 
 
 def gain_text(gain: float, ci_low: float, ci_high: float) -> tuple[str, str]:
@@ -90,11 +196,6 @@ def _ratio_sentence(g: dict) -> str:
     return f"{g['method']} vs {g['reference']}: {ratio:.2f}× the speed (95 % CI {lo:.2f}× … {hi:.2f}×){verdict}"
 
 
-def _err(x: float) -> str:
-    """An RMS error [rad] with 3 significant digits: errors span micro- to deci-radians."""
-    return f"{x:.3g}"
-
-
 def headroom_lines(gain_rows: list[dict], oracles: Sequence[str], base: str, what: str = "") -> list[str]:
     """Each oracle's headroom (its gain over ``base``) and each other method's fraction of it: the method's gain
     over ``base`` divided by the oracle's (point values of the two bootstrap means). Where the oracle's CI
@@ -118,13 +219,14 @@ def headroom_lines(gain_rows: list[dict], oracles: Sequence[str], base: str, wha
 
 
 def results_markdown(
+    report: Report,
     rows: list[dict],
     gain_rows: list[dict],
     strata: dict[str, dict[int, Estimate]],
     n_assemblies: int,
     episodes: int,
-    success_rms: float,
-    best_analytic: str,
+    success: float,
+    best_analytic: str | None = None,
     events: bool = False,
     headroom: Sequence[str] = (),
     post_event_gains: Sequence[dict] = (),
@@ -133,38 +235,25 @@ def results_markdown(
     with ``events`` (a reconfiguration evaluation) the events, the error after them and the unstable count;
     ``headroom``: the lines of :func:`headroom_lines`; ``post_event_gains``: gains on the error in the 1 s after
     each event."""
-    header = ["method", "episodes", "RMS error [rad], mean (95 % CI)", "IQM", "max error [rad]", "RMS torque [N·m]",
-              f"success (stable, RMS error < {success_rms * 1000:g} mrad)"]  # fmt: skip
-    table = [[r["method"], r["n_episodes"], f"{_err(r['rms_error_mean'])} ({_err(r['ci_low'])} … {_err(r['ci_high'])})",
-              _err(r["iqm"]), _err(r["max_error_mean"]), f"{r['rms_torque_mean']:.3f}", f"{r['success_rate']:.2f}"]
-             for r in rows]  # fmt: skip
-    if events:
-        header += ["events", "RMS error 1 s after an event [rad]", "unstable episodes"]
-        for line, r in zip(table, rows, strict=True):
-            line += [r["events"], _err(r["post_event_rms_mean"]), r["unstable_episodes"]]
+    header, table = report.table(rows, success, events)
+    note = report.note.format(success=success, mrad=success * 1000, mm=success * 1000)
+    best = f" Best tuned analytic controller (chosen on the tuning set): {best_analytic}." if best_analytic else ""
     out = [markdown_table(header, table), "",
-           f"{n_assemblies} held-out assemblies × {episodes} episodes; CIs: stratified bootstrap over assemblies "
-           f"(strata: module counts; episodes averaged per assembly first). Success: stable, RMS error below "
-           f"{success_rms * 1000:g} mrad. Best tuned analytic controller (chosen on the tuning set): {best_analytic}.",
-           ""]  # fmt: skip
-    if gain_rows:
-        out += [
-            "Gain = 1 − mean RMS error / the reference's (> 0: lower error than the reference; paired bootstrap "
-            "over the same assemblies):",
-            "",
-        ]
-        out += [f"- {_gain_sentence(g)}" for g in gain_rows]
-        out.append("")
-    if post_event_gains:
-        out += ["The same gains on the RMS error in the 1 s after each event:", ""]
-        out += [f"- {_gain_sentence(g)}" for g in post_event_gains]
-        out.append("")
+           f"{BOOTSTRAP_NOTE.format(n=n_assemblies, episodes=episodes)} {note}{best}", ""]  # fmt: skip
+    sections = [
+        (report.gains_intro, gain_rows),
+        ("The same gains on the RMS error in the 1 s after each event:", post_event_gains),
+    ]
+    for intro, gains in sections:
+        if gains:
+            out += [intro, "", *[f"- {report.gain_sentence(g)}" for g in gains], ""]
     if headroom:
         out += ["Headroom: an oracle's gain over the deployable controller it bounds, and each method's fraction of "
                 "it (bounds, not deployable methods; docs/results.md, \"Headroom\"):", ""]  # fmt: skip
         out += [f"- {line}" for line in headroom]
         out.append("")
-    out += ["Mean RMS error [rad] by module count (95 % CI):", "", _strata_table(strata, _err)]
+    label = report.label.replace("RMS tracking error", "RMS error")
+    out += [f"Mean {label} by module count (95 % CI):", "", _strata_table(strata, report.fmt)]
     return "\n".join(out)
 
 
@@ -175,54 +264,6 @@ def _strata_table(strata: dict[str, dict[int, Estimate]], fmt) -> str:
     table = [[m, *[f"{fmt(per[n].value)} ({fmt(per[n].ci_low)} … {fmt(per[n].ci_high)})" for n in counts]]
              for m, per in strata.items()]  # fmt: skip
     return markdown_table(header, table)
-
-
-LOCOMOTION_COLUMNS = ("method", "env", "n_episodes", "forward_speed_mean", "forward_speed_ci95", "ci_low", "ci_high",
-                      "iqm", "distance_mean", "flip_rate", "unstable_rate", "cost_of_transport_mean",
-                      "success_rate")  # fmt: skip
-
-
-def locomotion_rows(episodes: dict[str, list[list]], summary: dict[str, dict[str, Estimate]], env: str,
-                    success_speed: float) -> list[dict]:  # fmt: skip
-    """One ``results.csv`` row per method of a locomotion evaluation: the bootstrap mean forward speed (and
-    its CI), IQM, distance, flip and blow-up rates, cost of transport (over the successful episodes: it is
-    infinite without progress) and success rate."""
-    rows = []
-    for method, per_assembly in episodes.items():
-        eps = [ep for row in per_assembly for ep in row]
-        mean, iqm = summary[method]["mean"], summary[method]["iqm"]
-        cot = [ep.cost_of_transport for ep in eps if ep.success(success_speed)]
-        rows.append({"method": method, "env": env, "n_episodes": len(eps), "forward_speed_mean": mean.value,
-                     "forward_speed_ci95": (mean.ci_high - mean.ci_low) / 2, "ci_low": mean.ci_low,
-                     "ci_high": mean.ci_high, "iqm": iqm.value,
-                     "distance_mean": float(np.mean([ep.distance for ep in eps])),
-                     "flip_rate": float(np.mean([ep.flipped for ep in eps])),
-                     "unstable_rate": float(np.mean([ep.unstable for ep in eps])),
-                     "cost_of_transport_mean": float(np.mean(cot)) if cot else float("nan"),
-                     "success_rate": float(np.mean([ep.success(success_speed) for ep in eps]))})  # fmt: skip
-    return rows
-
-
-def locomotion_markdown(rows: list[dict], gain_rows: list[dict], strata: dict[str, dict[int, Estimate]],
-                        n_assemblies: int, episodes: int, success_speed: float) -> str:  # fmt: skip
-    """``results.md`` of a locomotion evaluation: methods with bootstrap CIs, speed ratios, the table by size."""
-    header = ["method", "episodes", "forward speed [m/s], mean (95 % CI)", "IQM", "distance [m]", "flips",
-              "cost of transport", f"success (faster than {success_speed:g} m/s)"]  # fmt: skip
-    table = [[r["method"], r["n_episodes"], f"{r['forward_speed_mean']:.4f} ({r['ci_low']:.4f} … {r['ci_high']:.4f})",
-              f"{r['iqm']:.4f}", f"{r['distance_mean']:.3f}", f"{r['flip_rate']:.2f}",
-              f"{r['cost_of_transport_mean']:.3g}", f"{r['success_rate']:.2f}"] for r in rows]  # fmt: skip
-    out = [markdown_table(header, table), "",
-           f"{n_assemblies} held-out assemblies × {episodes} episodes; CIs: stratified bootstrap over assemblies "
-           f"(strata: module counts; episodes averaged per assembly first). Forward speed: horizontal CoM "
-           f"displacement from the start ÷ episode time, 0 for a flipped or blown-up episode. Success: faster than "
-           f"{success_speed:g} m/s. Cost of transport: motor energy / (m g distance), over the successful episodes.",
-           ""]  # fmt: skip
-    if gain_rows:
-        out += ["Speed ratios (mean forward speed ÷ the reference's; paired bootstrap over the same assemblies):", ""]
-        out += [f"- {_ratio_sentence(g)}" for g in gain_rows]
-        out.append("")
-    out += ["Mean forward speed [m/s] by module count (95 % CI):", "", _strata_table(strata, lambda x: f"{x:.4f}")]
-    return "\n".join(out)
 
 
 def _plt():
@@ -282,7 +323,7 @@ def plot_profiles(profiles: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
     plt.close(fig)
 
 
-def plot_example(episodes: dict[str, list[list[Episode]]], dt: float, path: Path, methods: Sequence[str]) -> None:
+def plot_example(episodes: dict[str, list[list[TrackEpisode]]], dt: float, path: Path, methods: Sequence[str]) -> None:
     """The first held-out episode's largest joint error over time, for ``methods``."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 3.5))

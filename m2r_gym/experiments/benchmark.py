@@ -6,9 +6,7 @@
 
 Each condition of the benchmark file (``configs/benchmark.yaml``: its env, hardware, events, module counts,
 methods, baseline and oracle) is run by ``m2r compare``'s evaluation
-(:func:`m2r_gym.experiments.compare.compare` or
-:func:`~m2r_gym.experiments.compare.compare_locomotion`,
-on the condition's protocol's test set) into ``out/<condition>/``;
+(:func:`m2r_gym.experiments.compare.compare`, on the condition's protocol's test set) into ``out/<condition>/``;
 the card is then read off those outputs. The **normalised score** puts the condition's one-for-all analytic
 baseline at 0 and its oracle (a bound: gains tuned on the evaluated assembly, the controller told an event's
 truth, the gait searched on the assembly) at 1:
@@ -43,11 +41,10 @@ import numpy as np
 
 from m2r_gym.control.config import CONFIGS
 from m2r_gym.envs.config import RECONFIGURE_KINDS
-from m2r_gym.evaluation.episodes import METHODS
-from m2r_gym.evaluation.locomotion import LOCOMOTION_METHODS
 from m2r_gym.evaluation.protocol import EpisodeSet, Protocol, default_protocol
 from m2r_gym.evaluation.report import markdown_table
-from m2r_gym.learning.agent import AGENTS, LOCOMOTION_AGENTS, shipped_agents
+from m2r_gym.evaluation.tasks import LOCOMOTION, TASKS, TRACK, Task
+from m2r_gym.learning.agent import AGENTS
 from m2r_gym.robot import schema
 from m2r_gym.robot.params import ConfigError
 from m2r_gym.sim.hardware import REALISM_PRESETS
@@ -55,7 +52,6 @@ from m2r_gym.util.version import __version__
 
 BENCHMARK = CONFIGS / "benchmark.yaml"
 BENCHMARK_VERSION = 1  #: the benchmark file version this package reads
-LOCOMOTION = "m2r_gym/Locomotion-v0"
 CARD_OUTPUTS = ("card.md", "card.csv", "card.png")
 CARD_COLUMNS = ("benchmark_version", "benchmark_sha256", "m2r_gym_version", "quick", "condition", "method", "agent",
                 "score", "score_ci_low", "score_ci_high", "headroom", "headroom_ci_low", "headroom_ci_high",
@@ -80,13 +76,19 @@ class Condition:
     agents: dict[str, str] = field(default_factory=dict)  #: method → a shipped agent's name, instead of the default
 
     @property
-    def locomotion(self) -> bool:
-        return self.env == LOCOMOTION
+    def task(self) -> Task:
+        return TASKS[self.env]
 
     @property
     def metric(self) -> str:
-        """What the card scores: ``forward_speed`` [m/s] (higher is better) or ``rms_error`` [rad]."""
-        return "forward_speed" if self.locomotion else "rms_error"
+        """What the card scores: the task's metric (``forward_speed`` [m/s], higher is better; ``rms_error`` [rad])."""
+        return self.task.metric
+
+    @property
+    def overrides(self) -> dict[str, Any]:
+        """The env options every method of the condition meets (``m2r compare``'s ``overrides``)."""
+        events = {"reconfigure_prob": self.reconfigure_prob, "reconfigure_kinds": self.reconfigure_kinds}
+        return ({"realism": self.realism} if self.realism else {}) | (events if self.reconfigure_prob > 0 else {})
 
 
 @dataclass(frozen=True)
@@ -125,9 +127,9 @@ def _condition(name: str, doc: Any, where: str) -> Condition:
     keys = {"realism", "reconfigure_prob", "reconfigure_kinds", "n_modules", "agents"}
     d = schema.check_keys(doc, {"env", "methods", "baseline", "oracle"}, keys, where, ConfigError)
     env, methods = d["env"], tuple(d["methods"])
-    valid = LOCOMOTION_METHODS if env == LOCOMOTION else METHODS
-    if env not in (LOCOMOTION, "m2r_gym/Track-v0"):
-        raise ConfigError(f"{where}.env: expected m2r_gym/Track-v0 or {LOCOMOTION}, got {env!r}")
+    if env not in (TRACK, LOCOMOTION):
+        raise ConfigError(f"{where}.env: expected {TRACK} or {LOCOMOTION}, got {env!r}")
+    valid = TASKS[env].methods
     wrong = [m for m in methods if m not in valid]
     if wrong:
         raise ConfigError(f"{where}.methods: {', '.join(wrong)} not a method of {env}")
@@ -167,7 +169,9 @@ def condition_protocol(c: Condition, quick: dict[str, float] | None = None) -> P
 def condition_agents(c: Condition) -> dict[str, Path]:
     """The shipped agent of each learned method of a condition (``m2r compare``'s defaults for it, with the
     condition's ``agents`` in their place)."""
-    base = LOCOMOTION_AGENTS if c.locomotion else shipped_agents(c.realism, c.reconfigure_prob)
+    from m2r_gym.experiments.compare import shipped
+
+    base = shipped(c.env, c.overrides)
     return {**base, **{m: AGENTS / a for m, a in c.agents.items()}}
 
 
@@ -210,7 +214,8 @@ def run_condition(bench: Benchmark, c: Condition, out: Path, quick: bool = False
                   address: str | None = None, progress: bool = True) -> Path:  # fmt: skip
     """``m2r compare`` of one condition into ``out`` (its methods, or ``methods``; its shipped agents, or
     ``agents``), stamped with the benchmark; an ``out`` that already holds this very run is kept as it is."""
-    from m2r_gym.experiments.compare import compare, compare_locomotion
+    from m2r_gym.experiments.compare import compare
+    from m2r_gym.experiments.preparation import Budgets
 
     stamp = {**_stamp(bench, c, quick, agent), "methods": list(methods or c.methods)}
     mark = out / "benchmark.json"
@@ -226,17 +231,11 @@ def run_condition(bench: Benchmark, c: Condition, out: Path, quick: bool = False
     q = bench.quick if quick else None
     p = condition_protocol(c, q)
     agents = {**condition_agents(c), **(agents or {})}
-    kw = {"agents": agents, "methods": tuple(methods or c.methods), "protocol": p, "progress": progress,
-          "use_ray": use_ray, "address": address, "realism": c.realism}  # fmt: skip
+    budgets = Budgets() if q is None else Budgets(int(q["oracle_trials"]), int(q["cmaes_budget"]),
+                                                  int(q["module_budget"]))  # fmt: skip
     if progress:
         print(f"benchmark {bench.tag}, condition {c.name}{' (quick)' if quick else ''} → {out}", flush=True)
-    if c.locomotion:
-        budgets = {} if q is None else {"budget": int(q["cmaes_budget"]), "module_budget": int(q["module_budget"])}
-        compare_locomotion(out, **kw, **budgets)
-    else:
-        trials = None if q is None else int(q["oracle_trials"])
-        compare(out, **kw, reconfigure_prob=c.reconfigure_prob, reconfigure_kinds=c.reconfigure_kinds,
-                oracle_trials=trials)  # fmt: skip
+    compare(out, c.env, agents, tuple(methods or c.methods), p, c.overrides, budgets, progress, use_ray, address)
     mark.write_text(json.dumps(stamp, indent=1))
     return out
 
@@ -294,9 +293,10 @@ def benchmark(
             label = f"agent_set:{user[name].name}"
             scores[label], labels[label] = theirs[method], label
         boot = condition_protocol(c).bootstrap
-        headroom, normalised = statistics.normalised_scores(scores, strata, c.baseline, c.oracle, log=not c.locomotion,
-                                                            higher_is_better=c.locomotion, **boot)  # fmt: skip
-        floor = -np.log10(1 - MIN_HEADROOM) if not c.locomotion else MIN_HEADROOM * abs(scores[c.baseline].mean())
+        higher = c.task.higher_is_better
+        headroom, normalised = statistics.normalised_scores(scores, strata, c.baseline, c.oracle, log=not higher,
+                                                            higher_is_better=higher, **boot)  # fmt: skip
+        floor = MIN_HEADROOM * abs(scores[c.baseline].mean()) if higher else -np.log10(1 - MIN_HEADROOM)
         shown = headroom.ci_low > 0 and headroom.value >= floor
         if shown:
             anchored.append((name, scores, strata, c))
@@ -310,7 +310,7 @@ def benchmark(
                          "raw_metric": c.metric, "raw_value": float(scores[label].mean())})  # fmt: skip
     aggregate = {}
     for method in dict.fromkeys(r["method"] for r in rows):
-        have = [(s, st, c.baseline, c.oracle, not c.locomotion, c.locomotion)
+        have = [(s, st, c.baseline, c.oracle, not c.task.higher_is_better, c.task.higher_is_better)
                 for _, s, st, c in anchored if method in s]  # fmt: skip
         if have and len(have) == len(anchored):
             aggregate[method] = statistics.aggregate_iqm(have, method, **default_protocol().bootstrap)

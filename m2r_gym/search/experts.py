@@ -27,13 +27,14 @@ import numpy as np
 from m2r_gym.control.cpg import ModuleGait
 from m2r_gym.dynamics.classes import dynamics_signature
 from m2r_gym.evaluation.protocol import default_protocol, held_out_assemblies
+from m2r_gym.evaluation.tasks import LOCOMOTION
 from m2r_gym.robot import schema
 from m2r_gym.robot.assembly import Assembly
 from m2r_gym.robot.params import ConfigError
 from m2r_gym.util.resources import DATA
 
-ENV = "m2r_gym/Locomotion-v0"
-FORMAT = "m2r_gym.search.experts/1"
+ENV = LOCOMOTION  #: the env of the library's searches
+FORMAT = "m2r_gym.experts/1"  # the library file format (named before the module moved to search/)
 LIBRARY_SEED = 800_000  #: the search episodes' seeds: LIBRARY_SEED + k, those of no evaluation nor other search
 DRAW_SEED = 4242  #: the default seed of the library's assembly draw
 EXPERTS = DATA / "experts.jsonl"  #: the shipped library

@@ -1,6 +1,7 @@
 """The evaluation reproduces the stored figures bit for bit: a sample of the episodes in
-``docs/figures/compare/episodes.json`` (Track-v0) and ``docs/figures/locomotion/episodes.json``
-(Locomotion-v0), re-run through today's evaluation with the shipped agents, must give the stored
+``docs/figures/compare/episodes.json`` (Track-v0), ``docs/figures/locomotion/episodes.json`` (Locomotion-v0)
+and the figures of the conditions (events, the hardware), re-run through today's evaluation with the shipped
+agents, must give the stored
 numbers exactly. The stored files are the reference: they were written by earlier versions of the
 code, so a refactor that changes any episode fails here."""
 
@@ -31,6 +32,15 @@ def agent(doc: dict, method: str) -> Agent | None:
     return Agent.load(ROOT / doc["agents"][method]) if method in learned else None
 
 
+def rerun(doc: dict, env: str, method: str, a: int, own: dict | None = None, overrides: dict | None = None):
+    """The first stored episode of ``method`` on assembly ``a``, run again (``own``: the assembly's own options;
+    ``overrides``: the condition)."""
+    sizes = [x["n_modules"] for x in doc["assemblies"]]
+    asm, seed = Assembly.from_dict(doc["assemblies"][a]), doc["seeds"][a][0]
+    return run_method(env, method, [asm], [[seed]], doc["episode_seconds"], (min(sizes), max(sizes)),
+                      agent(doc, method), overrides, None if own is None else [own])[0][0]  # fmt: skip
+
+
 # (method, assembly index): the analytic controllers with both gain sets and both agents, small and large assemblies
 TRACK = [("adaptive", 0), ("pd_paper", 59), ("residual_rl", 1), ("pure_rl", 58)]
 
@@ -38,11 +48,7 @@ TRACK = [("adaptive", 0), ("pd_paper", 59), ("residual_rl", 1), ("pure_rl", 58)]
 @pytest.mark.parametrize(("method", "a"), TRACK)
 def test_track_episodes_match_the_stored_figure(method, a):
     doc = stored("compare")
-    asm = Assembly.from_dict(doc["assemblies"][a])
-    seed = doc["seeds"][a][0]
-    n_modules = (min(x["n_modules"] for x in doc["assemblies"]), max(x["n_modules"] for x in doc["assemblies"]))
-    episode = run_method(tasks.TRACK, method, [asm], [[seed]], doc["episode_seconds"], n_modules,
-                         agent(doc, method))[0][0]  # fmt: skip
+    episode = rerun(doc, tasks.TRACK, method, a)
     assert episode.rms_error == doc["rms_error"][method][a][0]
 
 
@@ -53,12 +59,8 @@ LOCOMOTION = [("cpg", 0), ("cpg_cmaes_modules", 35), ("cpg_distilled", 7), ("res
 @pytest.mark.parametrize(("method", "a"), LOCOMOTION)
 def test_locomotion_episodes_match_the_stored_figure(method, a):
     doc = stored("locomotion")
-    asm = Assembly.from_dict(doc["assemblies"][a])
-    seed = doc["seeds"][a][0]
-    n_modules = (min(x["n_modules"] for x in doc["assemblies"]), max(x["n_modules"] for x in doc["assemblies"]))
-    own = [{"gait": ModuleGait.from_dict(doc["gaits"][method][a])}] if method in doc["gaits"] else None
-    episode = run_method(tasks.LOCOMOTION, method, [asm], [[seed]], doc["episode_seconds"], n_modules,
-                         agent(doc, method), per_assembly=own)[0][0]  # fmt: skip
+    own = {"gait": ModuleGait.from_dict(doc["gaits"][method][a])} if method in doc["gaits"] else None
+    episode = rerun(doc, tasks.LOCOMOTION, method, a, own)
     assert episode.forward_speed == doc["forward_speed"][method][a][0]
     assert episode.flipped == doc["flipped"][method][a][0]
 
@@ -71,3 +73,23 @@ def test_the_gait_student_predicts_the_stored_gaits():
     for a in (0, 17, 35):
         gait = student.predict_gait(Assembly.from_dict(doc["assemblies"][a]))
         assert gait == ModuleGait.from_dict(doc["gaits"]["cpg_distilled"][a])
+
+
+# the conditions: joint events (the Transformer agent), the paper's hardware (with the ideal-plant agents and
+# the gains tuned on it), the hardware under Locomotion-v0
+CONDITIONS = [("compare_joint_events", "adaptive", 3), ("compare_joint_events", "residual_rl", 40),
+              ("compare_realism", "adaptive", 5), ("compare_realism", "residual_rl", 30),
+              ("compare_realism_tuned", "adaptive_realism", 50), ("locomotion_realism", "cpg", 9),
+              ("locomotion_realism", "residual_rl", 25)]  # fmt: skip
+
+
+@pytest.mark.parametrize(("figure", "method", "a"), CONDITIONS)
+def test_episodes_under_a_condition_match_the_stored_figure(figure, method, a):
+    doc = stored(figure)
+    env = doc.get("env", tasks.TRACK)
+    overrides = {"realism": doc["realism"]} if doc.get("realism") else {}
+    if doc.get("reconfigure_prob"):
+        overrides |= {"reconfigure_prob": doc["reconfigure_prob"], "reconfigure_kinds": tuple(doc["reconfigure_kinds"])}
+    episode = rerun(doc, env, method, a, overrides=overrides)
+    metric = tasks.task(env).metric
+    assert getattr(episode, metric) == doc[metric][method][a][0]

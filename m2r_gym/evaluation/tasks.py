@@ -87,7 +87,7 @@ TASKS = {
     TRACK: Task(TRACK, TrackEnv, TrackEpisode, M.TRACK_METHODS, (*M.ANALYTIC, *M.ANALYTIC_PAPER, *M.LEARNED),
                 M.LEARNED, ("adaptive_oracle_gains",), M.tracking_options, M.tracking_pairs, TRACK_REPORT,
                 ("reconfigure_prob", "reconfigure_kinds", "realism")),
-    REACH: Task(REACH, ReachEnv, ReachEpisode, M.REACH_METHODS, (*M.ANALYTIC, *M.ANALYTIC_PAPER, *M.LEARNED),
+    REACH: Task(REACH, ReachEnv, ReachEpisode, M.REACH_METHODS, (*M.ANALYTIC, *M.ANALYTIC_PAPER),  # no agent shipped
                 M.LEARNED, (), M.tracking_options, M.tracking_pairs, REACH_REPORT, ("realism",)),
     LOCOMOTION: Task(LOCOMOTION, LocomotionEnv, LocomotionEpisode, M.LOCOMOTION_METHODS, M.LOCOMOTION_METHODS,
                      M.LOCOMOTION_LEARNED, M.GAIT_METHODS, M.locomotion_options, M.locomotion_pairs,

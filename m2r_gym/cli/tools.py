@@ -89,9 +89,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--update", type=out_file(".json"),
                    help="a stored run (docs/benchmarks.json): replace its records of this suite")  # fmt: skip
     p.add_argument("--plot", type=out_file(".png"), help="scaling: write the cost-vs-modules plot to this PNG")
+    p.add_argument("--sizes", nargs="+", type=int, help="scaling: module counts (default 2 4 6 8 12 16)")
     p.add_argument("--device", help="warp: the Warp device, e.g. cuda:0 or cpu (default: Warp's, a GPU if any)")
     p.add_argument("--worlds", nargs="+", type=int, help="warp: world counts (default 1 64 1024)")
-    p.add_argument("--sizes", nargs="+", type=int, help="scaling: module counts (default 2 4 6 8 12 16)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("docs", help="check or rewrite the docs' generated blocks (benchmark figures) from the sources")

@@ -23,9 +23,9 @@ INSTALLS = {
     "stable_baselines3": "m2r_gym[train]",
     "torch": "m2r_gym[train]",
     "pinocchio": "pin",  # only m2r bench dynamics' reference; in no extra but dev
+    "mujoco_warp": "m2r_gym[warp]",
 }
 
-    "mujoco_warp": "m2r_gym[warp]",
 
 class MissingExtra(ImportError, RuntimeError):
     """An optional library is not installed. An :class:`ImportError`, and a :class:`RuntimeError` so that

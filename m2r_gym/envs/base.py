@@ -16,14 +16,15 @@ from numba import njit
 from m2r_gym.control import Controller, make_controller
 from m2r_gym.dynamics import GeneratedDynamics, generate
 from m2r_gym.dynamics.classes import split_of
+from m2r_gym.envs.binding import StepBuffers, loop_arguments, sensor_readings
 from m2r_gym.envs.config import TIME_TOLERANCE, EnvConfig, check_time_limit
 from m2r_gym.envs.observation import assemble, joint_features, observation_space
-from m2r_gym.envs.physics import MJ_STEP, run_substeps
+from m2r_gym.envs.physics import run_substeps
+from m2r_gym.envs.reconfigure import event_rng, joint_map, reconfigure
 from m2r_gym.envs.sim import Sim, build_sim
-from m2r_gym.robot.assembly import Assembly, AssemblyError, Edge
+from m2r_gym.robot.assembly import Assembly
 from m2r_gym.robot.blocks import block_tree
 from m2r_gym.robot.sampling import sample_assembly
-from m2r_gym.robot.ways import N_WAYS
 from m2r_gym.sim.hardware import (
     Hardware,
     draw_hardware,
@@ -35,10 +36,6 @@ from m2r_gym.sim.hardware import (
 from m2r_gym.sim.model import TIMESTEP
 from m2r_gym.sim.plant import Mismatch, set_friction
 from m2r_gym.sim.render import FrameRenderer, HumanViewer
-
-# a placeholder law for pure RL (never called): kind, gains, kernel model, data, theta, scratch
-_NO_LAW = (0, np.zeros(1), np.zeros((3, 1), np.int64), np.zeros((1, 1)), np.zeros(1), np.zeros(1),
-           np.zeros((1, 1)), np.zeros(1))  # fmt: skip
 
 
 @njit(cache=True)
@@ -268,20 +265,21 @@ class M2rEnv(gym.Env):
         envs' physics loops in one compiled call (:func:`~m2r_gym.envs.physics.run_many`) and ``m2r bench vec``
         time one loop alone. The arguments are the same tuple at every step of an assembly (its arrays
         refreshed in place: :attr:`step_inputs`), so run it before the env's next ``begin_step``."""
-        if not self._action_torques(self._check_action(action), self._torques):
+        buf = self._buffers
+        if not self._action_torques(self._check_action(action), buf.torques):
             raise ValueError("action: expected finite values, got NaN or inf")
         times = self.t + self._substep_offsets
-        refs = self._refs
+        refs = buf.refs
         self._references(times, refs)
         if self._moves_references:  # the task's reference kept for the errors, the law's moved by the action
-            self._task_refs[:] = refs[:2]
+            buf.task[:] = refs[:2]
             self._move_references(times, refs)
-        self._disturbance(times, self._disturbance_now)
-        self._first[0] = self.steps == 0
-        self._sums.fill(0.0)
+        self._disturbance(times, buf.disturbance)
+        buf.first[0] = self.steps == 0
+        buf.sums.fill(0.0)
         if self._noise_rng is not None:
             self._noise[:] = self._noise_rng.normal(0.0, self._hardware.encoder_noise, self._noise.shape)
-        self._pending = (times, *self._task_refs[:, -1].copy())  # the last q_d, q̇_d: the next observation's
+        self._pending = (times, *buf.task[:, -1].copy())  # the last q_d, q̇_d: the next observation's
         return self._call
 
     @property
@@ -293,43 +291,19 @@ class M2rEnv(gym.Env):
         return self._inputs
 
     def _start_call(self) -> None:
-        """New buffers of the per-step inputs for the loaded assembly, and the physics loop's arguments over them
-        (:meth:`_bind_call`). Made at reset and after a reconfiguration, the two places that replace the
-        plant's, the controller's or the hardware's arrays in them."""
-        n = self.n_dof
-        self._refs = np.zeros((3, self.substeps, n))  # q_d, q̇_d, q̈_d at each physics step, as the law tracks them
-        # the task's q_d, q̇_d, the errors' reference: the law's (_bind_call) unless the action moves those
-        self._task_refs = np.zeros((2, self.substeps, n)) if self._moves_references else None
-        self._disturbance_now = np.zeros(self.substeps)
-        self._torques = np.zeros((2, n))  # residual, feed-forward
-        self._first = np.ones(1, np.bool_)
-        self._sums = np.zeros(6)  # Σ e², Σ ė², Σ τ², Σ Δτ², Σ |τ q̇|, max |e| over the substeps
-        self._samples = max(n, 1) * self.substeps  # the joints' samples in them
+        """New buffers of the per-step inputs for the loaded assembly (:class:`~m2r_gym.envs.binding.StepBuffers`),
+        and the physics loop's arguments over them (:meth:`_bind_call`). Made at reset and after a
+        reconfiguration, the two places that replace the plant's, the controller's or the hardware's arrays in
+        them."""
+        self._buffers = StepBuffers.new(self.n_dof, self.substeps, self._moves_references)
         self._bind_call()
 
     def _bind_call(self) -> None:
         """The argument tuple itself, of the buffers as they are now (also after unpickling: its views and the
-        plant's addresses belong to one process's objects)."""
-        ctrl, sim = self._controller, self.sim
-        if self._hardware.ideal:  # where the observation reads the joints: (q, q̇, index of q, index of q̇)
-            self._readings = (sim.data.qpos, sim.data.qvel, sim.joint_qpos, sim.joint_qvel)
-        else:
-            reading, joints = self._hw[4], np.arange(self.n_dof)
-            self._readings = (reading[0], reading[2], joints, joints)
-        if not self._moves_references:  # a view of the law's (again after unpickling, which copies views)
-            self._task_refs = self._refs[:2]
-        refs = q_d, qd_d, qdd_d = tuple(self._refs)
-        task = q_task, qd_task = tuple(self._task_refs) if self._moves_references else refs[:2]
-        residual, feedforward = self._torques
-        disturbance, first, noise = self._disturbance_now, self._first, self._noise
-        self._inputs = (*refs, *(task if self._moves_references else ()), disturbance, residual, feedforward, first,
-                        noise)  # fmt: skip
-        m, d, *plant = sim.physics_buffers
-        law = ctrl.kernel_args() if ctrl is not None else _NO_LAW
-        tau = ctrl.tau if ctrl is not None else self._tau_base
-        self._call = (MJ_STEP, m, d, ctrl is not None, *law, *plant, q_d, qd_d, qdd_d, q_task, qd_task, disturbance,
-                      residual, feedforward, self.tau_max, self.params.q_limit, sim.ctrl_of, tau, self._tau_base,
-                      first, self._sums, self._hw, noise)  # fmt: skip
+        plant's addresses belong to one process's objects), and where the observation reads the joints."""
+        self._readings = sensor_readings(self.sim, self._hardware, self._hw)
+        self._call, self._inputs = loop_arguments(self._buffers, self.sim, self._controller, self._tau_base,
+                                                  self.tau_max, self.params.q_limit, self._hw, self._noise)  # fmt: skip
 
     def finish_step(self, unstable: bool) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         """The second half of :meth:`step`, after the physics loop of :meth:`begin_step` ran (``unstable``: it
@@ -342,8 +316,8 @@ class M2rEnv(gym.Env):
         self.t = float(times[-1]) + self.dt_physics
         self.steps += 1
         unstable = bool(unstable)
-        n = self._samples
-        e2, ed2, u2, du2, power, e_max = self._sums.tolist()
+        n = self._buffers.samples
+        e2, ed2, u2, du2, power, e_max = self._buffers.sums.tolist()
         stats = {"mse_error": e2 / n, "mse_velocity_error": ed2 / n, "mse_torque": u2 / n / self.tau_max**2,
                  "mse_torque_step": du2 / n, "power": power / self.substeps, "max_error": e_max}  # fmt: skip
         if unstable:  # the state is garbage: no task term is computed from it
@@ -353,7 +327,7 @@ class M2rEnv(gym.Env):
             reward, terms = self._reward(stats)
         reconfigured = None
         if not unstable and cfg.reconfigure_prob > 0:
-            events = self._event_rng()
+            events = event_rng(self._event_seed, self.steps)
             if events.random() < cfg.reconfigure_prob:
                 reconfigured = self._reconfigure(events)
         terminated = unstable or self._task_failed()
@@ -407,57 +381,17 @@ class M2rEnv(gym.Env):
         return {"assembly": self.sim.assembly_json, "n_dof": self.n_dof, "time": self.t, **extra}
 
     # ------------------------------------------------------------------ reconfiguration
-    def _event_rng(self) -> np.random.Generator:
-        """The random numbers of this step's reconfiguration event, from the episode seed and the step alone:
-        every policy run on an episode seed meets the same event schedule (times, attach or detach, host and
-        way), whatever it did before."""
-        return np.random.default_rng([self._event_seed, self.steps])
-
     def _reconfigure(self, rng: np.random.Generator) -> str | None:
-        """One event of the ``reconfigure_kinds``: attach a module to a free connector (a locked payload
-        module, or an actuated one: a joint appears), or detach the last one attached (the newest module: a
-        leaf, so no other module changes its index)."""
-        cfg, old = self.config, self.sim
-        asm = old.assembly
-        kinds = cfg.reconfigure_kinds
-        kind = kinds[int(rng.integers(len(kinds)))] if len(kinds) > 1 else kinds[0]
-        if self._attached and (len(self._attached) >= cfg.max_attached or rng.random() < 0.5):
-            m = self._attached.pop()
-            edges = [e for e in asm.edges if m not in (e.src, e.dst)]
-            new = Assembly(asm.n_modules - 1, edges, asm.base, [x for x in asm.locked if x != m])
-            self._after_reconfiguration(self._build(new, old, rng), rng)
-            return f"detached module {m}"
-        actuated = kind == "actuated"
-        if asm.n_modules >= self.max_modules or (actuated and self.n_dof >= self.max_dof):
+        """One event of the ``reconfigure_kinds`` (:func:`~m2r_gym.envs.reconfigure.reconfigure`), its new
+        plant built with this episode's mismatch and loaded; what happened, or ``None``."""
+        old = self.sim
+        event = reconfigure(old, self._attached, self.config, (self.max_dof, self.max_modules), rng,
+                            lambda asm: self._build(asm, old, rng))  # fmt: skip
+        if event is None:
             return None
-        for _ in range(20):
-            new = self._try_attach(asm, rng, locked=not actuated)
-            if new is None:
-                continue
-            sim = self._build(new, old, rng)
-            if sim.data.ncon > old.data.ncon:  # the new module would appear inside another one (or the floor)
-                continue  # the loaded Sim stays as it was
-            self._attached.append(new.n_modules - 1)
-            self._after_reconfiguration(sim, rng)
-            return f"attached {'actuated ' if actuated else ''}module {new.n_modules - 1}"
-        return None
-
-    def _try_attach(self, asm: Assembly, rng: np.random.Generator, locked: bool) -> Assembly | None:
-        host = int(rng.integers(asm.n_modules))
-        way = int(rng.integers(N_WAYS))
-        new = asm.n_modules
-        c1_used = {e.src for e in asm.edges}
-        faces_used = {(e.dst, e.face) for e in asm.edges}
-        if rng.random() < 0.5 and host not in c1_used:
-            edge = Edge(host, new, way)
-        elif (host, Edge(0, 0, way).face) not in faces_used:
-            edge = Edge(new, host, way)
-        else:
-            return None
-        try:
-            return Assembly(new + 1, [*asm.edges, edge], asm.base, [*asm.locked, new] if locked else asm.locked)
-        except AssemblyError:  # a lattice overlap
-            return None
+        sim, self._attached, what = event
+        self._after_reconfiguration(sim, rng)
+        return what
 
     def _after_reconfiguration(self, sim: Sim, rng: np.random.Generator) -> None:
         """Load ``sim``; when its joints differ (an actuated module came or went), every per-joint state follows
@@ -470,7 +404,7 @@ class M2rEnv(gym.Env):
         if self._controller is not None:
             self._controller.set_model(self._controller_model(sim))
         after = list(sim.dynamics.dof_modules)
-        keep = [before.index(m) if m in before else None for m in after]  # each joint's old index, or None
+        keep = joint_map(before, after)  # each joint's old index, or None
         # the hardware reads the joints by plant coordinate, which any rebuild may move (a compliant mate's hinges)
         d = sim.data
         self._hardware, self._hw = remap_hardware(self._hardware, self._hw, keep, d.qpos, d.qvel, sim.joint_qpos,
@@ -540,7 +474,7 @@ class M2rEnv(gym.Env):
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        if "_refs" in state:  # reset at least once
+        if "_buffers" in state:  # reset at least once
             self._bind_call()
 
     # ------------------------------------------------------------------ the task (subclasses)

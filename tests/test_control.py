@@ -60,7 +60,7 @@ def test_fuzzy_basis_is_a_partition_of_unity():
 def test_adaptation_stays_bounded_over_a_long_run():
     """60 s of tracking under friction, disturbance and mismatch: ‖θ_i‖ ≤ θ_max throughout, error bounded."""
     gains = replace(
-        controller_config().adaptive, gamma=500.0, theta_max=2.0
+        controller_config("paper").adaptive, gamma=500.0, theta_max=2.0
     )  # fast adaptation pushes θ against the projection
     ctrl = FuzzyRobustAdaptiveController(gains)
     dist = Disturbances(start=0.0, pulse=0.0, amplitude=0.5)
@@ -99,7 +99,7 @@ def test_lyapunov_function_decreases_model_free_without_boundary_layer():
     asm = Assembly(2, [(0, 1, 4)], locked=[1])
     params = ModuleParams(damping=0.0)
     M = generate(asm, params).mass_matrix(np.zeros(1))[0, 0]
-    gains = replace(controller_config().adaptive, lam=20.0)  # keeps K_D·s(0) below the torque limit
+    gains = replace(controller_config("paper").adaptive, lam=20.0)  # keeps K_D·s(0) below the torque limit
     c_q, w_q = centres(gains.q_range, gains.sets)
     c_qd, w_qd = centres(gains.qd_range, gains.sets)
     grid = [(a, b) for a in np.linspace(-0.2, 0.4, 31) for b in np.linspace(-3, 3, 121)]
@@ -120,7 +120,8 @@ def test_lyapunov_function_decreases_model_free_without_boundary_layer():
 
 def test_lyapunov_function_decreases_model_based_on_an_exact_model():
     """Model-based variant on a plant equal to its nominal model (``f = 0``, so ``θ* = 0``): V never increases."""
-    ctrl = FuzzyRobustAdaptiveController(replace(controller_config().adaptive, phi=0.0, w=0.05), model_based=True)
+    gains = replace(controller_config("paper").adaptive, phi=0.0, w=0.05)
+    ctrl = FuzzyRobustAdaptiveController(gains, model_based=True)
     V, _ = _lyapunov_run(Assembly.paper_config("c"), ModuleParams(damping=0.0), ctrl, reference, 3000)
     assert V[-1] < 0.05 * V[0]
     assert np.diff(V).max() < 1e-5 * V[0]

@@ -26,7 +26,7 @@ class FuzzyRobustAdaptiveController(Controller):
     """The paper's configuration-adaptive controller; one gain set serves every assembly.
 
     Args:
-        gains: :class:`AdaptiveGains` (default: ``configs/controller.yaml``).
+        gains: :class:`AdaptiveGains` (default: those of :data:`~m2r_gym.control.config.DEFAULT_GAINS`).
         model_based: use the generated nominal ``M0, C0, G0`` (``False``: the model-free variant).
         adapt: update ``θ`` (``False`` freezes the fuzzy compensator, for ablations).
     """

@@ -1,9 +1,10 @@
-"""Controller gains: one parameter set for every configuration, in two versions.
+"""Controller gains: one parameter set for every configuration, in shipped versions or a file of your own.
 
 ``"paper"`` (``configs/controller.yaml``) holds the hand-picked gains of the paper reproduction;
-``"tuned"`` (``configs/tuned.yaml``, written by ``m2r tune``) holds gains tuned for every controller with
-the same Optuna budget on train-split assemblies (docs/tuning.md). Either way a controller is never
-re-tuned per assembly.
+``"tuned"`` (``configs/tuned.yaml``, the default everywhere: :data:`DEFAULT_GAINS`) holds gains tuned for every
+controller with the same Optuna budget on train-split assemblies (docs/tuning.md); ``"tuned_realism"`` the same
+tuned with the paper's hardware effects on. A YAML file of the same format (``m2r tune --out FILE``) can stand
+wherever a name does. Either way a controller is never re-tuned per assembly.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from m2r_gym.util.resources import CONFIGS
 # (``m2r tune all --realism paper``)
 GAIN_SETS = {"paper": CONFIGS / "controller.yaml", "tuned": CONFIGS / "tuned.yaml",
              "tuned_realism": CONFIGS / "tuned_realism.yaml"}  # fmt: skip
-DEFAULT_CONFIG = GAIN_SETS["paper"]
+DEFAULT_GAINS = "tuned"  # the gain set of every controller, env and command that is not given one
 SECTIONS = {"adaptive": AdaptiveGains, "adaptive_model_free": AdaptiveGains, "computed_torque": ComputedTorqueGains,
             "pd": PDGains}  # fmt: skip
 
@@ -61,15 +62,22 @@ class ControllerConfig:
         return cls(**sections, study=study)
 
     @classmethod
-    def from_yaml(cls, path: str | Path = DEFAULT_CONFIG) -> ControllerConfig:
+    def from_yaml(cls, path: str | Path) -> ControllerConfig:
         """Load a YAML file with ``yaml.safe_load``."""
         doc = schema.load_file(path, ConfigError, "yaml")
         return cls.from_dict(doc, where=Path(path).name)
 
 
+def controller_config(gains: str | Path = DEFAULT_GAINS) -> ControllerConfig:
+    """A gain set: the name of a shipped one (:data:`GAIN_SETS`: ``"tuned"``, ``"paper"``, ``"tuned_realism"``;
+    read once) or a YAML file of their format, such as ``m2r tune --out FILE`` writes (read at every call)."""
+    if isinstance(gains, str) and gains in GAIN_SETS:
+        return _shipped(gains)
+    if Path(gains).suffix.lower() not in (".yaml", ".yml"):
+        raise ValueError(f"gains: expected one of {tuple(GAIN_SETS)} or a .yaml file, got {str(gains)!r}")
+    return ControllerConfig.from_yaml(gains)
+
+
 @cache
-def controller_config(gains: str = "paper") -> ControllerConfig:
-    """A shipped gain set: ``"paper"`` (``configs/controller.yaml``) or ``"tuned"`` (``configs/tuned.yaml``)."""
-    if gains not in GAIN_SETS:
-        raise ValueError(f"gains: expected one of {tuple(GAIN_SETS)}, got {gains!r}")
-    return ControllerConfig.from_yaml(GAIN_SETS[gains])
+def _shipped(name: str) -> ControllerConfig:
+    return ControllerConfig.from_yaml(GAIN_SETS[name])

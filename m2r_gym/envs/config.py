@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 
-from m2r_gym.control import CONTROLLERS, GAIN_SETS, ControllerConfig
+from m2r_gym.control import CONTROLLERS, DEFAULT_GAINS, GAIN_SETS, ControllerConfig
 from m2r_gym.robot.assembly import Assembly
 from m2r_gym.robot.params import ModuleParams, default_params
 from m2r_gym.sim.hardware import INTEGER_EFFECTS, RANGE_OPTIONS, REALISM_PRESETS
@@ -77,7 +77,7 @@ class EnvConfig:
     max_dof: int | None = option(None, "observation")
     max_modules: int | None = option(None, "observation")
     base_controller: str | None = "adaptive"
-    controller_gains: str | ControllerConfig = "tuned"
+    controller_gains: str | ControllerConfig = DEFAULT_GAINS
     residual_scale: float | None = option(None, "action")
     friction_feedforward: bool = option(False, "action")
     control_hz: int = 50

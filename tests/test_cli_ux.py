@@ -1,6 +1,6 @@
 """What a command-line user reads: defaults in every help, compare's progress and the files it wrote, results
 sentences and tables that read right, bench columns, and one-line errors for bad durations, output suffixes and
-malformed files."""
+malformed files (user errors; a programming error keeps its traceback)."""
 
 from __future__ import annotations
 
@@ -13,10 +13,12 @@ import pytest
 import yaml
 
 from m2r_gym import Assembly
-from m2r_gym.cli import main, parser
+from m2r_gym.cli import assemblies, main, parser
 from m2r_gym.evaluation.report import LOCOMOTION_REPORT, TRACK_REPORT, results_markdown
 from m2r_gym.evaluation.statistics import Estimate
 from m2r_gym.tools.bench import text_table
+from m2r_gym.util.errors import UserError
+from m2r_gym.util.extras import MissingExtra
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -165,3 +167,45 @@ def test_the_printed_bench_table_is_text_table(capsys, tmp_path):
     assert main(["bench", "build", "--quick", "--json", str(js)]) == 0
     records = json.loads(js.read_text())
     assert capsys.readouterr().out == f"\n[build]\n{text_table(records)}"
+
+
+USER_ERRORS = [ValueError("a bad value"), FileNotFoundError("no such file: a.json"), UserError("no display"),
+               MissingExtra("statistics: needs rliable: pip install 'm2r_gym[eval]'")]  # fmt: skip
+
+
+@pytest.mark.parametrize("error", USER_ERRORS)
+def test_a_user_error_is_one_line_with_status_2(error, monkeypatch, capsys):
+    def fail(args):
+        raise error
+
+    monkeypatch.setattr(assemblies, "cmd_enumerate", fail)
+    assert main(["enumerate"]) == 2
+    assert capsys.readouterr().err == f"m2r enumerate: error: {error}\n"
+
+
+@pytest.mark.parametrize(
+    "error", [TypeError("unsupported operand"), KeyError("pd"), AttributeError("no attribute"), RuntimeError("bug")]
+)
+def test_a_programming_error_keeps_its_traceback(error, monkeypatch, capsys):
+    def fail(args):
+        raise error
+
+    monkeypatch.setattr(assemblies, "cmd_enumerate", fail)
+    with pytest.raises(type(error)) as raised:
+        main(["enumerate"])
+    assert raised.value is error and capsys.readouterr().err == ""
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["show", "{dir}/missing.json"], "m2r show: error: cannot read {dir}/missing.json: No such file or directory"),
+        (["tune", "pd", "--evaluate", "kp"], "m2r tune: error: --evaluate: expected NAME=NUMBER, got 'kp'"),
+        (["tune", "all", "--evaluate", "kp=1"], "m2r tune: error: --evaluate: name one controller, not 'all'"),
+        (["video", "m2r_gym/Walk-v9"], "m2r video: error: ENV_ID: expected one of "),
+    ],
+)
+def test_commands_refuse_bad_values_in_one_line(args, message, tmp_path, capsys):
+    assert main([a.format(dir=tmp_path) for a in args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(message.format(dir=tmp_path)) and err.count("\n") == 1

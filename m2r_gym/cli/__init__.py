@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from m2r_gym import __version__
 from m2r_gym.cli import assemblies, experiments, search, tools
 from m2r_gym.cli.arguments import Parser
+from m2r_gym.util.errors import USER_ERRORS
 
 GROUPS = (assemblies, experiments, search, tools)
 
@@ -27,11 +28,13 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``m2r``; user errors print one line and exit with status 2, never a traceback."""
+    """Entry point of ``m2r``. A user error (:data:`~m2r_gym.util.errors.USER_ERRORS`: a ``ValueError``, an
+    ``OSError`` or a :class:`~m2r_gym.util.errors.UserError`) prints one line, ``m2r COMMAND: error: ...``, and
+    exits with status 2, as argparse does for a bad option; any other exception is a bug and shows its traceback."""
     args = parser().parse_args(argv)
     try:
         args.func(args)
-    except (ValueError, TypeError, OSError, RuntimeError) as exc:  # AssemblyError, ConfigError are ValueErrors
+    except USER_ERRORS as exc:
         print(f"m2r {args.command}: error: {exc}", file=sys.stderr)
         return 2
     return 0

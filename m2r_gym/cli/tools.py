@@ -7,6 +7,7 @@ from pathlib import Path
 
 from m2r_gym.cli.arguments import out_file
 from m2r_gym.tools.bench import SUITES
+from m2r_gym.util.errors import UserError
 
 
 def cmd_sweep(args: argparse.Namespace) -> None:
@@ -17,8 +18,8 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     print(f"wrote {', '.join(str(Path(args.out) / n) for n in ('sweep.csv', 'sweep.md', 'sweep.json'))}")
     failed = [r["trial"] for r in rows if r["status"] != "TERMINATED"]
     if failed:
-        raise RuntimeError(f"{len(failed)} of {len(rows)} trials did not finish: {', '.join(failed)} (their errors: "
-                           f"{Path(args.out) / 'tune' / 'TRIAL' / 'error.txt'})")  # fmt: skip
+        raise UserError(f"{len(failed)} of {len(rows)} trials did not finish: {', '.join(failed)} (their errors: "
+                        f"{Path(args.out) / 'tune' / 'TRIAL' / 'error.txt'})")  # fmt: skip
 
 
 def cmd_soak(args: argparse.Namespace) -> None:
@@ -31,9 +32,7 @@ def cmd_soak(args: argparse.Namespace) -> None:
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2))
     if result["crashes"] or result["nonfinite_obs"]:
-        raise RuntimeError(
-            f"soak failed: {result['crashes']} crashes, {result['nonfinite_obs']} non-finite observations"
-        )
+        raise UserError(f"soak failed: {result['crashes']} crashes, {result['nonfinite_obs']} non-finite observations")
 
 
 def cmd_bench(args: argparse.Namespace) -> None:
@@ -55,7 +54,7 @@ def cmd_docs(args: argparse.Namespace) -> None:
     for m in mismatches:
         print(m)
     if mismatches:
-        raise RuntimeError(f"generated blocks out of date: {len(mismatches)} (run m2r docs --write)")
+        raise UserError(f"generated blocks out of date: {len(mismatches)} (run m2r docs --write)")
     print("generated blocks match their sources (docs/benchmarks.json, ...)")
 
 

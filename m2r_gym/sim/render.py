@@ -5,7 +5,11 @@ the modules in the model's colours, each module's index as a label, the base mod
 the connector faces marked (active ``C1`` red, passive ``C2``–``C4`` white) and a checker floor of
 ``2d`` = 10 cm squares. A fixed-base model has no floor in its physics: its floor is drawn just below
 the lowest point the assembly can reach, so no module ever passes through it. A free base stands on
-the model's own floor. Set ``MUJOCO_GL=egl`` on a machine without a screen.
+the model's own floor.
+
+Offscreen frames use MuJoCo's OpenGL backend (``MUJOCO_GL``, read when ``mujoco`` is imported) where it is
+set; where it is not, on a Linux without a display, :func:`offscreen_renderer` picks EGL for that renderer
+(:func:`needs_egl`). Nothing changes ``MUJOCO_GL`` itself.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import json
 import os
 import sys
 import textwrap
+import threading
 from pathlib import Path
 
 import mujoco
@@ -22,6 +27,7 @@ import numpy as np
 from m2r_gym.robot.assembly import Assembly
 from m2r_gym.robot.params import ModuleParams, default_params
 from m2r_gym.sim.model import build_mjspec, joint_modules
+from m2r_gym.util.errors import UserError
 
 ACTIVE_RGBA = (0.85, 0.1, 0.1, 1.0)  #: the mark of a module's active connector ``C1`` (on ``Ub``)
 PASSIVE_RGBA = (0.95, 0.95, 0.95, 1.0)  #: the marks of its passive connectors ``C2``–``C4`` (on ``Ua``)
@@ -31,6 +37,38 @@ FLOOR_RGBA = ((0.85, 0.85, 0.85, 1.0), (0.65, 0.65, 0.65, 1.0))  #: light, dark 
 FLOOR_SQUARE = 0.1  #: [m] checker square: the lattice spacing ``2d``
 DISPLAY_ANGLE = 0.5  #: [rad] the joint angle of the pictures' pose (:func:`display_pose`)
 _FLOOR_HALF_MAX = 2.0  # [m] largest half-size of the drawn checker (about 1600 squares)
+_GL_SWAP = threading.Lock()  # one renderer at a time borrows MuJoCo's context class (offscreen_renderer)
+
+
+def has_display() -> bool:
+    """Whether a window could open: not Linux, or a Linux with ``DISPLAY`` or ``WAYLAND_DISPLAY`` set."""
+    return not sys.platform.startswith("linux") or bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def needs_egl() -> bool:
+    """Whether offscreen frames need EGL chosen for them: ``MUJOCO_GL`` is unset and there is no display (MuJoCo's
+    default backend there, GLFW, needs one)."""
+    return not os.environ.get("MUJOCO_GL") and not has_display()
+
+
+def offscreen_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+    """``mujoco.Renderer(model, height, width)`` in MuJoCo's own GL backend, or in EGL where :func:`needs_egl`:
+    that renderer's context only (importing ``mujoco.egl`` sets ``PYOPENGL_PLATFORM=egl`` where it is unset,
+    as PyOpenGL needs). A missing EGL is a one-line :class:`UserError` naming ``MUJOCO_GL``."""
+    if not needs_egl():
+        return mujoco.Renderer(model, height=height, width=width)
+    try:
+        from mujoco.egl import GLContext
+    except ImportError as err:
+        raise UserError(f"offscreen frames on a Linux without a display need EGL, which did not load ({err}); "
+                        "set MUJOCO_GL (egl or osmesa) before Python starts") from None  # fmt: skip
+    gl = sys.modules[mujoco.Renderer.__module__].gl_context  # the module whose GLContext the renderer makes
+    with _GL_SWAP:
+        default, gl.GLContext = gl.GLContext, GLContext
+        try:
+            return mujoco.Renderer(model, height=height, width=width)
+        finally:
+            gl.GLContext = default
 
 
 def frame_camera(model: mujoco.MjModel, data: mujoco.MjData, cam: mujoco.MjvCamera) -> None:
@@ -142,7 +180,7 @@ class FrameRenderer:
         if track:
             self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
             self.camera.trackbodyid = 1
-        self._renderer = mujoco.Renderer(model, height=height, width=width)
+        self._renderer = offscreen_renderer(model, width, height)
 
     def render(self, data: mujoco.MjData, markers=()) -> np.ndarray:
         """An ``(height, width, 3)`` uint8 frame of ``data`` (``markers``: task points, see :func:`decorate`)."""
@@ -175,14 +213,14 @@ class HumanViewer:
     :meth:`show` opens the window on its first call, syncs it on each call and opens a new one when the
     model changes (a new assembly at a reset or a reconfiguration); :meth:`close` closes it. A window
     the user closed stays closed until the model changes. The scene carries :func:`decorate`'s labels.
-    Without a display (Linux without ``DISPLAY`` or ``WAYLAND_DISPLAY``), construction raises a
-    one-line ``RuntimeError`` naming ``render_mode='rgb_array'``; so does a failed launch. A pickled copy
+    Without a display (:func:`has_display`), construction raises a one-line :class:`UserError` (a
+    ``RuntimeError``) naming ``render_mode='rgb_array'``; so does a failed launch. A pickled copy
     (a subprocess vector env) carries no window: it opens its own.
     """
 
     def __init__(self) -> None:
-        if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            raise RuntimeError(NO_DISPLAY.format(why="DISPLAY and WAYLAND_DISPLAY are not set"))
+        if not has_display():
+            raise UserError(NO_DISPLAY.format(why="DISPLAY and WAYLAND_DISPLAY are not set"))
         self._handle = None
         self._model: mujoco.MjModel | None = None
 
@@ -207,7 +245,7 @@ class HumanViewer:
         try:
             return mujoco.viewer.launch_passive(model, data, show_left_ui=False, show_right_ui=False)
         except Exception as err:  # GLFW, a missing mjpython on macOS: one line, not a deep trace
-            raise RuntimeError(NO_DISPLAY.format(why=f"the viewer did not open: {err}")) from err
+            raise UserError(NO_DISPLAY.format(why=f"the viewer did not open: {err}")) from err
 
     def close(self) -> None:
         """Close the window (if one is open)."""

@@ -39,9 +39,9 @@ from m2r_gym.evaluation.report import write_csv
 from m2r_gym.robot import schema
 from m2r_gym.robot.params import ConfigError
 from m2r_gym.util.distributed import ray_session
+from m2r_gym.util.errors import UserError
 from m2r_gym.util.resources import checkout
 
-TRAIN_SCRIPT = (checkout() or Path.cwd()) / "baselines" / "train.py"
 #: baselines/train.py's options a sweep may set (YAML key → its type); ``seed`` and ``out`` come from the sweep
 OPTIONS: dict[str, type | tuple[type, ...]] = {"algo": str, "env": str, "mode": str, "steps": int, "val_freq": int,
                                                "conf_file": str, "n_modules": list, "vec_env": str,
@@ -152,28 +152,35 @@ def sweep_trials(config: Mapping[str, Any] | str | Path, out: str | Path, where:
     return trials
 
 
-def _check_train_script() -> None:
-    """``baselines/train.py`` is a script of the source checkout, not part of the installed package."""
-    if not TRAIN_SCRIPT.is_file():
-        raise RuntimeError(f"m2r sweep runs {TRAIN_SCRIPT}, which is missing: install from a source checkout "
-                           "(pip install -e .), on every node of a cluster")  # fmt: skip
+def train_script() -> Path:
+    """``baselines/train.py``, a script of the source tree that no wheel holds: in the checkout the package runs
+    from (:func:`~m2r_gym.util.resources.checkout`), else in the working directory (an unpacked sdist); where
+    neither has it (a wheel install), a one-line :class:`UserError` saying where to get it."""
+    root = checkout() or Path.cwd()
+    script = root / "baselines" / "train.py"
+    if not script.is_file():
+        raise UserError(f"m2r sweep trains with baselines/train.py, a script of the m2r_gym repository that an "
+                        f"installed wheel does not hold (not in {root}): run it in a clone of the repository or in "
+                        "its unpacked source distribution (pip download --no-deps --no-binary :all: m2r_gym), "
+                        "installed there with pip install -e . (on every node of a cluster)")  # fmt: skip
+    return script
 
 
-def _train_script() -> ModuleType:
-    """``baselines/train.py`` as a module."""
-    _check_train_script()
-    spec = importlib.util.spec_from_file_location("m2r_gym_train_script", TRAIN_SCRIPT)
+def _load(script: str) -> ModuleType:
+    """The training script at ``script`` as a module."""
+    spec = importlib.util.spec_from_file_location("m2r_gym_train_script", script)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
 def train_trial(config: dict) -> None:
-    """Tune's trainable: the trial ``config["trial"]`` (a :class:`Trial` as a dict) trained by train.py's
-    ``main``, each validation score reported as ``{"step", "score"}`` with ``ray.tune.report``."""
+    """Tune's trainable: the trial ``config["trial"]`` (a :class:`Trial` as a dict) trained by the ``main`` of
+    ``config["script"]`` (:func:`train_script`, found by the driver: Tune changes the trial's working directory),
+    each validation score reported as ``{"step", "score"}`` with ``ray.tune.report``."""
     from ray import tune
 
-    train = _train_script()
+    train = _load(config["script"])
     try:
         train.main(list(config["trial"]["argv"]),
                    on_validation=lambda step, score: tune.report({"step": step, "score": score}))  # fmt: skip
@@ -259,7 +266,7 @@ def run_sweep(
     taken = [t.name for t in trials if Path(t.run).exists() and any(Path(t.run).iterdir())]
     if taken:
         raise ValueError(f"out: {out} already has the run folders of {', '.join(taken)}; choose another --out")
-    _check_train_script()  # here, not in every trial
+    script = train_script()  # here, not in every trial
     out.mkdir(parents=True, exist_ok=True)
     with ray_session(address, num_cpus=max_concurrent):
         from ray import tune
@@ -268,7 +275,7 @@ def run_sweep(
         names = {"trial_name_creator": _trial_name, "trial_dirname_creator": _trial_name}
         tuner = tune.Tuner(
             tune.with_resources(train_trial, {"cpu": 1}),
-            param_space={"trial": tune.grid_search([dataclasses.asdict(t) for t in trials])},
+            param_space={"trial": tune.grid_search([dataclasses.asdict(t) for t in trials]), "script": str(script)},
             tune_config=tune.TuneConfig(max_concurrent_trials=max_concurrent, **names),
             run_config=tune.RunConfig(name="tune", storage_path=str(out), callbacks=[recorder], verbose=int(progress)),
         )

@@ -15,6 +15,7 @@ from contextlib import AbstractContextManager, contextmanager, nullcontext
 from types import ModuleType
 from typing import TypeVar
 
+from m2r_gym.util.errors import UserError
 from m2r_gym.util.extras import require
 
 J = TypeVar("J")
@@ -35,8 +36,8 @@ def check_reachable(address: str) -> None:
     try:
         socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT_S).close()
     except OSError as exc:
-        raise RuntimeError(f"--address {address}: no Ray head node reachable ({exc.strerror or exc}); start one "
-                           "with `ray start --head --port 6379` (docs/scaling.md)") from None  # fmt: skip
+        raise UserError(f"--address {address}: no Ray head node reachable ({exc.strerror or exc}); start one "
+                        "with `ray start --head --port 6379` (docs/scaling.md)") from None  # fmt: skip
 
 
 def local_cpus() -> int:
@@ -68,7 +69,7 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
         else:
             ray.init(address=address)
     except ConnectionError as exc:  # also Ray's authentication errors, whose message says what to do
-        raise RuntimeError(f"--address {address}: cannot connect to Ray: {exc}") from None
+        raise UserError(f"--address {address}: cannot connect to Ray: {exc}") from None
     try:
         yield ray
     finally:

@@ -13,6 +13,8 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
+from m2r_gym.util.errors import UserError
+
 #: an optional library's import name → what to ``pip install`` for it: the extra of pyproject.toml that brings it
 INSTALLS = {
     "cma": "m2r_gym[eval]",
@@ -27,9 +29,9 @@ INSTALLS = {
 }
 
 
-class MissingExtra(ImportError, RuntimeError):
-    """An optional library is not installed. An :class:`ImportError`, and a :class:`RuntimeError` so that
-    ``m2r`` prints its message as one line and exits with status 2 (:func:`m2r_gym.cli.main`)."""
+class MissingExtra(ImportError, UserError):
+    """An optional library is not installed. An :class:`ImportError`, and a :class:`~m2r_gym.util.errors.UserError`
+    so that ``m2r`` prints its message as one line and exits with status 2 (:func:`m2r_gym.cli.main`)."""
 
 
 def require(module: str, what: str) -> ModuleType:

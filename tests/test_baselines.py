@@ -354,7 +354,7 @@ def test_an_agent_is_evaluated_in_the_action_space_it_trained_with():
         any_size = True  # evaluated in the spaces of the protocol's sizes (5 joint slots)
 
         def __init__(self, env_kwargs):
-            self.run, self.residual = {"env_kwargs": env_kwargs}, True
+            self.run = {"mode": "residual", "env_kwargs": env_kwargs}
 
         def reset(self):
             pass
@@ -367,3 +367,28 @@ def test_an_agent_is_evaluated_in_the_action_space_it_trained_with():
     assert small.env_options() == {"residual_scale": 0.001} and large.env_options() == {}
     errors = [run_episode(TRACK, asm, 0, 1.0, (2, 6), agent=agent).rms_error for agent in (small, large)]
     assert errors[0] < errors[1] / 2  # a 0.01 N·m push moves the joints less than a 1 N·m one
+
+
+def test_a_reach_agent_trains_selects_on_its_protocol_and_is_compared(tmp_path):
+    """Reach-v0 goes through the same pipeline as the other tasks: baselines/train.py scores checkpoints on its
+    protocol's validation set by the task's metric (the final tip–target distance, lower is better), and
+    ``m2r compare --env m2r_gym/Reach-v0 --agent`` evaluates the agent beside the analytic controllers."""
+    pytest.importorskip("rliable")
+    import dataclasses
+
+    from m2r_gym.evaluation.protocol import default_protocol
+    from m2r_gym.evaluation.tasks import REACH
+    from m2r_gym.experiments.compare import compare
+
+    out = _train(tmp_path / "reach", "residual", "--env", REACH, "--steps", "32", "--hyperparams", "n_steps:32",
+                 "batch_size:32", "n_epochs:1")  # scored once, at the first step  # fmt: skip
+    validation = json.loads((out / "best" / "run.json").read_text())["validation"]
+    assert validation["metric"] == "final_distance" and validation["set"] == "validation"
+    p = default_protocol(REACH)
+    test = dataclasses.replace(p.sets["test"], assemblies_per_count=1, episodes=1)
+    small = dataclasses.replace(p, module_counts=(2, 3), episode_seconds=1.0, sets={**p.sets, "test": test},
+                                bootstrap={**p.bootstrap, "reps": 100})  # fmt: skip
+    rows = compare(tmp_path / "cmp", REACH, {"residual_rl": out / "best"}, ("adaptive", "residual_rl"), small,
+                   progress=False)  # fmt: skip
+    assert [r["method"] for r in rows] == ["adaptive", "residual_rl"]
+    assert "residual_rl vs adaptive:" in (tmp_path / "cmp" / "results.md").read_text()

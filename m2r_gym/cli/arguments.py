@@ -1,9 +1,12 @@
-"""What every ``m2r`` command's parser shares: help that shows the defaults, output-file checks, Ray options."""
+"""What every ``m2r`` command's parser shares: help that shows the defaults, output-file checks, the gain set,
+Ray options."""
 
 from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+
+from m2r_gym.control.config import DEFAULT_GAINS, GAIN_SETS, controller_config
 
 
 class HelpFormatter(argparse.HelpFormatter):
@@ -38,6 +41,24 @@ def out_file(*suffixes: str) -> Callable[[str], str]:
         return path
 
     return check
+
+
+def gains(text: str) -> str:
+    """An argparse ``type`` for a gain set: the name of a shipped one (:data:`~m2r_gym.control.config.GAIN_SETS`)
+    or a YAML file of their format (``m2r tune --out FILE``), read now, so that a missing or malformed file is a
+    usage error before any work is done. Returns ``text`` itself, which every ``gains`` argument takes."""
+    try:
+        controller_config(text)
+    except ValueError as exc:  # ConfigError: a missing or malformed file, a wrong suffix
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def add_gains_argument(p: argparse.ArgumentParser, what: str) -> None:
+    """``--gains NAME|FILE``, ``what`` they are the gains of, as every command that runs a controller has it."""
+    p.add_argument("--gains", type=gains, default=DEFAULT_GAINS, metavar="NAME|FILE",
+                   help=f"{what}: a shipped gain set ({', '.join(GAIN_SETS)}) or a YAML file that m2r tune "
+                   "--out wrote")  # fmt: skip
 
 
 def add_ray_arguments(p: argparse.ArgumentParser, what: str) -> None:

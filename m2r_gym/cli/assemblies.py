@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from m2r_gym.cli.arguments import out_file
+from m2r_gym.cli.arguments import add_gains_argument, out_file
 from m2r_gym.robot.assembly import Assembly
 from m2r_gym.robot.params import ModuleParams, default_params
 
@@ -108,6 +108,7 @@ def cmd_dynamics(args: argparse.Namespace) -> None:
 def cmd_video(args: argparse.Namespace) -> None:
     import imageio.v2 as imageio
 
+    from m2r_gym.control import controller_config
     from m2r_gym.envs import ENV_IDS, TASKS, VARIANTS, AnalyticBaseline
 
     if args.env_id not in (*ENV_IDS, *VARIANTS):
@@ -116,7 +117,8 @@ def cmd_video(args: argparse.Namespace) -> None:
     # the env's class, not gym.make: any --seconds, the env ends the episode itself (no TimeLimit to disagree)
     sizes = {} if args.n_modules is None else {"n_modules": tuple(args.n_modules)}
     env = TASKS[task][0](**{**options, **sizes, "render_mode": "rgb_array", "width": args.width,
-                            "height": args.height, "episode_seconds": args.seconds})  # fmt: skip
+                            "height": args.height, "episode_seconds": args.seconds,
+                            "controller_gains": controller_config(args.gains)})  # fmt: skip
     policy = AnalyticBaseline(env)
     obs, info = env.reset(seed=args.seed)
     frames = [env.render()]
@@ -188,4 +190,5 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seconds", type=float, default=4.0, help="episode length")
     p.add_argument("--width", type=int, default=640, help="frame width (a multiple of 16 for mp4)")
     p.add_argument("--height", type=int, default=480, help="frame height (a multiple of 16 for mp4)")
+    add_gains_argument(p, "the analytic baseline's gains")
     p.set_defaults(func=cmd_video)

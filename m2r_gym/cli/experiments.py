@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from m2r_gym.cli.arguments import add_ray_arguments
+from m2r_gym.cli.arguments import add_gains_argument, add_ray_arguments
 from m2r_gym.envs.config import RECONFIGURE_KINDS
 from m2r_gym.evaluation.episodes import METHODS
 from m2r_gym.evaluation.locomotion import LOCOMOTION_METHODS
@@ -89,7 +89,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="out/paper", help="output folder (results.csv, results.md, figures)")
     p.add_argument("--per-count", type=int, default=4,
                    help="random held-out assemblies per module count 2-6 (distinct dynamics classes)")  # fmt: skip
-    p.add_argument("--gains", choices=("tuned", "paper"), default="tuned", help="gain set of every controller")
+    add_gains_argument(p, "the gains of every controller")
     p.add_argument("--seed", type=int, default=0, help="random seed (assemblies, mass errors)")
     p.add_argument("--duration", type=float, default=10.0, help="seconds per run")
     p.add_argument("--configs", nargs="*", default=["a", "b", "c", "double_branch"],

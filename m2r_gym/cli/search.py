@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 
-from m2r_gym.cli.arguments import add_ray_arguments, out_file
+from m2r_gym.cli.arguments import add_gains_argument, add_ray_arguments, out_file
 from m2r_gym.control import CONTROLLERS
-from m2r_gym.control.config import GAIN_SETS
 from m2r_gym.robot.assembly import Assembly
 from m2r_gym.search.experts import DRAW_SEED, ENV
 from m2r_gym.search.gait import BUDGET, MODULE_BUDGET
-from m2r_gym.search.tune import MAX_TORQUE_RATE, TRIALS
+from m2r_gym.search.tune import DEFAULT_OUT, MAX_TORQUE_RATE, TRIALS
 from m2r_gym.sim.hardware import REALISM_PRESETS
 
 
@@ -55,7 +54,6 @@ def cmd_tune(args: argparse.Namespace) -> None:
     from m2r_gym.search.tune import score, tune_controllers, tuning_table, with_gains
 
     if args.controller == "cpg":
-        from m2r_gym.control.cpg import GAIT_CONFIG
         from m2r_gym.search.tune import tune_gait, write_gait
 
         if args.evaluate is not None:
@@ -64,7 +62,7 @@ def cmd_tune(args: argparse.Namespace) -> None:
             raise ValueError("--realism: m2r tune cpg tunes the gait on the ideal plant only (the controllers' "
                              "gains can be tuned with the hardware on)")  # fmt: skip
         gait, study = tune_gait(args.trials, args.seed)
-        out = write_gait(gait, study, GAIT_CONFIG if args.out is None else args.out)
+        out = write_gait(gait, study, args.out or DEFAULT_OUT["cpg"])
         print(f"gait {gait}: mean forward speed {study['forward_speed']:.4f} m/s on the tuning set (the default start: "
               f"{study['start_forward_speed']:.4f}), success rate {study['success_rate']:.2f}")  # fmt: skip
         print(f"wrote {out}")
@@ -88,14 +86,13 @@ def cmd_tune(args: argparse.Namespace) -> None:
               f"rate {s.max_torque_rate:.1f} N·m/s, {s.unstable} unstable episodes")  # fmt: skip
         return
     names = CONTROLLERS if args.controller == "all" else (args.controller,)
-    if args.out is None:
-        args.out = GAIN_SETS["tuned_realism" if args.realism else "tuned"]
+    out = args.out or DEFAULT_OUT["realism" if args.realism else "controllers"]
     limit = args.max_torque_rate
     if limit is None and args.realism is None:
         limit = MAX_TORQUE_RATE
-    tune_controllers(names, args.out, args.trials, args.seed, limit, realism=args.realism)
-    print("\n" + tuning_table(ControllerConfig.from_yaml(args.out)))
-    print(f"wrote {args.out}")
+    tune_controllers(names, out, args.trials, args.seed, limit, realism=args.realism, gains=args.gains)
+    print("\n" + tuning_table(ControllerConfig.from_yaml(out)))
+    print(f"wrote {out}")
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
@@ -132,13 +129,14 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    help=f"chattering limit: RMS rate of change of the 1 kHz command [N·m/s] (default "
                    f"{MAX_TORQUE_RATE}; with --realism the paper gains' own rate on the same episodes)")  # fmt: skip
     p.add_argument("--out", type=out_file(".yaml", ".yml"),
-                   help="YAML file to write (default configs/tuned.yaml, with --realism configs/tuned_realism.yaml; "
-                   "other controllers kept; "
-                   "cpg: configs/gait.yaml)")  # fmt: skip
+                   help=f"YAML file to write, any command's --gains FILE (default in the working directory: "
+                   f"{DEFAULT_OUT['controllers']}, with --realism {DEFAULT_OUT['realism']}, cpg: "
+                   f"{DEFAULT_OUT['cpg']}); an existing one keeps its other controllers")  # fmt: skip
     p.add_argument("--evaluate", nargs="+", metavar="NAME=VALUE",
                    help="score these gains on the tuning set instead of tuning (others from --gains)")  # fmt: skip
-    p.add_argument("--gains", choices=tuple(GAIN_SETS), default="paper", help="gain set that --evaluate starts from")
+    add_gains_argument(p, "the gains --evaluate starts from, and those a new --out file gets for the controllers "
+                       "not tuned")  # fmt: skip
     p.add_argument("--realism", choices=tuple(REALISM_PRESETS),
-                   help="tune (or --evaluate) with this hardware preset on (default out: "
-                   "configs/tuned_realism.yaml)")  # fmt: skip
+                   help=f"tune (or --evaluate) with this hardware preset on (default out: "
+                   f"{DEFAULT_OUT['realism']})")  # fmt: skip
     p.set_defaults(func=cmd_tune)

@@ -17,7 +17,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from m2r_gym.control import CONTROLLERS, Controller, make_controller
+from m2r_gym.control import CONTROLLERS, DEFAULT_GAINS, GAIN_SETS, Controller, controller_config, make_controller
 from m2r_gym.dynamics import generate
 from m2r_gym.evaluation.protocol import held_out_assemblies
 from m2r_gym.evaluation.report import markdown_table
@@ -172,7 +172,7 @@ def run_paper(
     duration: float = 10.0,
     controllers: tuple[str, ...] = CONTROLLERS,
     configs: tuple[str, ...] = ("a", "b", "c", "double_branch"),
-    gains: str = "tuned",
+    gains: str | Path = DEFAULT_GAINS,
     progress: bool = True,
 ) -> list[dict]:
     """Run every experiment with the gain set ``gains``; write ``results.csv``, ``results.md`` and figures
@@ -189,11 +189,12 @@ def run_paper(
     for i, asm in enumerate(randoms):
         jobs.append((f"random_{i:02d}_{asm.canonical_hash()[:6]}", asm, "disturbed"))
     rows, trajs = [], {}
+    config = controller_config(gains)  # a file read once
     bar = tqdm(total=len(jobs) * len(controllers), desc="paper experiments", disable=not progress)
     for j, (name, asm, scen) in enumerate(jobs):
         dist, mismatch = SCENARIOS[scen]
         for ctrl_name in controllers:
-            traj = simulate(asm, make_controller(ctrl_name, gains), dist, mismatch, duration, seed=seed + j)
+            traj = simulate(asm, make_controller(ctrl_name, config), dist, mismatch, duration, seed=seed + j)
             rows.append({"config": name, "controller": ctrl_name, "scenario": scen, **metrics(traj, dist)})
             if not name.startswith("random"):
                 trajs[(name, scen, ctrl_name)] = traj
@@ -205,7 +206,8 @@ def run_paper(
         writer.writerows(rows)
     note = (f"\n{len(randoms)} random test-split assemblies, one per dynamics class; {skipped} sampled ones were "
             "skipped: their reference motion self-collides.\n")  # fmt: skip
-    header = f"Gain set: {gains} (configs/{'tuned' if gains == 'tuned' else 'controller'}.yaml).\n\n"
+    source = f"configs/{GAIN_SETS[gains].name}" if gains in GAIN_SETS else "a file of m2r tune --out"
+    header = f"Gain set: {gains} ({source}).\n\n"
     targets = "## Targets (disturbed scenario, model-based adaptive controller)\n\n" + targets_report(rows)
     (out / "results.md").write_text(header + markdown_report(rows) + "\n" + targets + (note if randoms else ""))
     (out / "targets.md").write_text(header + targets_report(rows) + (note if randoms else ""))

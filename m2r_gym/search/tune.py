@@ -1,9 +1,13 @@
 """``m2r tune``: every analytic controller's gains, tuned with the same budget and procedure (Optuna).
 
-    m2r tune all            # PD, computed torque, adaptive (model-based and model-free) → configs/tuned.yaml
-    m2r tune all --realism paper            # the same with the hardware effects on → configs/tuned_realism.yaml
+    m2r tune all            # PD, computed torque, adaptive (model-based and model-free) → ./tuned.yaml
+    m2r tune all --realism paper            # the same with the hardware effects on → ./tuned_realism.yaml
     m2r tune pd --evaluate kp=270 kd=4.5    # one gain set on the tuning set, no tuning
-    m2r tune cpg            # Locomotion-v0's one-for-all gait → configs/gait.yaml
+    m2r tune cpg            # Locomotion-v0's one-for-all gait → ./gait.yaml
+
+Each writes into the working directory unless given ``--out FILE`` (:data:`DEFAULT_OUT`), never into the
+installed package; ``--gains FILE`` reads such a file back wherever a command takes a gain set. The shipped
+sets (``m2r_gym/configs/tuned.yaml``, ...) are those files, written with ``--out`` into a checkout.
 
 Each controller gets the same number of trials of Optuna's TPE sampler with the same seed, starting from
 its paper gains (``configs/controller.yaml``) as trial 0. A trial runs the protocol's **tuning set**
@@ -29,19 +33,21 @@ from typing import Any
 import numpy as np
 import yaml
 
-from m2r_gym.control import CONTROLLERS, ControllerConfig, controller_config
-from m2r_gym.control.config import GAIN_SETS
+from m2r_gym.control import CONTROLLERS, DEFAULT_GAINS, ControllerConfig, controller_config
 from m2r_gym.control.cpg import CPG, GAIT_BOUNDS, GAIT_CONFIG, PHASE_BY
 from m2r_gym.evaluation.episodes import Episode, oracle_gain_set, run_episode
 from m2r_gym.evaluation.locomotion import run_locomotion_method
 from m2r_gym.evaluation.protocol import SEARCH_SEED, Protocol, default_protocol
 from m2r_gym.evaluation.report import markdown_table
 from m2r_gym.robot.assembly import Assembly
+from m2r_gym.util.errors import UserError
 from m2r_gym.util.extras import require
 
 LOCOMOTION = "m2r_gym/Locomotion-v0"
 MAX_TORQUE_RATE = 50.0  # [N·m/s]
 TRIALS = 80
+#: where m2r tune writes without --out: the working directory (the controllers' gains, with --realism, the gait)
+DEFAULT_OUT = {"controllers": "tuned.yaml", "realism": "tuned_realism.yaml", "cpg": "gait.yaml"}
 STARTUP_TRIALS = 15  # random trials before TPE models the objective
 # searched gains: name → (low, high, log scale); every other gain keeps its paper value
 # (wide enough that the chattering constraint, not the box, bounds the gains: a first run with boxes 10× narrower
@@ -139,7 +145,7 @@ def run_study(
         study.optimize(objective, n_trials=trials, callbacks=[lambda *_: bar.update()])
     feasible = [t for t in study.trials if all(c <= 0 for c in t.user_attrs["constraints"].values())]
     if not feasible:
-        raise RuntimeError(f"tune {name}: no feasible trial in {trials} ({infeasible})")
+        raise UserError(f"tune {name}: no feasible trial in {trials} ({infeasible})")
     best = min(feasible, key=lambda t: t.value)
     searched = {k: list(box) if isinstance(box[0], str) else [box[0], box[1], "log" if box[2] else "linear"]
                 for k, box in space.items()}  # fmt: skip
@@ -289,7 +295,7 @@ def tune_gait(
     return dataclasses.replace(default, **best.params), summary
 
 
-def write_gait(gait: CPG, study: dict[str, Any], path: str | Path = GAIT_CONFIG) -> Path:
+def write_gait(gait: CPG, study: dict[str, Any], path: str | Path = DEFAULT_OUT["cpg"]) -> Path:
     """Write the gait and its study as YAML (``configs/gait.yaml``'s format)."""
     header = (
         "# Locomotion-v0's analytic gait: one CPG parameter set for every assembly (m2r_gym/control/cpg.py),\n"
@@ -319,18 +325,19 @@ def write_tuned(config: ControllerConfig, studies: dict[str, dict[str, Any]], pa
 
 def tune_controllers(
     controllers: tuple[str, ...] = CONTROLLERS,
-    out: str | Path = GAIN_SETS["tuned"],
+    out: str | Path = DEFAULT_OUT["controllers"],
     trials: int = TRIALS,
     seed: int = 0,
     max_torque_rate: float | None = MAX_TORQUE_RATE,
     protocol: Protocol | None = None,
     progress: bool = True,
     realism: str | None = None,
+    gains: str | Path = DEFAULT_GAINS,
 ) -> dict[str, dict[str, Any]]:
-    """Tune ``controllers`` (with the hardware preset ``realism``, if given) and write them into ``out``; others
-    keep their gains from ``out`` if it exists."""
+    """Tune ``controllers`` (with the hardware preset ``realism``, if given) and write them into ``out``; the
+    others keep their gains (and studies) from ``out`` if it exists, else from the gain set ``gains``."""
     out = Path(out)
-    config = ControllerConfig.from_yaml(out) if out.exists() else controller_config("paper")
+    config = ControllerConfig.from_yaml(out) if out.exists() else controller_config(gains)
     studies = dict(config.study)
     for name in controllers:
         tuned, studies[name] = tune(name, trials, seed, max_torque_rate, protocol, progress, realism)

@@ -117,7 +117,7 @@ def episode_speeds(student: GaitStudent, experts: list[Expert]) -> dict[str, obj
     protocol, cpg = default_protocol(ENV), CPG.from_yaml()
     speeds: dict[str, list[float]] = {"student": [], "cpg": [], "expert": []}
     for k, e in enumerate(tqdm(experts, desc="validation episodes")):
-        gaits = {"student": student.predict_gait(e.assembly), "cpg": cpg, "expert": e.gait}
+        gaits = {"student": student.gait_for(e.assembly), "cpg": cpg, "expert": e.gait}
         for name, gait in gaits.items():
             ep = run_episode(ENV, e.assembly, EPISODE_SEED + k, protocol.episode_seconds, protocol.n_modules,
                              {"gait": gait})  # fmt: skip

@@ -66,7 +66,7 @@ def test_training_lowers_the_losses_and_saves_a_loadable_student(tmp_path):
     student = GaitStudent.load(out)  # the kept checkpoint: it scores the validation loss run.json reports
     val = [Expert(a, g, 0.1, 0.0, 0.0, SETTINGS) for a, g in held]
     assert distill.scored(student, distill.dataset(val))[0] == pytest.approx(run["validation_loss"], rel=1e-5)
-    assert GaitStudent.load(out).predict_gait(held[0][0]) == student.predict_gait(held[0][0])
+    assert GaitStudent.load(out).gait_for(held[0][0]) == student.gait_for(held[0][0])
 
 
 def test_a_student_fitted_to_one_expert_reproduces_its_gait(tmp_path):
@@ -78,7 +78,7 @@ def test_a_student_fitted_to_one_expert_reproduces_its_gait(tmp_path):
     out = distill.main(["--library", str(library), "--out", str(tmp_path / "run"), "--steps", "400", "--val-fraction",
                         "0", "--min-speed", "0", "--no-progress"])  # fmt: skip
 
-    student = GaitStudent.load(out).predict_gait(asm)
+    student = GaitStudent.load(out).gait_for(asm)
     assert student.phases[asm.base] == 0.0
     np.testing.assert_allclose(student.amplitudes, gait.amplitudes, atol=0.01)
     relative = _wrapped(phases - phases[asm.base])  # the expert's phases seen from its base module
@@ -92,12 +92,12 @@ def test_predictions_are_gaits_of_any_size_that_follow_a_relabelling():
     rng = np.random.default_rng(2)
     for n in range(3, 9):
         asm = sample_assembly(rng, n, random_base=True)
-        gait = student.predict_gait(asm)
+        gait = student.gait_for(asm)
         assert gait.n_modules == n and gait.phases[asm.base] == 0.0
         assert all(0.1 <= a <= 1.4 for a in gait.amplitudes) and 0.2 <= gait.frequency <= 3.0
         assert all(-np.pi <= p <= np.pi for p in gait.phases) and np.ptp(gait.amplitudes) > 1e-3
         perm = rng.permutation(n)  # module m is renamed perm[m]: its gait entry moves with it
-        moved = student.predict_gait(asm.relabel(perm))
+        moved = student.gait_for(asm.relabel(perm))
         np.testing.assert_allclose(np.array(moved.amplitudes)[perm], gait.amplitudes, atol=1e-5)
         np.testing.assert_allclose(_wrapped(np.array(moved.phases)[perm] - gait.phases), 0.0, atol=1e-4)
         assert moved.frequency == pytest.approx(gait.frequency, rel=1e-5)

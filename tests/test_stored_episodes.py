@@ -71,7 +71,7 @@ def test_the_gait_student_predicts_the_stored_gaits():
     doc = stored("locomotion")
     student = GaitStudent.load(ROOT / doc["agents"]["cpg_distilled"])
     for a in (0, 17, 35):
-        gait = student.predict_gait(Assembly.from_dict(doc["assemblies"][a]))
+        gait = student.gait_for(Assembly.from_dict(doc["assemblies"][a]))
         assert gait == ModuleGait.from_dict(doc["gaits"]["cpg_distilled"][a])
 
 

@@ -133,8 +133,6 @@ class GaitStudent(nn.Module):
                           amplitudes=tuple(out.amplitude[0, :n].tolist()),
                           phases=tuple(torch.atan2(sin, cos).tolist()))  # fmt: skip
 
-    predict_gait = gait_for  #: the name the scripts and the comparison used before it was a GaitSource
-
     def save(self, folder: str | Path, run: dict[str, Any] | None = None) -> None:
         """``model.pt`` (the state dict) and ``run.json`` (``algo``, the constructor's ``student`` config and
         ``run``'s entries) in ``folder``."""

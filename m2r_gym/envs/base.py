@@ -91,7 +91,11 @@ class M2rEnv(gym.Env):
     ``max_modules``               ``None``         module slots of ``morphology`` (default: the largest assembly)
     ``base_controller``           ``"adaptive"``   analytic controller under the agent (``None``: pure RL)
     ``controller_gains``          ``"tuned"``      ``"tuned"``, ``"paper"``, ``"tuned_realism"`` or a ControllerConfig
+    ``residual``                  ``"torque"``     what the action changes: the torque (every env), or the env's own
+                                                   kinds (``EnvConfig.residuals``: a reference, gains, a gait)
     ``residual_scale``            ``None``         action scale in units of ``τ_max`` (default 0.1 residual, 1 pure RL)
+    ``reference_scale``           ``0.005``        [rad]: the largest reference shift of an action that moves references
+                                                   (Locomotion-v0's default: 0.3)
     ``friction_feedforward``      ``False``        add a learned friction feed-forward half to the action
     ``control_hz``                ``50``           agent rate; a divisor of the 1000 Hz physics rate
     ``episode_seconds``           ``10.0``         episode length [s], then truncated

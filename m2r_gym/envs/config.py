@@ -78,7 +78,9 @@ class EnvConfig:
     max_modules: int | None = option(None, "observation")
     base_controller: str | None = "adaptive"
     controller_gains: str | ControllerConfig = DEFAULT_GAINS
+    residual: str = option("torque", "action")
     residual_scale: float | None = option(None, "action")
+    reference_scale: float = option(0.005, "action")
     friction_feedforward: bool = option(False, "action")
     control_hz: int = 50
     episode_seconds: float = 10.0
@@ -108,6 +110,8 @@ class EnvConfig:
     height: int = 360
     #: options the env no longer takes → what to do instead (the error that a caller passing one gets)
     retired_options: ClassVar[Mapping[str, str]] = {}
+    #: what an action may change (``residual``): the torque everywhere; each env adds its own kinds
+    residuals: ClassVar[tuple[str, ...]] = ("torque",)
 
     @classmethod
     def space_options(cls, space: str) -> tuple[str, ...]:
@@ -167,6 +171,13 @@ class EnvConfig:
                              f"got {self.controller_gains!r}")  # fmt: skip
         if not 0.0 <= self.action_scale <= 1.0:
             raise ValueError(f"residual_scale: expected a value in [0, 1], got {self.residual_scale}")
+        if self.residual not in self.residuals:
+            raise ValueError(f"residual: expected one of {self.residuals}, got {self.residual!r}")
+        if self.residual != "torque" and (self.base_controller is None or self.friction_feedforward):
+            raise ValueError(f"residual={self.residual!r}: needs a base controller to track the references, and no "
+                             "friction_feedforward")  # fmt: skip
+        if not 0.0 < self.reference_scale < np.pi / 2:
+            raise ValueError(f"reference_scale: expected an angle in (0, π/2) rad, got {self.reference_scale}")
         if not _is_int(self.control_hz) or self.control_hz <= 0 or PHYSICS_HZ % self.control_hz:
             raise ValueError(f"control_hz: expected a divisor of the {PHYSICS_HZ} Hz physics rate, "
                              f"got {self.control_hz}")  # fmt: skip

@@ -14,7 +14,6 @@ from m2r_gym.envs.observation import FREE_BASE_FEATURES, base_rotation, free_bas
 from m2r_gym.robot.assembly import Assembly
 
 COMMANDS = ("distance", "heading")
-RESIDUALS = ("torque", "reference", "gait")
 
 
 @dataclass(frozen=True)
@@ -30,12 +29,12 @@ class LocomotionConfig(EnvConfig):
     flip_weight: float = 1.0
     flip_degrees: float = 90.0
     gait: CPG | ModuleGait | GaitSource | None = option(None, "action")  # noqa: RUF009  (a field; default None)
-    residual: str = option("torque", "action")
-    reference_scale: float = option(0.3, "action")
+    reference_scale: float = option(0.3, "action")  # the gait's offsets move by tenths of radians, not mrad
     amplitude_scale: float = option(0.5, "action")
     phase_scale: float = option(1.0, "action")
     frequency_scale: float = option(0.5, "action")
 
+    residuals: ClassVar[tuple[str, ...]] = ("torque", "reference", "gait")
     retired_options: ClassVar[dict[str, str]] = {
         "gait_student": "pass the student as the gait: gait=GaitStudent.load(name) (from m2r_gym.learning); a run's "
         "stored env_kwargs with gait_student go through m2r_gym.learning.env_kwargs_of_run(...)",
@@ -58,13 +57,6 @@ class LocomotionConfig(EnvConfig):
         if isinstance(self.gait, ModuleGait) and self.gait.n_modules != self.assembly.n_modules:
             raise ValueError(f"gait: a ModuleGait of {self.gait.n_modules} modules for an assembly of "
                              f"{self.assembly.n_modules}")  # fmt: skip
-        if self.residual not in RESIDUALS:
-            raise ValueError(f"residual: expected one of {RESIDUALS}, got {self.residual!r}")
-        if self.residual != "torque" and (self.base_controller is None or self.friction_feedforward):
-            raise ValueError(f"residual={self.residual!r}: needs a base controller to track the references, and "
-                             "no friction_feedforward")  # fmt: skip
-        if not 0.0 < self.reference_scale < np.pi / 2:
-            raise ValueError(f"reference_scale: expected an angle in (0, π/2), got {self.reference_scale}")
         if not 0.0 <= self.amplitude_scale < 1.0:
             raise ValueError(f"amplitude_scale: expected a value in [0, 1), got {self.amplitude_scale}")
         if not 0.0 <= self.phase_scale <= np.pi:

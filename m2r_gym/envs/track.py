@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import mujoco
 import numpy as np
@@ -13,7 +14,6 @@ from m2r_gym.envs.base import M2rEnv
 from m2r_gym.envs.config import EnvConfig, check_range, check_weights, option
 from m2r_gym.envs.sim import Sim
 
-RESIDUALS = ("torque", "reference", "gains")
 ADAPTIVE_BASES = ("adaptive", "adaptive_model_free")  # the laws with gains residual="gains" can schedule
 EVENT_SECONDS = 0.2  # [s] decay time of the event feature of the observation
 
@@ -29,23 +29,17 @@ class TrackConfig(EnvConfig):
     frequency_range: tuple[float, float] = (0.1, 0.5)
     n_sines: int = 2
     reference_tries: int = 20
-    residual: str = option("torque", "action")
-    reference_scale: float = option(0.005, "action")
     lead_scale: float = option(0.005, "action")
     gain_octaves: float = option(1.0, "action")
     event_features: bool = option(False, "action", "observation")
 
+    residuals: ClassVar[tuple[str, ...]] = ("torque", "reference", "gains")
+
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.residual not in RESIDUALS:
-            raise ValueError(f"residual: expected one of {RESIDUALS}, got {self.residual!r}")
-        if self.residual != "torque" and (self.base_controller is None or self.friction_feedforward):
-            raise ValueError(f"residual={self.residual!r}: needs a base controller, and no friction_feedforward")
         if self.residual == "gains" and self.base_controller not in ADAPTIVE_BASES:
             raise ValueError(f"residual='gains': schedules the adaptive law's gains; base_controller must be one of "
                              f"{ADAPTIVE_BASES}, got {self.base_controller!r}")  # fmt: skip
-        if not 0.0 < self.reference_scale <= 0.5:
-            raise ValueError(f"reference_scale: expected an angle in (0, 0.5] rad, got {self.reference_scale}")
         if not 0.0 < self.lead_scale <= 0.1:
             raise ValueError(f"lead_scale: expected a time in (0, 0.1] s, got {self.lead_scale}")
         if not 0.0 < self.gain_octaves <= 4.0:

@@ -65,7 +65,7 @@ def test_sweep_trials_report_their_validation_scores_into_the_table(local_ray, t
         ({"seeds": [0, 0]}, "repeated seeds"),
         ({"train": {"seed": 1}}, "sweep.train.seed: set by the sweep"),
         ({"train": {"steps": "many"}}, "sweep.train.steps: expected int"),
-        ({"train": {"env": "m2r_gym/Reach-v0"}}, "validation set"),
+        ({"train": {"env": "m2r_gym/Walk-v0"}}, "validation set"),  # no such task: no protocol to score on
         ({"variants": {"a": {"learning_rate": 1e-4}}}, "sweep.variants.a: unknown key 'learning_rate'"),
         ({"variants": {"a/b": {}}}, "not a folder name"),
         ({"variants": {"a": {"hyperparams": [1]}}}, "sweep.variants.a.hyperparams: expected Mapping"),

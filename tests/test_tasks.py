@@ -102,3 +102,27 @@ def test_compare_runs_reach_like_every_task(tmp_path):
     meta = json.loads((tmp_path / "episodes.json").read_text())
     assert meta["env"] == REACH and meta["final_distance"]["pd"] == [[e.final_distance for e in r] for r in direct]
     assert "adaptive vs pd:" in (tmp_path / "results.md").read_text()
+
+
+def test_a_gains_file_replaces_the_tuned_set_of_the_unsuffixed_methods(tmp_path):
+    """``m2r compare --gains FILE`` (``overrides["controller_gains"]``): the methods without a suffix run that
+    file's gains: a copy of the shipped tuned set gives the same episodes as the name, the paper's set the
+    ``*_paper`` methods' episodes; suffixed methods keep their own sets."""
+    import shutil
+
+    from m2r_gym.util.resources import CONFIGS
+
+    copy = tmp_path / "mine.yaml"
+    shutil.copy(CONFIGS / "tuned.yaml", copy)
+    asms, seeds = default_protocol().assemblies("tuning")[:2], [[1], [2]]
+
+    def errors(method, gains=None):
+        overrides = {} if gains is None else {"controller_gains": gains}
+        return [
+            e.rms_error for r in run_method(TRACK, method, asms, seeds, 0.5, (2, 6), overrides=overrides) for e in r
+        ]
+
+    assert errors("pd", str(copy)) == errors("pd") != errors("pd", "paper") == errors("pd_paper")
+    assert errors("pd_paper", str(copy)) == errors("pd_paper")
+    with pytest.raises(ValueError, match="controller_gains: .*expected one of"):
+        TASKS[TRACK].check_overrides({"controller_gains": "mine"})

@@ -6,9 +6,9 @@ import argparse
 from pathlib import Path
 
 from m2r_gym.cli.arguments import add_gains_argument, add_ray_arguments
+from m2r_gym.control import DEFAULT_GAINS
 from m2r_gym.envs.config import RECONFIGURE_KINDS
-from m2r_gym.evaluation.episodes import METHODS
-from m2r_gym.evaluation.locomotion import LOCOMOTION_METHODS
+from m2r_gym.evaluation.tasks import TASKS
 from m2r_gym.search.gait import BUDGET, MODULE_BUDGET
 from m2r_gym.sim.hardware import REALISM_PRESETS
 
@@ -23,55 +23,45 @@ def cmd_paper(args: argparse.Namespace) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
-    from m2r_gym.evaluation.protocol import PROTOCOLS, Protocol, default_protocol
-    from m2r_gym.experiments.compare import (
-        DEFAULT_METHODS,
-        LOCOMOTION,
-        LOCOMOTION_OUTPUTS,
-        OUTPUTS,
-        compare,
-        compare_locomotion,
-        with_module_counts,
-    )
-    from m2r_gym.learning.agent import LOCOMOTION_AGENTS, REALISM_AGENTS, shipped_agents
+    from m2r_gym.evaluation.protocol import Protocol
+    from m2r_gym.evaluation.tasks import TRACK, task
+    from m2r_gym.experiments.compare import compare, outputs, shipped, with_module_counts
+    from m2r_gym.experiments.preparation import Budgets
+    from m2r_gym.learning.agent import REALISM_AGENTS
 
-    if args.env not in PROTOCOLS:
-        raise ValueError(f"--env: expected one of {tuple(PROTOCOLS)}, got {args.env!r}")
-    locomotion = args.env == LOCOMOTION
-    shipped = LOCOMOTION_AGENTS if locomotion else shipped_agents(args.realism, args.reconfigure_prob)
-    agents = {"residual_rl": args.agent or shipped["residual_rl"], "pure_rl": args.pure_agent or shipped["pure_rl"]}
-    if locomotion:
-        agents["cpg_distilled"] = args.student or shipped["cpg_distilled"]
-        agents["gait_rl"] = args.gait_agent or shipped["gait_rl"]
-    protocol = default_protocol(args.env) if args.protocol is None else Protocol.from_yaml(args.protocol)
+    t = task(args.env)
+    if t.env_id != TRACK and args.reconfigure_prob:
+        raise ValueError(f"--reconfigure-prob: {t.name}'s assemblies are not reconfigured (Track-v0 only)")
+    overrides = {"realism": args.realism} if args.realism else {}
+    if args.gains != DEFAULT_GAINS:  # the analytic methods' own gains (and cpg's controller) from another set or file
+        overrides["controller_gains"] = args.gains
+    if t.env_id == TRACK and args.reconfigure_prob:
+        overrides |= {"reconfigure_prob": args.reconfigure_prob, "reconfigure_kinds": tuple(args.reconfigure_kinds)}
+    given = {"residual_rl": args.agent, "pure_rl": args.pure_agent, "cpg_distilled": args.student,
+             "gait_rl": args.gait_agent}  # fmt: skip
+    agents = {m: path for m, path in given.items() if path}
+    protocol = t.protocol() if args.protocol is None else Protocol.from_yaml(args.protocol)
     protocol = with_module_counts(protocol, args.n_modules)
-    if locomotion and args.reconfigure_prob:
-        raise ValueError("--reconfigure-prob: Locomotion-v0's free-base assemblies are not reconfigured")
-    valid = LOCOMOTION_METHODS if locomotion else METHODS
-    methods = tuple(args.methods) if args.methods else (LOCOMOTION_METHODS if locomotion else DEFAULT_METHODS)
-    wrong = [m for m in methods if m not in valid]
+    methods = tuple(args.methods) if args.methods else t.default_methods
+    wrong = [m for m in methods if m not in t.methods]
     if wrong:
-        raise ValueError(f"--methods: {', '.join(wrong)} not a method of {args.env} (expected some of {valid})")
-    workers = {"use_ray": args.ray, "address": args.address, "episode_set": args.set}
-    if not locomotion and "residual_rl" in methods and not args.agent:  # a condition's agent: say which, and why
+        raise ValueError(f"--methods: {', '.join(wrong)} not a method of {args.env} (expected some of {t.methods})")
+    default = shipped(t.env_id, overrides)
+    if t.env_id == TRACK and "residual_rl" in methods and not args.agent:  # a condition's agent: say which, and why
         if args.realism in REALISM_AGENTS:
-            print(f"residual_rl: {agents['residual_rl']}, the shipped agent trained on the {args.realism!r} "
+            print(f"residual_rl: {default['residual_rl']}, the shipped agent trained on the {args.realism!r} "
                   "hardware (--agent DIR for another)")  # fmt: skip
         elif args.reconfigure_prob and not args.realism:
-            print(f"residual_rl: {agents['residual_rl']}, the shipped agent trained with payload and actuated events "
+            print(f"residual_rl: {default['residual_rl']}, the shipped agent trained with payload and actuated events "
                   "(it schedules the adaptive law's gains; 2–6 modules; --agent DIR for another, e.g. "
                   "m2r_gym/agents/track_residual_transformer for any size)")  # fmt: skip
-    if not locomotion and args.realism and "pure_rl" in methods and not args.pure_agent:
-        print(f"pure_rl: {agents['pure_rl']}, the ideal-plant agent (none was trained on that hardware)")
-    if locomotion:
-        compare_locomotion(args.out, agents, methods, protocol, budget=args.cmaes_budget, realism=args.realism,
-                           module_budget=args.module_budget, library=args.library, **workers)  # fmt: skip
-    else:
-        compare(args.out, agents, methods=methods, protocol=protocol, reconfigure_prob=args.reconfigure_prob,
-                reconfigure_kinds=tuple(args.reconfigure_kinds), realism=args.realism, oracle_trials=args.oracle_trials,
-                **workers)  # fmt: skip
+    if t.env_id == TRACK and args.realism and "pure_rl" in methods and not args.pure_agent:
+        print(f"pure_rl: {default['pure_rl']}, the ideal-plant agent (none was trained on that hardware)")
+    budgets = Budgets(args.oracle_trials, args.cmaes_budget, args.module_budget, args.library)
+    compare(args.out, t.env_id, agents, methods, protocol, overrides, budgets, use_ray=args.ray, address=args.address,
+            episode_set=args.set)  # fmt: skip
     print((Path(args.out) / "results.md").read_text())
-    print("wrote:\n" + "\n".join(f"  {Path(args.out) / n}" for n in (LOCOMOTION_OUTPUTS if locomotion else OUTPUTS)))
+    print("wrote:\n" + "\n".join(f"  {Path(args.out) / n}" for n in outputs(t.env_id)))
 
 
 def cmd_benchmark(args: argparse.Namespace) -> None:
@@ -101,20 +91,22 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         help="the main job: analytic controllers and RL agents on the same held-out assemblies",
         description="Evaluate PD, computed torque, the adaptive controller (model-free and model-based; tuned gains, "
         "the paper's as *_paper, and those tuned with the hardware effects on as *_realism), pure RL and residual RL "
-        "on protocol v2's test set (configs/protocol.yaml). "
+        "on protocol v2's test set (configs/protocol.yaml); with --env, Reach-v0's analytic controllers (and any "
+        "agent given) or Locomotion-v0's gaits and agents on their own protocols. "
         "WARNING: loading an agent unpickles code from its files; pass only --agent/--pure-agent folders you trust. "
         "Without them, only the agents shipped in m2r_gym/agents/ are loaded.",
     )
 
-    p.add_argument("--env", default="m2r_gym/Track-v0", help="m2r_gym/Track-v0 or m2r_gym/Locomotion-v0")
+    p.add_argument("--env", default="m2r_gym/Track-v0", choices=tuple(TASKS), help="the task (default: Track-v0)")
     p.add_argument("--out", default="out/compare", help="output folder")
     p.add_argument("--agent", help="residual agent folder (model.zip, vecnormalize.pkl, run.json; or an RLlib run of "
                    "baselines/train_rllib.py, docs/rllib.md); runs pickled code")  # fmt: skip
     p.add_argument("--pure-agent", help="pure-RL agent folder; runs pickled code")
     p.add_argument("--protocol", help="protocol YAML (default: configs/protocol.yaml)")
     p.add_argument("--methods", nargs="+", metavar="METHOD",
-                   help=f"methods to evaluate (Track-v0: {', '.join(METHODS)}; default: all but the *_realism "
-                   f"ones; Locomotion-v0: {', '.join(LOCOMOTION_METHODS)}, default: all)")  # fmt: skip
+                   help="methods to evaluate; " + "; ".join(f"{t.name}: {', '.join(t.methods)} (default: "
+                   f"{'all' if t.default_methods == t.methods else ', '.join(t.default_methods)})"
+                   for t in TASKS.values()))  # fmt: skip
     p.add_argument("--n-modules", nargs=2, type=int, metavar=("LO", "HI"),
                    help="test-split assemblies of LO to HI modules instead of the protocol's module counts (same "
                    "seeds per count), e.g. 7 10: zero-shot on sizes no agent trained on")  # fmt: skip
@@ -124,6 +116,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--reconfigure-kinds", nargs="+", choices=RECONFIGURE_KINDS, default=["payload"], metavar="KIND",
                    help=f"what the events attach and detach: {' or '.join(RECONFIGURE_KINDS)} modules (actuated: "
                    "joints appear and vanish mid-episode)")  # fmt: skip
+    add_gains_argument(
+        p,
+        "the gains of the analytic methods without a suffix (pd, adaptive, ...) and of cpg's "
+        "controller; best_analytic is chosen on this set's tuning studies",
+    )
     p.add_argument("--realism", choices=tuple(REALISM_PRESETS),
                    help="a hardware preset for every method (paper: control and sensor delays, encoders, "
                    "motor limits, compliant connectors; docs/envs.md)")  # fmt: skip

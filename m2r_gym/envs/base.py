@@ -90,7 +90,8 @@ class M2rEnv(gym.Env):
     ``max_dof``                   ``None``         joint slots of the spaces (default: the largest DOF drawn)
     ``max_modules``               ``None``         module slots of ``morphology`` (default: the largest assembly)
     ``base_controller``           ``"adaptive"``   analytic controller under the agent (``None``: pure RL)
-    ``controller_gains``          ``"tuned"``      ``"tuned"``, ``"paper"``, ``"tuned_realism"`` or a ControllerConfig
+    ``controller_gains``          ``"tuned"``      ``"tuned"``, ``"paper"``, ``"tuned_realism"``, a gains file
+                                                   (``m2r tune --out``) or a ControllerConfig
     ``residual``                  ``"torque"``     what the action changes: the torque (every env), or the env's own
                                                    kinds (``EnvConfig.residuals``: a reference, gains, a gait)
     ``residual_scale``            ``None``         action scale in units of ``τ_max`` (default 0.1 residual, 1 pure RL)

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 
-from m2r_gym.control import CONTROLLERS, DEFAULT_GAINS, GAIN_SETS, ControllerConfig
+from m2r_gym.control import CONTROLLERS, DEFAULT_GAINS, ControllerConfig, controller_config
 from m2r_gym.robot.assembly import Assembly
 from m2r_gym.robot.params import ModuleParams, default_params
 from m2r_gym.sim.hardware import INTEGER_EFFECTS, RANGE_OPTIONS, REALISM_PRESETS
@@ -166,9 +166,11 @@ class EnvConfig:
                              f"({self.largest_assembly} modules)")  # fmt: skip
         if self.base_controller not in BASE_CONTROLLERS:
             raise ValueError(f"base_controller: expected one of {BASE_CONTROLLERS}, got {self.base_controller!r}")
-        if not isinstance(self.controller_gains, ControllerConfig) and self.controller_gains not in GAIN_SETS:
-            raise ValueError(f"controller_gains: expected one of {tuple(GAIN_SETS)} or a ControllerConfig, "
-                             f"got {self.controller_gains!r}")  # fmt: skip
+        if not isinstance(self.controller_gains, ControllerConfig):
+            try:  # a shipped name or a gains file (m2r tune --out), read now: a bad one fails here
+                controller_config(self.controller_gains)
+            except ValueError as exc:
+                raise ValueError(f"controller_gains: {exc}; or a ControllerConfig") from None
         if not 0.0 <= self.action_scale <= 1.0:
             raise ValueError(f"residual_scale: expected a value in [0, 1], got {self.residual_scale}")
         if self.residual not in self.residuals:

@@ -68,6 +68,8 @@ def tracking_options(method: str, agent, overrides: Mapping[str, Any]) -> dict[s
         gains = oracle_gain_set(overrides.get("realism"))
         return {"base_controller": "adaptive", "controller_gains": gains, **informed}
     controller, gains = analytic_controller(method)
+    if gains == "tuned":  # the condition's one-for-all gains: the shipped tuned set, or a file (m2r compare --gains)
+        gains = overrides.get("controller_gains", gains)
     return {"base_controller": controller, "controller_gains": gains}
 
 
@@ -77,12 +79,13 @@ def locomotion_options(method: str, agent, overrides: Mapping[str, Any]) -> dict
     return {"base_controller": None if method == "pure_rl" else "adaptive"}
 
 
-def best_analytic(methods: tuple[str, ...] = ()) -> str:
+def best_analytic(methods: tuple[str, ...] = (), gains: str = "tuned") -> str:
     """The tuned analytic method with the lowest tuning-set error: of the gains tuned with the hardware on
     (``configs/tuned_realism.yaml``'s studies, a ``*_realism`` method) when ``methods`` has ``*_realism``
-    ones, else of ``configs/tuned.yaml``'s. Chosen before any test episode is run."""
+    ones, else of ``gains``' (the shipped tuned set, or a file of ``m2r tune --out``). Chosen before any test
+    episode is run."""
     realism = any(m in ANALYTIC_REALISM for m in methods)
-    studies = controller_config("tuned_realism" if realism else "tuned").study
+    studies = controller_config("tuned_realism" if realism else gains).study
     scored = {name: studies[name]["rms_error"] for name in CONTROLLERS if name in studies}
     if not scored:
         raise ValueError("the tuned gain set has no study summaries: run m2r tune all")
@@ -94,7 +97,7 @@ def tracking_pairs(methods: tuple[str, ...], overrides: Mapping[str, Any]) -> li
     the hardware effects on (``adaptive_realism``); each of those two adaptive controllers over every other
     analytic method (the margins the paper claims); each oracle over the adaptive controller of its gain set
     (``adaptive``, with a hardware preset ``adaptive_realism``): the headroom; each learned method over each oracle."""
-    best = best_analytic(methods)
+    best = best_analytic(methods, overrides.get("controller_gains", "tuned"))
     pairs = []
     for m in (m for m in methods if m in LEARNED):
         pairs += [(m, ref) for ref in dict.fromkeys((best, "adaptive", "adaptive_realism")) if ref in methods]

@@ -86,12 +86,12 @@ class Task:
 TASKS = {
     TRACK: Task(TRACK, TrackEnv, TrackEpisode, M.TRACK_METHODS, (*M.ANALYTIC, *M.ANALYTIC_PAPER, *M.LEARNED),
                 M.LEARNED, ("adaptive_oracle_gains",), M.tracking_options, M.tracking_pairs, TRACK_REPORT,
-                ("reconfigure_prob", "reconfigure_kinds", "realism")),
+                ("reconfigure_prob", "reconfigure_kinds", "realism", "controller_gains")),
     REACH: Task(REACH, ReachEnv, ReachEpisode, M.REACH_METHODS, (*M.ANALYTIC, *M.ANALYTIC_PAPER),  # no agent shipped
-                M.LEARNED, (), M.tracking_options, M.tracking_pairs, REACH_REPORT, ("realism",)),
+                M.LEARNED, (), M.tracking_options, M.tracking_pairs, REACH_REPORT, ("realism", "controller_gains")),
     LOCOMOTION: Task(LOCOMOTION, LocomotionEnv, LocomotionEpisode, M.LOCOMOTION_METHODS, M.LOCOMOTION_METHODS,
                      M.LOCOMOTION_LEARNED, M.GAIT_METHODS, M.locomotion_options, M.locomotion_pairs,
-                     LOCOMOTION_REPORT, ("realism",)),
+                     LOCOMOTION_REPORT, ("realism", "controller_gains")),
 }  # fmt: skip
 
 

@@ -230,7 +230,7 @@ def compare(
     oracles, base = [m for m in methods if m in ORACLES], headroom_base(overrides)
     headroom = headroom_lines(gains, oracles, base) + headroom_lines(post_gains, oracles, base,
                                                                      " in the 1 s after events")  # fmt: skip
-    best = best_analytic(methods) if t.env_id != LOCOMOTION else None
+    best = best_analytic(methods, overrides.get("controller_gains", "tuned")) if t.env_id != LOCOMOTION else None
     per = statistics.per_stratum(scores, strata, **boot)
     (out / "results.md").write_text(results_markdown(t.report, rows, gains, per, len(assemblies), n_eps, p.success,
                                                      best, events, headroom, post_gains))  # fmt: skip

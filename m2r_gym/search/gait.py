@@ -23,8 +23,8 @@ from typing import Any, TypeVar
 import numpy as np
 
 from m2r_gym.control.cpg import CPG, GAIT_BOUNDS, PHASE_BY, ModuleGait
-from m2r_gym.evaluation.locomotion import run_locomotion_episode
 from m2r_gym.evaluation.protocol import SEARCH_SEED
+from m2r_gym.evaluation.tasks import LOCOMOTION, run_episode
 from m2r_gym.robot.assembly import Assembly
 from m2r_gym.util.extras import require
 
@@ -112,7 +112,7 @@ def _speed_on(
     hardware = {"realism": realism} if realism else {}
 
     def speed(gait: CPG | ModuleGait) -> float:
-        runs = [run_locomotion_episode(asm, seed_base + k, episode_seconds, n_modules, gait, env_kwargs=hardware)
+        runs = [run_episode(LOCOMOTION, asm, seed_base + k, episode_seconds, n_modules, {"gait": gait, **hardware})
                 for k in range(episodes)]  # fmt: skip
         return float(np.mean([ep.forward_speed for ep in runs]))
 

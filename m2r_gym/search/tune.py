@@ -35,15 +35,15 @@ import yaml
 
 from m2r_gym.control import CONTROLLERS, DEFAULT_GAINS, ControllerConfig, controller_config
 from m2r_gym.control.cpg import CPG, GAIT_BOUNDS, GAIT_CONFIG, PHASE_BY
-from m2r_gym.evaluation.episodes import Episode, oracle_gain_set, run_episode
-from m2r_gym.evaluation.locomotion import run_locomotion_method
+from m2r_gym.evaluation.episodes import TrackEpisode
+from m2r_gym.evaluation.methods import oracle_gain_set
 from m2r_gym.evaluation.protocol import SEARCH_SEED, Protocol, default_protocol
 from m2r_gym.evaluation.report import markdown_table
+from m2r_gym.evaluation.tasks import LOCOMOTION, TRACK, run_episode, run_method
 from m2r_gym.robot.assembly import Assembly
 from m2r_gym.util.errors import UserError
 from m2r_gym.util.extras import require
 
-LOCOMOTION = "m2r_gym/Locomotion-v0"
 MAX_TORQUE_RATE = 50.0  # [N·m/s]
 TRIALS = 80
 #: where m2r tune writes without --out: the working directory (the controllers' gains, with --realism, the gait)
@@ -90,11 +90,12 @@ def score(controller: str, config: ControllerConfig, protocol: Protocol | None =
     hardware preset ``realism``, if given)."""
     p = default_protocol() if protocol is None else protocol
     pairs = zip(p.assemblies("tuning"), p.seeds("tuning"), strict=True)
-    return _score([run_episode(asm, seed, p.episode_seconds, p.n_modules, controller, config, realism=realism)
+    options = {"base_controller": controller, "controller_gains": config, "realism": realism}
+    return _score([run_episode(TRACK, asm, seed, p.episode_seconds, p.n_modules, options)
                    for asm, s in pairs for seed in s])  # fmt: skip
 
 
-def _score(eps: list[Episode]) -> Score:
+def _score(eps: list[TrackEpisode]) -> Score:
     errors, rates = [ep.rms_error for ep in eps], [ep.rms_torque_rate for ep in eps]
     return Score(float(np.mean(errors)), float(np.max(rates)), sum(ep.unstable for ep in eps))
 
@@ -227,7 +228,8 @@ def tune_for_assembly(
 
     def run(values: dict[str, float]) -> Score:
         config = with_gains(shipped, "adaptive", values)
-        return _score([run_episode(asm, SEARCH_SEED + k, episode_seconds, n_modules, "adaptive", config, **conditions)
+        options = {"base_controller": "adaptive", "controller_gains": config, **conditions}
+        return _score([run_episode(TRACK, asm, SEARCH_SEED + k, episode_seconds, n_modules, options)
                        for k in range(episodes)])  # fmt: skip
 
     first = run(start)  # trial 0's, run first: its torque rate is part of the limit
@@ -266,8 +268,8 @@ def score_gait(gait: CPG, protocol: Protocol | None = None, name: str = "tuning"
     """``gait`` tracked by the tuned adaptive controller on set ``name`` of the locomotion protocol."""
     p = default_protocol(LOCOMOTION) if protocol is None else protocol
     assemblies = p.assemblies(name)
-    runs = run_locomotion_method("cpg", assemblies, p.seeds(name), p.episode_seconds, p.n_modules,
-                                 gaits=[gait] * len(assemblies))  # fmt: skip
+    runs = run_method(LOCOMOTION, "cpg", assemblies, p.seeds(name), p.episode_seconds, p.n_modules,
+                      overrides={"gait": gait})  # fmt: skip
     eps = [ep for row in runs for ep in row]
     return GaitScore(float(np.mean([ep.forward_speed for ep in eps])),
                      float(np.mean([ep.success(p.success_speed) for ep in eps])), sum(ep.flipped for ep in eps),

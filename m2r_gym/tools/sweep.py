@@ -36,6 +36,7 @@ from types import ModuleType
 from typing import Any
 
 from m2r_gym.evaluation.report import write_csv
+from m2r_gym.evaluation.tasks import TASKS
 from m2r_gym.robot import schema
 from m2r_gym.robot.params import ConfigError
 from m2r_gym.util.distributed import ray_session
@@ -47,8 +48,6 @@ OPTIONS: dict[str, type | tuple[type, ...]] = {"algo": str, "env": str, "mode": 
                                                "conf_file": str, "n_modules": list, "vec_env": str,
                                                "hyperparams": Mapping, "env_kwargs": Mapping}  # fmt: skip
 MERGED = ("hyperparams", "env_kwargs")  # a variant's entries are added to (or replace) the base's
-#: each env's validation metric in baselines/train.py, and whether lower is better
-METRICS = {"m2r_gym/Track-v0": ("rms_error", True), "m2r_gym/Locomotion-v0": ("forward_speed", False)}
 DEFAULT_ENV = "m2r_gym/Track-v0"  # baselines/train.py's default --env
 COLUMNS = ("trial", "variant", "seed", "metric", "best_score", "best_step", "last_score", "scores", "wall_time_s",
            "status", "node", "run")  # fmt: skip
@@ -97,9 +96,9 @@ def _check_options(doc: Any, where: str) -> dict[str, Any]:
     for key in MERGED:
         if key in doc and not all(isinstance(k, str) and k for k in doc[key]):
             raise ConfigError(f"{where}.{key}: expected KEY: VALUE entries with text keys")
-    if "env" in doc and doc["env"] not in METRICS:  # train.py validates on the env's protocol, if it has one
+    if "env" in doc and doc["env"] not in TASKS:  # train.py validates on the env's protocol, if it has one
         raise ConfigError(f"{where}.env: a sweep scores trials on the env protocol's validation set; expected one "
-                          f"of {tuple(METRICS)}, got {doc['env']!r}")  # fmt: skip
+                          f"of {tuple(TASKS)}, got {doc['env']!r}")  # fmt: skip
     if "conf_file" in doc:  # relative to the working directory of the command, as on train.py's command line
         path = Path(doc["conf_file"]).resolve()
         if not path.is_file():
@@ -145,7 +144,8 @@ def sweep_trials(config: Mapping[str, Any] | str | Path, out: str | Path, where:
             raise ConfigError(f"{where}.variants: {name!r} is not a folder name (letters, digits, _ . -)")
         overrides = _check_options(overrides, f"{where}.variants.{name}")
         options = base | overrides | {k: {**base.get(k, {}), **overrides[k]} for k in MERGED if k in overrides}
-        metric, lower = METRICS[options.get("env", DEFAULT_ENV)]
+        t = TASKS[options.get("env", DEFAULT_ENV)]  # the metric baselines/train.py validates on
+        metric, lower = t.metric, not t.higher_is_better
         for seed in seeds:
             trial = f"{name}_s{seed}"
             trials.append(Trial(trial, name, seed, metric, lower, _argv(options, seed, out / trial), str(out / trial)))

@@ -48,6 +48,7 @@ from m2r_gym.learning.agent import AGENTS
 from m2r_gym.robot import schema
 from m2r_gym.robot.params import ConfigError
 from m2r_gym.sim.hardware import REALISM_PRESETS
+from m2r_gym.util.errors import UserError
 from m2r_gym.util.version import __version__
 
 BENCHMARK = CONFIGS / "benchmark.yaml"
@@ -289,7 +290,8 @@ def benchmark(
                                   str(user[name]), use_ray, address, progress)  # fmt: skip
             theirs, _ = _scores(extra, c.metric)
             if not np.array_equal(theirs[c.baseline], scores[c.baseline]):
-                raise RuntimeError(f"{name}: the agent set's run met other episodes than the condition's")
+                raise UserError(f"{name}: the agent set's run in {extra} met other episodes than the condition's "
+                                "(a folder left by another run? use another --out)")  # fmt: skip
             label = f"agent_set:{user[name].name}"
             scores[label], labels[label] = theirs[method], label
         boot = condition_protocol(c).bootstrap

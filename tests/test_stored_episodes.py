@@ -75,12 +75,15 @@ def test_the_gait_student_predicts_the_stored_gaits():
         assert gait == ModuleGait.from_dict(doc["gaits"]["cpg_distilled"][a])
 
 
-# the conditions: joint events (the Transformer agent), the paper's hardware (with the ideal-plant agents and
-# the gains tuned on it), the hardware under Locomotion-v0
+# the conditions: joint events (the Transformer agent), the paper's hardware (with the ideal-plant agents, the
+# gains tuned on it and the agent trained over those), the hardware under Locomotion-v0, payload and actuated
+# events with the events agent: every shipped agent whose episodes are stored (track_residual_realism_ppo's are
+# not: its figure kept only the tables)
 CONDITIONS = [("compare_joint_events", "adaptive", 3), ("compare_joint_events", "residual_rl", 40),
               ("compare_realism", "adaptive", 5), ("compare_realism", "residual_rl", 30),
               ("compare_realism_tuned", "adaptive_realism", 50), ("locomotion_realism", "cpg", 9),
-              ("locomotion_realism", "residual_rl", 25)]  # fmt: skip
+              ("locomotion_realism", "residual_rl", 25), ("headroom/realism", "residual_rl", 44),
+              ("headroom/events_agent", "residual_rl", 12)]  # fmt: skip
 
 
 @pytest.mark.parametrize(("figure", "method", "a"), CONDITIONS)

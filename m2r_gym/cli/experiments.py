@@ -23,8 +23,9 @@ def cmd_paper(args: argparse.Namespace) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
+    from m2r_gym.evaluation.methods import DEFAULT_TRIALS, TRIAL_METHODS
     from m2r_gym.evaluation.protocol import Protocol
-    from m2r_gym.evaluation.tasks import TRACK, task
+    from m2r_gym.evaluation.tasks import LOCOMOTION, TRACK, task
     from m2r_gym.experiments.compare import compare, outputs, shipped, with_module_counts
     from m2r_gym.experiments.preparation import Budgets
     from m2r_gym.learning.agent import REALISM_AGENTS
@@ -42,7 +43,11 @@ def cmd_compare(args: argparse.Namespace) -> None:
     agents = {m: path for m, path in given.items() if path}
     protocol = t.protocol() if args.protocol is None else Protocol.from_yaml(args.protocol)
     protocol = with_module_counts(protocol, args.n_modules)
-    methods = tuple(args.methods) if args.methods else t.default_methods
+    trials = () if args.trials is None else tuple(args.trials) or DEFAULT_TRIALS
+    if trials and t.env_id != LOCOMOTION:
+        raise ValueError(f"--trials: trial episodes on the assembly are Locomotion-v0's (not {t.name}'s)")
+    trial_default = ("cpg", "cpg_distilled", *TRIAL_METHODS)
+    methods = tuple(args.methods) if args.methods else trial_default if trials else t.default_methods
     wrong = [m for m in methods if m not in t.methods]
     if wrong:
         raise ValueError(f"--methods: {', '.join(wrong)} not a method of {args.env} (expected some of {t.methods})")
@@ -57,7 +62,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
                   "m2r_gym/agents/track_residual_transformer for any size)")  # fmt: skip
     if t.env_id == TRACK and args.realism and "pure_rl" in methods and not args.pure_agent:
         print(f"pure_rl: {default['pure_rl']}, the ideal-plant agent (none was trained on that hardware)")
-    budgets = Budgets(args.oracle_trials, args.cmaes_budget, args.module_budget, args.library)
+    budgets = Budgets(args.oracle_trials, args.cmaes_budget, args.module_budget, args.library, trials)
     compare(args.out, t.env_id, agents, methods, protocol, overrides, budgets, use_ray=args.ray, address=args.address,
             episode_set=args.set)  # fmt: skip
     print((Path(args.out) / "results.md").read_text())
@@ -134,6 +139,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", choices=("test", "validation"), default="test",
                    help="the protocol's set: test (once per shipped agent) or validation (train-split assemblies, "
                    "for development)")  # fmt: skip
+    p.add_argument("--trials", nargs="*", type=int, metavar="K",
+                   help="Locomotion-v0: trial budgets (default without numbers: 0 1 2 4 8 16 32): the trial methods "
+                   "(trials_random, trials_repertoire, trials_cmaes, trials_cmaes_student; the default methods with "
+                   "--trials, beside cpg and cpg_distilled) run K trial episodes on each assembly, then commit to "
+                   "the fastest gait; writes trials.csv, trials_summary.csv, trials.png")  # fmt: skip
     p.add_argument("--student", metavar="DIR",
                    help="Locomotion-v0: the gait student of cpg_distilled (default: the shipped one; "
                    "baselines/distill.py)")  # fmt: skip

@@ -35,8 +35,15 @@ REACH_METHODS = (*ANALYTIC, *ANALYTIC_PAPER, *ANALYTIC_REALISM, *LEARNED)
 
 LOCOMOTION_ANALYTIC = ("cpg", "cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest")
 LOCOMOTION_LEARNED = ("pure_rl", "residual_rl", "gait_rl")  #: an agent acts in the episode
-GAIT_METHODS = ("cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest", "cpg_distilled")  #: a gait given per assembly
-LOCOMOTION_METHODS = (*LOCOMOTION_ANALYTIC, "cpg_distilled", *LOCOMOTION_LEARNED)
+#: methods that run trial episodes on the evaluated assembly before committing to a gait (m2r compare --trials;
+#: :mod:`m2r_gym.search.trials`): random search, the naive repertoire, the per-module CMA-ES cold and warm-started
+TRIAL_METHODS = ("trials_random", "trials_repertoire", "trials_cmaes", "trials_cmaes_student")
+DEFAULT_TRIALS = (0, 1, 2, 4, 8, 16, 32)  #: the budgets ``m2r compare --trials`` runs when given no number
+SUMMARY_TRIALS = (1, 2, 4, 8, 16, 32)  #: the budgets whose mean speed is a trial method's one number
+#: a gait given per assembly
+GAIT_METHODS = ("cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest", "cpg_distilled", *TRIAL_METHODS)
+LOCOMOTION_DEFAULT = (*LOCOMOTION_ANALYTIC, "cpg_distilled", *LOCOMOTION_LEARNED)
+LOCOMOTION_METHODS = (*LOCOMOTION_DEFAULT, *TRIAL_METHODS)
 
 
 def oracle_gain_set(realism: str | None) -> str:
@@ -126,4 +133,13 @@ def locomotion_pairs(methods: tuple[str, ...], overrides: Mapping[str, Any] | No
     pairs += [(m, ref) for ref in ("cpg_cmaes", "cpg_cmaes_modules") if ref in methods for m in deployable]
     pairs += [(m, ref) for m, ref in (("cpg_distilled", "cpg_nearest"), ("gait_rl", "cpg_distilled"))
               if m in methods and ref in methods]  # fmt: skip
+    cold = {trial_label(m)[1]: m for m in methods if trial_label(m)[0] == "trials_cmaes"}
+    pairs += [(m, cold[k]) for m in methods if (k := trial_label(m)[1]) in cold and m != cold[k]]
     return pairs
+
+
+def trial_label(label: str) -> tuple[str, int | None]:
+    """``"trials_cmaes@8"`` → ``("trials_cmaes", 8)``: a trial method at a budget of 8 trials (the label of its
+    row); any other name → ``(name, None)``."""
+    method, at, k = label.partition("@")
+    return (method, int(k)) if at and k.isdigit() else (label, None)

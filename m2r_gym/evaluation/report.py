@@ -266,6 +266,108 @@ def _strata_table(strata: dict[str, dict[int, Estimate]], fmt) -> str:
     return markdown_table(header, table)
 
 
+TRIAL_COLUMNS = ("method", "trials", "forward_speed_mean", "ci_low", "ci_high", "over_cpg", "over_cpg_ci_low",
+                 "over_cpg_ci_high", "over_cold", "over_cold_ci_low", "over_cold_ci_high")  # fmt: skip
+TRIAL_SUMMARY_COLUMNS = ("method", "budgets", "forward_speed_mean", "ci_low", "ci_high", "over_cold",
+                         "over_cold_ci_low", "over_cold_ci_high")  # fmt: skip
+
+
+def _ratio(gains: dict, key: tuple[str, str]) -> tuple[float, float, float]:
+    """A speed ratio and its CI from the gain rows (``nan`` where that pair was not compared)."""
+    g = gains.get(key)
+    return (1 + g["gain_mean"], 1 + g["ci_low"], 1 + g["ci_high"]) if g else (np.nan,) * 3
+
+
+def trial_rows(labels: dict[str, tuple[str, int | None]], summary: dict[str, dict[str, Estimate]],
+               gain_rows: list[dict]) -> list[dict]:  # fmt: skip
+    """``trials.csv``: per trial method and budget, the mean forward speed with its CI, and its speed ratios to the
+    one-for-all gait (``cpg``) and to the cold per-module search at the same budget (``trials_cmaes@K``)."""
+    gains = {(g["method"], g["reference"]): g for g in gain_rows}
+    rows = []
+    for label, (method, k) in labels.items():
+        if k is None:
+            continue
+        mean = summary[label]["mean"]
+        cpg, cold = _ratio(gains, (label, "cpg")), _ratio(gains, (label, f"trials_cmaes@{k}"))
+        rows.append(dict(zip(TRIAL_COLUMNS, (method, k, mean.value, mean.ci_low, mean.ci_high, *cpg, *cold),
+                             strict=True)))  # fmt: skip
+    return rows
+
+
+def trial_means(labels: dict[str, tuple[str, int | None]], scores: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Each trial method's scores averaged over the budgets of :data:`~m2r_gym.evaluation.methods.SUMMARY_TRIALS`
+    it was run at, episode by episode (a method's one number; empty where it ran at none of them)."""
+    from m2r_gym.evaluation.methods import SUMMARY_TRIALS
+
+    runs: dict[str, list[np.ndarray]] = {}
+    for label, (method, k) in labels.items():
+        if k in SUMMARY_TRIALS:
+            runs.setdefault(method, []).append(scores[label])
+    return {m: np.mean(v, axis=0) for m, v in runs.items()}
+
+
+def trial_summary_rows(summary: dict[str, dict[str, Estimate]], gain_rows: list[dict],
+                       used: Sequence[int]) -> list[dict]:  # fmt: skip
+    """``trials_summary.csv``: each trial method's mean speed over the summary budgets it ran at (``used``), and
+    its ratio to the cold search's."""
+    gains = {(g["method"], g["reference"]): g for g in gain_rows}
+    budgets = " ".join(map(str, used))
+    return [dict(zip(TRIAL_SUMMARY_COLUMNS, (m, budgets, e["mean"].value, e["mean"].ci_low, e["mean"].ci_high,
+                                             *_ratio(gains, (m, "trials_cmaes"))), strict=True))
+            for m, e in summary.items()]  # fmt: skip
+
+
+def _times(r: float) -> str:
+    return "" if np.isnan(r) else f"{r:.2f}×"
+
+
+def trials_markdown(rows: list[dict], summary_rows: list[dict]) -> str:
+    """The trial budget's section of ``results.md``: speed against trials per method, and each method's mean."""
+    budgets = sorted({r["trials"] for r in rows})
+    by = {(r["method"], r["trials"]): r for r in rows}
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    cells = [[m, *[f"{by[m, k]['forward_speed_mean']:.4f} ({_times(by[m, k]['over_cpg'])})" if (m, k) in by else ""
+                   for k in budgets]] for m in methods]  # fmt: skip
+    out = ["## Trials on the evaluated assembly", "",
+           "Mean forward speed [m/s] after K trial episodes on the assembly (its ratio to the one-for-all gait, "
+           "cpg); the gait committed to is the fastest of the K trials (the method's start gait at K = 0); "
+           "trials.csv has every CI and the ratio to the cold per-module search at the same K:", "",
+           markdown_table(["method", *[f"K = {k}" for k in budgets]], cells), ""]  # fmt: skip
+    if summary_rows:
+        lines = [[r["method"], f"{r['forward_speed_mean']:.4f} ({r['ci_low']:.4f} … {r['ci_high']:.4f})",
+                  "" if np.isnan(r["over_cold"]) else
+                  f"{r['over_cold']:.2f}× ({r['over_cold_ci_low']:.2f}× … {r['over_cold_ci_high']:.2f}×)"]
+                 for r in summary_rows]  # fmt: skip
+        out += [
+            f"Mean over K ∈ {{{', '.join(summary_rows[0]['budgets'].split())}}} (the budgets run), with its "
+            "ratio to the cold search's (paired bootstrap over assemblies):",
+            "",
+            markdown_table(["method", "mean speed [m/s] (95 % CI)", "÷ trials_cmaes (95 % CI)"], lines),
+            "",
+        ]
+    return "\n".join(out)
+
+
+def plot_trials(rows: list[dict], path: Path) -> None:
+    """Speed against trials (log axis; K = 0 drawn at 0.5), one line per method with its 95 % CI band."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for method in dict.fromkeys(r["method"] for r in rows):
+        own = sorted((r for r in rows if r["method"] == method), key=lambda r: r["trials"])
+        k = np.array([max(r["trials"], 0.5) for r in own])
+        ax.plot(k, [r["forward_speed_mean"] for r in own], "o-", label=method)
+        ax.fill_between(k, [r["ci_low"] for r in own], [r["ci_high"] for r in own], alpha=0.15)
+    ax.set_xscale("log", base=2)
+    ax.set_xlabel("trial episodes on the assembly, K (K = 0 at 0.5)")
+    ax.set_ylabel("forward speed [m/s]")
+    ax.set_title("Locomotion-v0: a gait in K trials (mean, 95 % CI)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def _plt():
     import matplotlib
 

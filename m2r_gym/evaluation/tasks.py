@@ -89,7 +89,7 @@ TASKS = {
                 ("reconfigure_prob", "reconfigure_kinds", "realism", "controller_gains")),
     REACH: Task(REACH, ReachEnv, ReachEpisode, M.REACH_METHODS, (*M.ANALYTIC, *M.ANALYTIC_PAPER),  # no agent shipped
                 M.LEARNED, (), M.tracking_options, M.tracking_pairs, REACH_REPORT, ("realism", "controller_gains")),
-    LOCOMOTION: Task(LOCOMOTION, LocomotionEnv, LocomotionEpisode, M.LOCOMOTION_METHODS, M.LOCOMOTION_METHODS,
+    LOCOMOTION: Task(LOCOMOTION, LocomotionEnv, LocomotionEpisode, M.LOCOMOTION_METHODS, M.LOCOMOTION_DEFAULT,
                      M.LOCOMOTION_LEARNED, M.GAIT_METHODS, M.locomotion_options, M.locomotion_pairs,
                      LOCOMOTION_REPORT, ("realism", "controller_gains")),
 }  # fmt: skip

@@ -37,18 +37,33 @@ from typing import Any
 
 import numpy as np
 
-from m2r_gym.evaluation.methods import LEARNED, ORACLES, best_analytic, headroom_base
+from m2r_gym.evaluation.methods import (
+    LEARNED,
+    ORACLES,
+    SUMMARY_TRIALS,
+    TRIAL_METHODS,
+    best_analytic,
+    headroom_base,
+    trial_label,
+)
 from m2r_gym.evaluation.protocol import Protocol
 from m2r_gym.evaluation.provenance import machine
 from m2r_gym.evaluation.report import (
     EVENT_COLUMNS,
     GAIN_COLUMNS,
+    TRIAL_COLUMNS,
+    TRIAL_SUMMARY_COLUMNS,
     headroom_lines,
     plot_bars,
     plot_example,
     plot_profiles,
+    plot_trials,
     result_rows,
     results_markdown,
+    trial_means,
+    trial_rows,
+    trial_summary_rows,
+    trials_markdown,
     write_csv,
 )
 from m2r_gym.evaluation.rollout import padding
@@ -190,8 +205,16 @@ def compare(
     overrides = t.check_overrides(overrides or {})  # a clear error for a bad kind or preset before any work
     statistics.rliable()  # a missing extra fails now, not after every episode
     agents = {**shipped(t.env_id, overrides), **(agents or {})}
-    student = _load_student(agents["cpg_distilled"]) if "cpg_distilled" in methods else None
-    prep = preparations(methods, p, overrides, budgets or Budgets(), student)
+    budgets = budgets or Budgets()
+    wants_student = {"cpg_distilled", "trials_cmaes_student"} & set(methods)
+    student = _load_student(agents["cpg_distilled"]) if wants_student else None
+    prep = preparations(methods, p, overrides, budgets, student)
+    # the rows: every method, a trial method once per trial budget ("trials_cmaes@8")
+    labels = {
+        label: trial_label(label)
+        for m in methods
+        for label in ([f"{m}@{k}" for k in sorted(set(budgets.trials))] if m in TRIAL_METHODS else [m])
+    }
     session = workers_session(use_ray, address)  # entered once the inputs are checked
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -203,8 +226,9 @@ def compare(
     prepared: dict[str, list] = {m: [pr.make(a) for a in assemblies] for m, pr in prep.items() if not pr.search}
 
     def run(job: tuple[str, int]) -> list:
-        method, a = job
-        own = [prep[method].options(prepared[method][a])] if method in prep else None
+        label, a = job
+        method, trials = labels[label]
+        own = [prep[method].options(prepared[method][a], trials)] if method in prep else None
         return run_method(t, method, assemblies[a : a + 1], seeds[a : a + 1], p.episode_seconds, p.n_modules,
                           loaded.get(method), overrides, own)[0]  # fmt: skip
 
@@ -217,10 +241,10 @@ def compare(
         for method, pr in ((m, pr) for m, pr in prep.items() if pr.search):
             with tqdm(total=len(assemblies), desc=pr.label, disable=not progress) as bar:
                 prepared[method] = map_jobs(pr.make, assemblies, use_ray, on_result=lambda job, r: bar.update())
-        results = _run_methods(methods, seeds, run, progress, use_ray)
+        results = _run_methods(tuple(labels), seeds, run, progress, use_ray)
     scores, boot = t.scores(results), p.bootstrap
     summary = statistics.summarize(scores, strata, **boot)
-    pairs = t.pairs(methods, overrides)
+    pairs = t.pairs(tuple(labels), overrides)
     gains = statistics.gains(scores, strata, pairs, **boot, higher_is_better=t.higher_is_better)
     rows = result_rows(t.report, results, summary, p.env, p.success)
     events = overrides.get("reconfigure_prob", 0.0) > 0
@@ -245,9 +269,35 @@ def compare(
     for method, pr in prep.items():
         for key, value in pr.record(prepared[method]).items():
             meta[key] = {**meta[key], **value} if isinstance(value, dict) and key in meta else value
+    if budgets.trials:
+        meta["trial_budgets"] = sorted(set(budgets.trials))
     (out / "episodes.json").write_text(json.dumps(meta, indent=1))
     _figures(t, p, episode_set, overrides, rows, results, scores, strata, out)
+    if budgets.trials and any(k is not None for _, k in labels.values()):
+        _trial_outputs(labels, scores, strata, summary, gains, boot, out)
     return rows
+
+
+def _trial_outputs(labels: dict[str, tuple[str, int | None]], scores: dict[str, np.ndarray], strata: np.ndarray,
+                   summary: dict, gains: list[dict], boot: dict, out: Path) -> None:  # fmt: skip
+    """The trial budget's outputs: ``trials.csv`` (speed against trials, each method, with CIs and its ratios to
+    the one-for-all gait and to the cold search at the same budget), each method's mean over
+    :data:`~m2r_gym.evaluation.methods.SUMMARY_TRIALS` (``trials_summary.csv``), a plot (log trials) and a
+    section of ``results.md``."""
+    from m2r_gym.evaluation import statistics
+
+    rows = trial_rows(labels, summary, gains)
+    write_csv(out / "trials.csv", rows, TRIAL_COLUMNS)
+    means = trial_means(labels, scores)
+    mean_pairs = [(m, "trials_cmaes") for m in means if m != "trials_cmaes"] if "trials_cmaes" in means else []
+    mean_summary = statistics.summarize(means, strata, **boot) if means else {}
+    mean_gains = statistics.gains(means, strata, mean_pairs, **boot, higher_is_better=True) if mean_pairs else []
+    used = sorted({k for _, k in labels.values() if k in SUMMARY_TRIALS})
+    summary_rows = trial_summary_rows(mean_summary, mean_gains, used)
+    write_csv(out / "trials_summary.csv", summary_rows, TRIAL_SUMMARY_COLUMNS)
+    plot_trials(rows, out / "trials.png")
+    with open(out / "results.md", "a") as f:
+        f.write("\n" + trials_markdown(rows, summary_rows))
 
 
 def _post_event_gains(results: dict, pairs: list, strata: np.ndarray, boot: dict, out: Path) -> list[dict]:

@@ -55,8 +55,9 @@ def _gait_of(x: np.ndarray, base: CPG, phase_by: str) -> CPG:
     return dataclasses.replace(base, phase_by=phase_by, **values)
 
 
-def _module_gait_of(x: np.ndarray, ramp_seconds: float) -> ModuleGait:
-    """``x = [amplitudes (n), phases (n), frequency]`` in the unit box."""
+def module_gait_of(x: np.ndarray, ramp_seconds: float) -> ModuleGait:
+    """The per-module gait of ``x = [amplitudes (n), phases (n), frequency]`` in the unit box (the per-module
+    box: :data:`BOXES` and :data:`PHASE_BOX`)."""
     n = (len(x) - 1) // 2
     return ModuleGait(frequency=_scaled(x[-1], BOXES["frequency"]),
                       amplitudes=tuple(_scaled(v, BOXES["amplitude"]) for v in x[:n]),
@@ -64,7 +65,8 @@ def _module_gait_of(x: np.ndarray, ramp_seconds: float) -> ModuleGait:
                       ramp_seconds=ramp_seconds)  # fmt: skip
 
 
-def _module_x0(gait: ModuleGait) -> np.ndarray:
+def module_x0(gait: ModuleGait) -> np.ndarray:
+    """``gait`` as a point of the unit box (:func:`module_gait_of`'s inverse, phases wrapped, values clipped)."""
     wrapped = np.angle(np.exp(1j * np.asarray(gait.phases)))  # into (−π, π]: the same waves
     return np.clip(np.concatenate([[_unit(a, BOXES["amplitude"]) for a in gait.amplitudes],
                                    [_unit(p, PHASE_BOX) for p in wrapped],
@@ -169,7 +171,7 @@ def search_module_gait(
     speed = _speed_on(asm, episodes, seed_base, episode_seconds, n_modules, realism)
     best = start
     best_speed = start_speed = speed(start)
-    gait, v = _cmaes(speed, lambda x: _module_gait_of(x, start.ramp_seconds), _module_x0(start), budget - 1,
+    gait, v = _cmaes(speed, lambda x: module_gait_of(x, start.ramp_seconds), module_x0(start), budget - 1,
                      seed + 1, MODULE_POPSIZE)  # fmt: skip
     if v > best_speed:
         best, best_speed = gait, v

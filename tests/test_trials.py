@@ -88,3 +88,30 @@ def test_trial_methods_need_budgets_and_budgets_need_locomotion(capsys):
         compare("unused", LOCOMOTION, methods=("trials_random",), progress=False)
     assert main(["compare", "--trials", "4"]) == 2
     assert "--trials: trial episodes on the assembly are Locomotion-v0's" in capsys.readouterr().err
+
+
+def test_the_gp_posterior_is_the_closed_form_one_with_one_observation():
+    from m2r_gym.search import ite
+
+    rng = np.random.default_rng(0)
+    x, x1, y1 = rng.uniform(0, 1, (5, 3)), rng.uniform(0, 1, (1, 3)), np.array([0.07])
+    r = np.linalg.norm(x - x1, axis=1) / 0.4  # Matérn 5/2 by hand
+    k = 0.1**2 * (1 + np.sqrt(5) * r + 5 * r**2 / 3) * np.exp(-np.sqrt(5) * r)
+    mean, sd = ite.posterior(x, x1, y1, length=0.4, signal=0.1, noise=0.03)
+    np.testing.assert_allclose(mean, k / (0.1**2 + 0.03**2) * y1[0], rtol=1e-12)
+    np.testing.assert_allclose(sd**2, 0.1**2 - k**2 / (0.1**2 + 0.03**2), rtol=1e-12)
+    far, _ = ite.posterior(x + 100.0, x1, y1, 0.4)
+    assert np.allclose(far, 0.0)  # far from every observation: the prior
+
+
+def test_ite_tries_the_best_prior_first_never_twice_and_learns_from_a_trial():
+    from m2r_gym.search import ite
+
+    points = np.array([[0.0, 0.0], [0.05, 0.0], [1.0, 1.0]])
+    gaits = ["a", "a_twin", "b"]  # stand-ins: the proposer only passes them through
+    proposer = ite.ite(gaits, [0.3, 0.29, 0.2], points)
+    assert next(proposer) == "a"  # the largest prior, nothing observed yet
+    assert proposer.send(0.0) == "b"  # "a" was slow: its twin next to it is now expected slow too
+    assert proposer.send(0.2) == "a_twin"
+    with pytest.raises(StopIteration):
+        proposer.send(0.1)

@@ -141,9 +141,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    "for development)")  # fmt: skip
     p.add_argument("--trials", nargs="*", type=int, metavar="K",
                    help="Locomotion-v0: trial budgets (default without numbers: 0 1 2 4 8 16 32): the trial methods "
-                   "(trials_random, trials_repertoire, trials_cmaes, trials_cmaes_student; the default methods with "
-                   "--trials, beside cpg and cpg_distilled) run K trial episodes on each assembly, then commit to "
-                   "the fastest gait; writes trials.csv, trials_summary.csv, trials.png")  # fmt: skip
+                   "(trials_random, trials_repertoire, trials_cmaes, trials_cmaes_student, trials_ite; the default "
+                   "methods with --trials, beside cpg and cpg_distilled) run K trial episodes on each assembly, then "
+                   "commit to the fastest gait; writes trials.csv, trials_summary.csv, trials.png")  # fmt: skip
     p.add_argument("--student", metavar="DIR",
                    help="Locomotion-v0: the gait student of cpg_distilled (default: the shipped one; "
                    "baselines/distill.py)")  # fmt: skip

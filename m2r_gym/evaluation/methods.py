@@ -37,7 +37,7 @@ LOCOMOTION_ANALYTIC = ("cpg", "cpg_cmaes", "cpg_cmaes_modules", "cpg_nearest")
 LOCOMOTION_LEARNED = ("pure_rl", "residual_rl", "gait_rl")  #: an agent acts in the episode
 #: methods that run trial episodes on the evaluated assembly before committing to a gait (m2r compare --trials;
 #: :mod:`m2r_gym.search.trials`): random search, the naive repertoire, the per-module CMA-ES cold and warm-started
-TRIAL_METHODS = ("trials_random", "trials_repertoire", "trials_cmaes", "trials_cmaes_student")
+TRIAL_METHODS = ("trials_random", "trials_repertoire", "trials_cmaes", "trials_cmaes_student", "trials_ite")
 DEFAULT_TRIALS = (0, 1, 2, 4, 8, 16, 32)  #: the budgets ``m2r compare --trials`` runs when given no number
 SUMMARY_TRIALS = (1, 2, 4, 8, 16, 32)  #: the budgets whose mean speed is a trial method's one number
 #: a gait given per assembly

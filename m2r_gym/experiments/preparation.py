@@ -89,7 +89,7 @@ def preparations(methods: tuple[str, ...], p: Protocol, overrides: Mapping[str, 
             lambda asm, search=search, budget=budget: search(asm, budget, realism=overrides.get("realism"), **kw)[0],
             _gait, _gaits(method, {"cmaes_budget": {method: budget}}),
         )  # fmt: skip
-    shelf = _library(budgets.library) if {"cpg_nearest", "trials_repertoire"} & set(methods) else None
+    shelf = _library(budgets.library) if {"cpg_nearest", "trials_repertoire", "trials_ite"} & set(methods) else None
     if "cpg_nearest" in methods:
         from m2r_gym.search import experts
 

@@ -12,7 +12,9 @@ start gait at ``k = 0``). Every trial counts, whether its gait is kept or not.
 * ``trials_cmaes``: the per-module CMA-ES from the one-for-all gait, one trial per evaluation (the expert
   library's search, cut at ``K``; ``cpg_cmaes_modules`` is its 96-evaluation point on fixed search seeds);
 * ``trials_cmaes_student``: the same CMA-ES started from the gait student's gait (a warm start: the prior's
-  gait is the mean, and its first trial).
+  gait is the mean, and its first trial);
+* ``trials_ite``: Intelligent Trial and Error over the repertoire (:mod:`m2r_gym.search.ite`): a GP whose prior
+  mean is each expert's own searched speed, UCB, one trial per step.
 """
 
 from __future__ import annotations
@@ -63,7 +65,7 @@ def _random(asm: Assembly, ramp_seconds: float, seed: int) -> Proposer:
         yield G.module_gait_of(rng.uniform(0.0, 1.0, 2 * asm.n_modules + 1), ramp_seconds)
 
 
-def _repertoire(gaits: Sequence[ModuleGait]) -> Proposer:
+def _in_order(gaits: Sequence[ModuleGait]) -> Proposer:
     for gait in gaits:  # noqa: UP028  (yield from a list would refuse the trial speed sent back: the order is fixed)
         yield gait
 
@@ -109,11 +111,25 @@ def run_trials(
 def repertoire_for(asm: Assembly, library: Sequence) -> list[ModuleGait]:
     """The library's gaits of ``asm``'s module count in library order, on ``asm``, leaving out ``asm``'s own
     dynamics class (an assembly never finds its own expert in the library)."""
+    return [gait for _, gait in _repertoire(asm, library)]
+
+
+def _repertoire(asm: Assembly, library: Sequence) -> list[tuple[Any, ModuleGait]]:
+    """``(expert, its gait on asm)`` of :func:`repertoire_for`."""
     from m2r_gym.search.experts import transferred_gait
 
     own = dynamics_signature(asm)
-    return [transferred_gait(e, asm) for e in library
+    return [(e, transferred_gait(e, asm)) for e in library
             if e.assembly.n_modules == asm.n_modules and dynamics_signature(e.assembly) != own]  # fmt: skip
+
+
+def _ite(asm: Assembly, library: Sequence) -> Proposer:
+    """IT&E over the repertoire (:mod:`m2r_gym.search.ite`): each gait's prior its expert's own searched speed."""
+    from m2r_gym.search.ite import ite
+
+    entries = _repertoire(asm, library)
+    points = np.array([G.module_x0(g) for _, g in entries]).reshape(len(entries), -1)
+    return ite([g for _, g in entries], [e.speed for e, _ in entries], points)
 
 
 def trial_method(
@@ -124,8 +140,8 @@ def trial_method(
     gait source) for the warm start)."""
     if method not in TRIAL_METHODS:
         raise ValueError(f"method: expected one of {TRIAL_METHODS}, got {method!r}")
-    if method == "trials_repertoire" and library is None:
-        raise ValueError("trials_repertoire: needs the expert library")
+    if method in ("trials_repertoire", "trials_ite") and library is None:
+        raise ValueError(f"{method}: needs the expert library")
     if method == "trials_cmaes_student" and student is None:
         raise ValueError("trials_cmaes_student: needs the gait student")
     if method in ("trials_cmaes", "trials_cmaes_student"):
@@ -135,7 +151,8 @@ def trial_method(
         cpg = CPG.from_yaml().for_assembly(asm)
         start = student.gait_for(asm) if method == "trials_cmaes_student" else cpg
         proposer = {"trials_random": lambda: _random(asm, cpg.ramp_seconds, seed),
-                    "trials_repertoire": lambda: _repertoire(repertoire_for(asm, library)),
+                    "trials_repertoire": lambda: _in_order(repertoire_for(asm, library)),
+                    "trials_ite": lambda: _ite(asm, library),
                     "trials_cmaes": lambda: _cmaes(start, seed),
                     "trials_cmaes_student": lambda: _cmaes(start, seed)}[method]()  # fmt: skip
         return run_trials(asm, proposer, start, trials, episode_seconds, n_modules, overrides)

@@ -13,7 +13,7 @@ from m2r_gym.evaluation.protocol import default_protocol
 from m2r_gym.evaluation.tasks import LOCOMOTION, run_episode
 from m2r_gym.robot.params import ConfigError
 from m2r_gym.search import experts
-from m2r_gym.search.gait import search_module_gait
+from m2r_gym.search.gait import module_gait_of, module_x0, search_module_gait
 
 BUDGET = 2  # the shipped gait and one CMA-ES sample per assembly: the file's mechanics, not the search's quality
 
@@ -49,6 +49,14 @@ def test_a_library_is_appended_to_resumed_and_read_back(tmp_path, monkeypatch):
                           default_protocol(experts.ENV).n_modules, {"gait": e.gait})  # fmt: skip
     assert episode.forward_speed == pytest.approx(e.speed, abs=1e-12)
     assert e.speed >= e.cpg_speed  # the search starts from the one-for-all gait
+    # every evaluation of the search is kept: the start, then CMA-ES's; the best one is the expert's gait
+    assert len(e.evaluations) == BUDGET and e.evaluations[0][1] == e.cpg_speed
+    assert max(v for _, v in e.evaluations) == e.speed
+    best = max(e.evaluations, key=lambda xv: xv[1])[0]
+    assert np.allclose(module_x0(e.gait), best, atol=1e-6)
+    again = run_episode(LOCOMOTION, e.assembly, experts.LIBRARY_SEED, 10.0, default_protocol(experts.ENV).n_modules,
+                        {"gait": module_gait_of(np.array(e.evaluations[1][0]), e.gait.ramp_seconds)})  # fmt: skip
+    assert again.forward_speed == pytest.approx(e.evaluations[1][1], abs=1e-6)  # a stored point is its gait
     doc = json.loads(path.read_text().splitlines()[2])
     assert doc["dynamics_class"] == dynamics_signature(e.assembly) and doc["budget"] == BUDGET
     # a crash mid-write leaves an unfinished last line: the rerun drops it and searches that assembly again

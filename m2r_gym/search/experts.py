@@ -51,6 +51,9 @@ class Expert:
     cpg_speed: float  #: [m/s] the one-for-all gait's (``configs/gait.yaml``) on the same episodes
     seconds: float  #: the search's wall time
     settings: dict[str, Any]  #: the library's :data:`SETTINGS`
+    #: every evaluation of the search, ``(the gait's point in the per-module unit box, its speed)``: the data of a
+    #: speed predictor (lines written before the library kept them have none)
+    evaluations: tuple[tuple[tuple[float, ...], float], ...] = ()
 
     @property
     def dynamics_class(self) -> str:
@@ -62,6 +65,8 @@ class Expert:
                "dynamics_class": self.dynamics_class, "assembly": self.assembly.to_dict(),
                "gait": self.gait.to_dict(), "speed": self.speed, "cpg_speed": self.cpg_speed,
                "seconds": self.seconds}  # fmt: skip
+        if self.evaluations:
+            doc["evaluations"] = [[list(x), v] for x, v in self.evaluations]
         return json.dumps(doc, sort_keys=False)
 
     @classmethod
@@ -71,7 +76,7 @@ class Expert:
                     "seconds"}  # fmt: skip
         try:
             doc = schema.load_document(line, "json", ConfigError) if line.strip() else None
-            doc = schema.check_keys(doc, required, set(), where, ConfigError)
+            doc = schema.check_keys(doc, required, {"evaluations"}, where, ConfigError)
             if doc["format"] != FORMAT:
                 raise ConfigError(f"{where}: format {doc['format']!r}, expected {FORMAT!r}: not an expert library")
             asm = Assembly.from_dict(doc["assembly"])
@@ -79,10 +84,14 @@ class Expert:
                 raise ConfigError(f"{where}: the assembly's hash is not the line's {doc['hash']!r}")
             gait = ModuleGait.from_dict(doc["gait"], f"{where}.gait")
             speeds = [schema.as_float(doc[k], f"{where}.{k}", ConfigError) for k in ("speed", "cpg_speed", "seconds")]
-        except (ValueError, TypeError) as exc:  # AssemblyError, ConfigError
+            width = 2 * asm.n_modules + 1
+            evaluations = tuple((tuple(float(v) for v in x), float(s)) for x, s in doc.get("evaluations", []))
+            if any(len(x) != width for x, _ in evaluations):
+                raise ConfigError(f"{where}.evaluations: expected points of {width} values (2n + 1)")
+        except (ValueError, TypeError) as exc:  # AssemblyError, ConfigError, a malformed evaluation
             message = str(exc)
             raise ConfigError(message if message.startswith(where) else f"{where}: {message}") from None
-        return cls(asm, gait, *speeds, {k: doc[k] for k in SETTINGS})
+        return cls(asm, gait, *speeds, {k: doc[k] for k in SETTINGS}, evaluations)
 
 
 def excluded_classes() -> set[str]:
@@ -139,17 +148,19 @@ def _drop_unfinished_line(path: Path) -> None:
 
 def _search(job: tuple[str, dict[str, Any]]) -> str:
     """One assembly's search (a Ray task's body): its library line."""
-    from m2r_gym.search.gait import search_module_gait
+    from m2r_gym.search.gait import module_x0, search_module_gait
 
     asm_json, settings = job
     asm = Assembly.from_json(asm_json)
     start = time.perf_counter()
+    record: list[tuple[ModuleGait, float]] = []
     gait, summary = search_module_gait(asm, settings["budget"], settings["episodes"], seed=0,
                                        episode_seconds=settings["episode_seconds"],
                                        n_modules=default_protocol(ENV).n_modules,
-                                       seed_base=settings["search_seed"])  # fmt: skip
+                                       seed_base=settings["search_seed"], record=record)  # fmt: skip
+    evaluations = tuple((tuple(round(float(v), 6) for v in module_x0(g)), s) for g, s in record)
     expert = Expert(asm, gait, summary["forward_speed"], summary["start_forward_speed"],
-                    time.perf_counter() - start, settings)  # fmt: skip
+                    time.perf_counter() - start, settings, evaluations)  # fmt: skip
     return expert.to_line()
 
 

@@ -160,15 +160,24 @@ def search_module_gait(
     n_modules: tuple[int, int] | None = None,
     realism: str | None = None,
     seed_base: int = SEARCH_SEED,
+    record: list[tuple[ModuleGait, float]] | None = None,
 ) -> tuple[ModuleGait, dict[str, Any]]:
     """The best per-module gait CMA-ES finds for ``asm`` in ``budget`` evaluations, from ``start`` (default:
-    the shipped gait on ``asm``, evaluated first), and a summary as :func:`search_gait`'s."""
+    the shipped gait on ``asm``, evaluated first), and a summary as :func:`search_gait`'s; every evaluation's
+    ``(gait, speed)`` is appended to ``record`` if given."""
     _check(budget, episodes)
     start = CPG.from_yaml() if start is None else start
     start = start if isinstance(start, ModuleGait) else start.for_assembly(asm)
     if start.n_modules != asm.n_modules:
         raise ValueError(f"start: a gait of {start.n_modules} modules for an assembly of {asm.n_modules}")
-    speed = _speed_on(asm, episodes, seed_base, episode_seconds, n_modules, realism)
+    measure = _speed_on(asm, episodes, seed_base, episode_seconds, n_modules, realism)
+
+    def speed(g: ModuleGait) -> float:
+        v = measure(g)
+        if record is not None:
+            record.append((g, v))
+        return v
+
     best = start
     best_speed = start_speed = speed(start)
     gait, v = _cmaes(speed, lambda x: module_gait_of(x, start.ramp_seconds), module_x0(start), budget - 1,

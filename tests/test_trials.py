@@ -115,3 +115,13 @@ def test_ite_tries_the_best_prior_first_never_twice_and_learns_from_a_trial():
     assert proposer.send(0.2) == "a_twin"
     with pytest.raises(StopIteration):
         proposer.send(0.1)
+
+
+def test_ite_commits_zero_shot_to_its_priors_pick_and_tries_it_first():
+    library = experts.read_library(experts.EXPERTS)
+    asm = Protocol.from_yaml(PROTOCOLS[LOCOMOTION]).assemblies("tuning")[12]
+    run = trials.trial_method("trials_ite", 2, 1.0, (3, 8), library=library)(asm)
+    others = [e for e in library if e.assembly.n_modules == asm.n_modules and dynamics_signature(e.assembly) !=
+              dynamics_signature(asm)]  # fmt: skip
+    best = max(others, key=lambda e: e.speed)
+    assert run.choice(0) == run.gaits[0] == experts.transferred_gait(best, asm)

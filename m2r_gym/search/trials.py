@@ -14,7 +14,8 @@ start gait at ``k = 0``). Every trial counts, whether its gait is kept or not.
 * ``trials_cmaes_student``: the same CMA-ES started from the gait student's gait (a warm start: the prior's
   gait is the mean, and its first trial);
 * ``trials_ite``: Intelligent Trial and Error over the repertoire (:mod:`m2r_gym.search.ite`): a GP whose prior
-  mean is each expert's own searched speed, UCB, one trial per step.
+  mean is each expert's own searched speed, UCB, one trial per step; at K = 0 the prior's own pick (the gait of
+  the largest prior).
 """
 
 from __future__ import annotations
@@ -150,6 +151,9 @@ def trial_method(
     def run(asm: Assembly) -> TrialRun:
         cpg = CPG.from_yaml().for_assembly(asm)
         start = student.gait_for(asm) if method == "trials_cmaes_student" else cpg
+        if method == "trials_ite":  # zero-shot, the prior's own pick: the repertoire's gait of the largest prior
+            entries = _repertoire(asm, library)
+            start = max(entries, key=lambda eg: eg[0].speed)[1] if entries else cpg
         proposer = {"trials_random": lambda: _random(asm, cpg.ramp_seconds, seed),
                     "trials_repertoire": lambda: _in_order(repertoire_for(asm, library)),
                     "trials_ite": lambda: _ite(asm, library),

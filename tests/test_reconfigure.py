@@ -160,3 +160,63 @@ def test_payload_events_on_compliant_hardware_keep_tracking():
         attached += str(info["reconfigured"]).startswith("attached")
         assert not (terminated or truncated)
     assert attached >= 3 and np.sqrt(np.mean(np.square(errors))) < 0.01
+
+
+def contacts_with(sim, module: int) -> int:
+    """MuJoCo's contact list now, read independently of ``Sim.contacts_of``: contacts with a geom of a body of
+    ``module`` (MuJoCo body names ``m{module}_a`` / ``m{module}_b``)."""
+    d, names = sim.data, [sim.model.body(int(b)).name for b in sim.model.geom_bodyid]
+    own = {f"m{module}_a", f"m{module}_b"}
+    return sum(names[d.contact.geom1[i]] in own or names[d.contact.geom2[i]] in own for i in range(d.ncon))
+
+
+def test_attached_modules_never_touch_the_robot_or_the_floor(monkeypatch):
+    """Many random event episodes, both kinds: at no agent step is an attached module in MuJoCo's contact list,
+    and the clearance check did reject candidates on the way (the old check, contacts at the event's instant
+    only, let 7 of 6 000 steps touch on 12 such episodes)."""
+    import m2r_gym.envs.base as base
+
+    rejected = []
+
+    def spy(*args):
+        *rest, clear = args
+
+        def counted(sim, module):
+            ok = clear(sim, module)
+            rejected.append(not ok)
+            return ok
+
+        return reconfigure(*rest, counted)
+
+    reconfigure = base.reconfigure
+    monkeypatch.setattr(base, "reconfigure", spy)
+    env = TrackEnv(n_modules=(3, 6), reconfigure_prob=0.1, reconfigure_kinds=("payload", "actuated"),
+                   episode_seconds=4.0)  # fmt: skip
+    zero = np.zeros(env.action_space.shape)
+    attached = touching = 0
+    for seed in range(16):
+        env.reset(seed=seed)
+        done = False
+        while not done:
+            _, _, term, trunc, info = env.step(zero)
+            done = term or trunc
+            assert not info["unstable"]
+            attached += len(env.attached_modules)
+            touching += sum(contacts_with(env.sim, m) for m in env.attached_modules)
+        assert info["events_skipped"] == env.events_skipped
+    assert attached > 1000 and touching == 0
+    assert any(rejected) and not all(rejected)
+
+
+def test_an_attachment_with_no_clear_connector_is_skipped_and_counted():
+    from m2r_gym.envs.reconfigure import event_rng, reconfigure
+
+    env = TrackEnv(**JOINTS, reconfigure_prob=0.1)
+    env.reset(seed=0)
+    before = env.sim
+    slots = (env.max_dof, env.max_modules)
+    builds = []
+    event = reconfigure(before, [], env.config, slots, event_rng(1, 1), lambda a: builds.append(a) or env.sim,
+                        lambda sim, m: False)  # fmt: skip
+    assert event.sim is None and event.attached == [] and event.what.startswith("skipped")
+    assert len(builds) == 20 and len({a.to_json() for a in builds}) == 20  # 20 different connectors tried

@@ -239,6 +239,7 @@ class M2rEnv(gym.Env):
         super().reset(seed=seed)
         check_time_limit(self.config, self.spec)
         self._attached: list[int] = []
+        self.events_skipped = 0  #: attachments skipped this episode: no free connector kept the new module clear
         self._sample_episode()
         asm = self._draw_assembly()
         self._mismatch = replace(self._mismatch, payload_module=asm.leaves[-1])  # stays there on reconfiguration
@@ -337,7 +338,8 @@ class M2rEnv(gym.Env):
                 reconfigured = self._reconfigure(events)
         terminated = unstable or self._task_failed()
         truncated = bool(not terminated and self.t >= cfg.episode_seconds - TIME_TOLERANCE)
-        info = self._info({**terms, **stats, "unstable": unstable, "reconfigured": reconfigured})
+        info = self._info({**terms, **stats, "unstable": unstable, "reconfigured": reconfigured,
+                           "events_skipped": self.events_skipped})  # fmt: skip
         if self._viewer is not None:
             self.render()
         return self._observation(), float(reward), terminated, truncated, info
@@ -391,12 +393,26 @@ class M2rEnv(gym.Env):
         plant built with this episode's mismatch and loaded; what happened, or ``None``."""
         old = self.sim
         event = reconfigure(old, self._attached, self.config, (self.max_dof, self.max_modules), rng,
-                            lambda asm: self._build(asm, old, rng))  # fmt: skip
+                            lambda asm: self._build(asm, old, rng), self._stays_clear)  # fmt: skip
         if event is None:
             return None
-        sim, self._attached, what = event
-        self._after_reconfiguration(sim, rng)
-        return what
+        if event.sim is None:
+            self.events_skipped += 1
+            return None
+        self._attached = event.attached
+        self._after_reconfiguration(event.sim, rng)
+        return event.what
+
+    @property
+    def attached_modules(self) -> tuple[int, ...]:
+        """The modules that this episode's events attached and that are still there, oldest first."""
+        return tuple(self._attached)
+
+    def _stays_clear(self, sim: Sim, module: int) -> bool:
+        """Whether ``module``, just attached in ``sim`` (its state carried over), touches nothing: the robot, the
+        floor or a table. Here at the state now; a task whose joints follow a known reference checks the rest
+        of the episode along it."""
+        return sim.contacts_of(module) == 0
 
     def _after_reconfiguration(self, sim: Sim, rng: np.random.Generator) -> None:
         """Load ``sim``; when its joints differ (an actuated module came or went), every per-joint state follows

@@ -1,14 +1,18 @@
 """Reconfiguration events: what one event does to the loaded assembly, drawn from the step's own random numbers.
 
 An event attaches a module to a free connector (a locked ``"payload"`` module, or an ``"actuated"`` one: a
-joint appears) or detaches the newest module attached (a leaf, so no other module changes its index).
-:func:`reconfigure` draws one and builds its :class:`~m2r_gym.envs.sim.Sim` (a new one, or ``None``: nothing
-changed); the env loads it and makes its per-joint state follow by module (:func:`joint_map`).
+joint appears) or detaches the newest module attached (a leaf, so no other module changes its index). An
+attachment is physical: the new module is placed only where it stays clear of the robot, the floor and a
+table (the env's check), and the event is skipped when no free connector gives that.
+:func:`reconfigure` draws one and builds its :class:`~m2r_gym.envs.sim.Sim`; the env loads it and makes its
+per-joint state follow by module (:func:`joint_map`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import itertools
+from collections.abc import Callable, Iterator, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -17,7 +21,16 @@ from m2r_gym.envs.sim import Sim
 from m2r_gym.robot.assembly import Assembly, AssemblyError, Edge
 from m2r_gym.robot.ways import N_WAYS
 
-ATTACH_TRIES = 20  #: connectors tried per attaching event before it does nothing
+ATTACH_TRIES = 20  #: candidate connectors built per attaching event before it is skipped
+
+
+class Event(NamedTuple):
+    """What one event did: the new Sim, the modules that events attached after it (oldest first) and what
+    happened; ``sim=None``: an attachment skipped, no candidate connector keeping the new module clear."""
+
+    sim: Sim | None
+    attached: list[int]
+    what: str
 
 
 def event_rng(event_seed: int, step: int) -> np.random.Generator:
@@ -34,31 +47,31 @@ def reconfigure(
     slots: tuple[int, int],
     rng: np.random.Generator,
     build: Callable[[Assembly], Sim],
-) -> tuple[Sim, list[int], str] | None:
+    clear: Callable[[Sim, int], bool],
+) -> Event | None:
     """One event of ``config.reconfigure_kinds`` on the loaded ``sim``, whose modules ``attached`` events
-    attached (oldest first): the new Sim (``build`` of its assembly), the modules attached after it and what
-    happened; ``None`` when nothing did (the assembly fills its ``slots``, ``(joint slots, module slots)``, or
-    no connector took a module without it appearing inside another one or the floor)."""
+    attached (oldest first); ``None`` when the assembly fills its ``slots`` (``(joint slots, module slots)``).
+
+    A detachment removes the newest attached module (a leaf: removing it cannot bring two blocks into contact).
+    An attachment tries the free connectors in a random order (:func:`attachments`), building up to
+    ``ATTACH_TRIES`` of them (``build``), and takes the first whose new module stays ``clear(new_sim, module)``;
+    when none does it is skipped (``Event(None, ...)``) and the loaded Sim stays as it was."""
     asm, attached = sim.assembly, list(attached)
     kinds = config.reconfigure_kinds
     kind = kinds[int(rng.integers(len(kinds)))] if len(kinds) > 1 else kinds[0]
     if attached and (len(attached) >= config.max_attached or rng.random() < 0.5):
         m = attached.pop()
-        return build(detached(asm, m)), attached, f"detached module {m}"
+        return Event(build(detached(asm, m)), attached, f"detached module {m}")
     actuated = kind == "actuated"
     max_dof, max_modules = slots
     if asm.n_modules >= max_modules or (actuated and sim.n_dof >= max_dof):
         return None
-    for _ in range(ATTACH_TRIES):
-        new = attachment(asm, rng, locked=not actuated)
-        if new is None:
-            continue
+    m = asm.n_modules
+    for new in itertools.islice(attachments(asm, rng, locked=not actuated), ATTACH_TRIES):
         rebuilt = build(new)
-        if rebuilt.data.ncon > sim.data.ncon:  # the new module would appear inside another one (or the floor)
-            continue  # the loaded Sim stays as it was
-        m = new.n_modules - 1
-        return rebuilt, [*attached, m], f"attached {'actuated ' if actuated else ''}module {m}"
-    return None
+        if clear(rebuilt, m):
+            return Event(rebuilt, [*attached, m], f"attached {'actuated ' if actuated else ''}module {m}")
+    return Event(None, attached, "skipped: no free connector keeps the new module clear")
 
 
 def detached(asm: Assembly, module: int) -> Assembly:
@@ -67,24 +80,21 @@ def detached(asm: Assembly, module: int) -> Assembly:
     return Assembly(asm.n_modules - 1, edges, asm.base, [x for x in asm.locked if x != module])
 
 
-def attachment(asm: Assembly, rng: np.random.Generator, locked: bool) -> Assembly | None:
-    """``asm`` with a new module (``locked``: a payload) on a random module's random connector and way, or
-    ``None`` if that connector is taken or the new module would overlap the lattice."""
-    host = int(rng.integers(asm.n_modules))
-    way = int(rng.integers(N_WAYS))
+def attachments(asm: Assembly, rng: np.random.Generator, locked: bool) -> Iterator[Assembly]:
+    """``asm`` with a new module (``locked``: a payload) on each free connector and way, in a random order: the
+    new module's ``C1`` on a free face of a module, or a module's free ``C1`` on a face of the new one; those
+    that would overlap the lattice are left out."""
     new = asm.n_modules
     c1_used = {e.src for e in asm.edges}
     faces_used = {(e.dst, e.face) for e in asm.edges}
-    if rng.random() < 0.5 and host not in c1_used:
-        edge = Edge(host, new, way)
-    elif (host, Edge(0, 0, way).face) not in faces_used:
-        edge = Edge(new, host, way)
-    else:
-        return None
-    try:
-        return Assembly(new + 1, [*asm.edges, edge], asm.base, [*asm.locked, new] if locked else asm.locked)
-    except AssemblyError:  # a lattice overlap
-        return None
+    edges = [Edge(new, host, way) for host in range(new) for way in range(N_WAYS)
+             if (host, Edge(0, 0, way).face) not in faces_used]  # fmt: skip
+    edges += [Edge(host, new, way) for host in range(new) if host not in c1_used for way in range(N_WAYS)]
+    for k in rng.permutation(len(edges)):
+        try:
+            yield Assembly(new + 1, [*asm.edges, edges[k]], asm.base, [*asm.locked, new] if locked else asm.locked)
+        except AssemblyError:  # a lattice overlap
+            continue
 
 
 def joint_map(before: Sequence[int], after: Sequence[int]) -> list[int | None]:

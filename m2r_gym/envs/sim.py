@@ -7,6 +7,7 @@ loaded assembly.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
@@ -80,6 +81,20 @@ class Sim:
     def set_q(self, q: np.ndarray) -> None:
         """Set the joint angles (positions only; run ``mj_forward`` or a step after)."""
         self.data.qpos[self.joint_qpos] = q
+
+    @cached_property
+    def geom_module(self) -> np.ndarray:
+        """The module of each geom's block (``-1``: the world's, the floor or a table)."""
+        names = [re.match(r"m(\d+)_", self.model.body(int(b)).name) for b in self.model.geom_bodyid]
+        return np.array([int(m.group(1)) if m else -1 for m in names], np.int64)
+
+    def contacts_of(self, module: int) -> int:
+        """How many of MuJoCo's contacts now (``data.contact``, as the last forward pass found them) touch a block
+        of ``module``: with the robot, the floor or a table."""
+        c = self.data.contact
+        n = self.data.ncon
+        owners = self.geom_module
+        return int(np.count_nonzero((owners[c.geom1[:n]] == module) | (owners[c.geom2[:n]] == module)))
 
     @cached_property
     def physics_buffers(self) -> tuple:

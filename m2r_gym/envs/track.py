@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import ClassVar
@@ -11,11 +12,14 @@ import numpy as np
 from numba import njit
 
 from m2r_gym.envs.base import M2rEnv
-from m2r_gym.envs.config import EnvConfig, check_range, check_weights, option
+from m2r_gym.envs.config import TIME_TOLERANCE, EnvConfig, check_range, check_weights, option
+from m2r_gym.envs.reconfigure import joint_map
 from m2r_gym.envs.sim import Sim
 
 ADAPTIVE_BASES = ("adaptive", "adaptive_model_free")  # the laws with gains residual="gains" can schedule
 EVENT_SECONDS = 0.2  # [s] decay time of the event feature of the observation
+CLEARANCE_STEP = 0.05  # [s] between the reference's samples at which an attached module is checked for contact
+SWING_SAMPLES = 5  # angles at which a joint that appears with an attached module is checked, per sample
 
 
 @dataclass(frozen=True)
@@ -218,8 +222,7 @@ class TrackEnv(M2rEnv):
         rows = [None if k is None else (self._amp[k], self._omega[k], self._phase[k], self._offset[k]) for k in keep]
         for i, k in enumerate(keep):
             if k is None:
-                room = max(0.0, (0.95 * self.params.q_limit - abs(q[i])) / 2)  # 2Σa: the reference's full swing
-                a = rng.dirichlet(np.ones(cfg.n_sines)) * min(rng.uniform(*cfg.amplitude_range), room)
+                a = rng.dirichlet(np.ones(cfg.n_sines)) * min(rng.uniform(*cfg.amplitude_range), self._room(q[i]))
                 a *= -1.0 if q[i] > 0 else 1.0  # swing towards the middle of the range
                 omega = 2 * np.pi * rng.uniform(*cfg.frequency_range, size=cfg.n_sines)
                 rows[i] = (a, omega, -omega * t_e - np.pi / 2, q[i] + a.sum())
@@ -229,6 +232,43 @@ class TrackEnv(M2rEnv):
         self._shift, self._shift_prev, self._lead, self._lead_prev = (
             np.array([x[k] if k is not None else 0.0 for k in keep])
             for x in (self._shift, self._shift_prev, self._lead, self._lead_prev))  # fmt: skip
+
+    def _room(self, q: float) -> float:
+        """[rad] the largest ``Σ_k a_k`` of a joint that appeared at angle ``q``: its reference's full swing
+        ``2Σa``, towards the middle of the range, stays inside 95 % of the joint limits."""
+        return max(0.0, (0.95 * self.params.q_limit - abs(q)) / 2)
+
+    def _stays_clear(self, sim: Sim, module: int) -> bool:
+        """Whether ``module``, just attached in ``sim``, stays out of contact with the robot, the floor and a
+        table along the rest of the episode's reference (kinematically, every ``CLEARANCE_STEP``), as the reset
+        checks self-contact; a joint that appears with it is checked at every angle its reference can reach
+        (``SWING_SAMPLES`` of them, from its angle now to its full swing)."""
+        d = sim.data
+        saved = d.qpos.copy()
+        times = np.arange(self.t, self.config.episode_seconds + TIME_TOLERANCE, CLEARANCE_STEP)
+        refs = self._references(times)[0]
+        keep = joint_map(self.sim.dynamics.dof_modules, sim.dynamics.dof_modules)
+        q_now = sim.q.copy()
+        new = [i for i, k in enumerate(keep) if k is None]
+        swings = [q_now[i] + (-1.0 if q_now[i] > 0 else 1.0) * 2 * min(self.config.amplitude_range[1],
+                  self._room(q_now[i])) * np.linspace(0.0, 1.0, SWING_SAMPLES) for i in new]  # fmt: skip
+        old = [i for i, k in enumerate(keep) if k is not None]
+        q = q_now.copy()
+        clear = True
+        for row in refs:
+            q[old] = row[[keep[i] for i in old]]
+            for angles in itertools.product(*swings):
+                q[new] = angles
+                sim.set_q(q)
+                mujoco.mj_fwdPosition(sim.model, d)
+                if sim.contacts_of(module):
+                    clear = False
+                    break
+            if not clear:
+                break
+        d.qpos[:] = saved
+        mujoco.mj_forward(sim.model, d)
+        return clear
 
     def _after_reconfiguration(self, sim: Sim, rng: np.random.Generator) -> None:
         attached = sim.assembly.n_modules > self.sim.assembly.n_modules

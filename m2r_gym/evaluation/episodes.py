@@ -30,6 +30,7 @@ class TrackEpisode:
     #: if the joints changed)
     events: int = 0  #: reconfiguration events (attach or detach) that happened
     post_event_rms: float = float("nan")  #: [rad] RMS error over the 1 s after each event (NaN without events)
+    events_skipped: int = 0  #: attachments skipped: no free connector kept the new module clear
 
     @staticmethod
     def watch(env) -> np.ndarray:
@@ -49,7 +50,7 @@ class TrackEpisode:
         after = [m for k in events for m in mse[k : k + window]]
         post = float(np.sqrt(np.mean(after))) if after else float("nan")
         return cls(float(np.sqrt(np.mean(mse))), float(max([0.0, *(i["max_error"] for i in infos)])), rms_torque, rate,
-                   any(i["unstable"] for i in infos), err, len(events), post)  # fmt: skip
+                   any(i["unstable"] for i in infos), err, len(events), post, infos[-1]["events_skipped"])  # fmt: skip
 
     def success(self, threshold: float) -> bool:
         """Stable, with an RMS error below ``threshold`` [rad]."""

@@ -14,7 +14,8 @@ from m2r_gym.evaluation.statistics import Estimate
 
 COLUMNS = ("method", "env", "n_episodes", "rms_error_mean", "rms_error_ci95", "max_error_mean", "rms_torque_mean",
            "success_rate", "iqm", "ci_low", "ci_high")  # fmt: skip
-EVENT_COLUMNS = ("events", "post_event_rms_mean", "unstable_episodes")  # evaluations with reconfiguration events
+#: the columns of evaluations with reconfiguration events
+EVENT_COLUMNS = ("events", "events_skipped", "post_event_rms_mean", "unstable_episodes")
 REACH_COLUMNS = ("method", "env", "n_episodes", "final_distance_mean", "final_distance_ci95", "ci_low", "ci_high",
                  "iqm", "mean_distance_mean", "tracking_rms_mean", "rms_torque_mean", "unstable_episodes",
                  "success_rate")  # fmt: skip
@@ -51,7 +52,7 @@ def _mean(values) -> float:
 def _track_columns(eps: list, success: float) -> dict:
     """Track-v0's columns besides the score: the largest error, the torque, and the events with the error after them."""
     return {"max_error_mean": _mean(ep.max_error for ep in eps), "rms_torque_mean": _mean(ep.rms_torque for ep in eps),
-            "events": sum(ep.events for ep in eps),
+            "events": sum(ep.events for ep in eps), "events_skipped": sum(ep.events_skipped for ep in eps),
             "post_event_rms_mean": _mean(ep.post_event_rms for ep in eps if ep.events),  # NaN without events
             "unstable_episodes": sum(ep.unstable for ep in eps)}  # fmt: skip
 
@@ -87,9 +88,10 @@ def _track_table(rows: list[dict], success: float, events: bool) -> tuple[list[s
               _err(r["iqm"]), _err(r["max_error_mean"]), f"{r['rms_torque_mean']:.3f}", f"{r['success_rate']:.2f}"]
              for r in rows]  # fmt: skip
     if events:
-        header += ["events", "RMS error 1 s after an event [rad]", "unstable episodes"]
+        header += ["events", "skipped (no clear connector)", "RMS error 1 s after an event [rad]",
+                   "unstable episodes"]
         for line, r in zip(table, rows, strict=True):
-            line += [r["events"], _err(r["post_event_rms_mean"]), r["unstable_episodes"]]
+            line += [r["events"], r["events_skipped"], _err(r["post_event_rms_mean"]), r["unstable_episodes"]]
     return header, table
 
 

@@ -49,10 +49,14 @@ def test_the_package_keeps_its_layers():
     ("plants", "message"),
     [
         ({"m2r_gym.robot.ways": "import m2r_gym.envs.track"}, "m2r_gym.robot is not allowed to import m2r_gym.envs"),
-        ({"m2r_gym.envs.track": "def f():\n    from m2r_gym.learning import agent"},
-         "m2r_gym.envs is not allowed to import m2r_gym.learning"),
-        ({"m2r_gym.sim.plant": "import m2r_gym.sim.render", "m2r_gym.sim.render": "import m2r_gym.sim.plant"},
-         "No cycles are allowed in m2r_gym.sim"),
+        (
+            {"m2r_gym.envs.track": "def f():\n    from m2r_gym.learning import agent"},
+            "m2r_gym.envs is not allowed to import m2r_gym.learning",
+        ),
+        (
+            {"m2r_gym.sim.plant": "import m2r_gym.sim.render", "m2r_gym.sim.render": "import m2r_gym.sim.plant"},
+            "No cycles are allowed in m2r_gym.sim",
+        ),
     ],
     ids=["upward", "upward-inside-a-function", "circle"],
 )

@@ -88,8 +88,7 @@ def _track_table(rows: list[dict], success: float, events: bool) -> tuple[list[s
               _err(r["iqm"]), _err(r["max_error_mean"]), f"{r['rms_torque_mean']:.3f}", f"{r['success_rate']:.2f}"]
              for r in rows]  # fmt: skip
     if events:
-        header += ["events", "skipped (no clear connector)", "RMS error 1 s after an event [rad]",
-                   "unstable episodes"]
+        header += ["events", "skipped (no clear connector)", "RMS error 1 s after an event [rad]", "unstable episodes"]
         for line, r in zip(table, rows, strict=True):
             line += [r["events"], r["events_skipped"], _err(r["post_event_rms_mean"]), r["unstable_episodes"]]
     return header, table

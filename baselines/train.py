@@ -143,14 +143,16 @@ class Validation(BaseCallback):
     """
 
     def __init__(self, out: Path, run: dict, freq: int, normalizer,
-                 on_score: Callable[[int, float], None] | None = None) -> None:  # fmt: skip
+                 on_score: Callable[[int, float], None] | None = None,
+                 protocol: Path | None = None) -> None:  # fmt: skip
         super().__init__()
-        from m2r_gym.evaluation.protocol import default_protocol
-
-        self.out, self.run, self.freq, self.normalizer, self.on_score = out, run, freq, normalizer, on_score
+        from m2r_gym.evaluation.protocol import Protocol, default_protocol
         from m2r_gym.evaluation.tasks import task
 
-        self.protocol = p = default_protocol(run["env"])
+        self.out, self.run, self.freq, self.normalizer, self.on_score = out, run, freq, normalizer, on_score
+        self.protocol = p = default_protocol(run["env"]) if protocol is None else Protocol.from_yaml(protocol)
+        if p.env != run["env"]:
+            raise ValueError(f"--protocol: {protocol} is a protocol of {p.env}, not of {run['env']}")
         self.task = task(run["env"])
         self.metric = self.task.metric
         self.assemblies, self.seeds = p.assemblies("validation"), p.seeds("validation")
@@ -251,6 +253,9 @@ def main(argv: list[str] | None = None, on_validation: Callable[[int, float], No
                     help="environment options, as in rl_zoo3 (e.g. friction_feedforward:True)")  # fmt: skip
     ap.add_argument("--val-freq", type=int, default=20_000,
                     help="env steps between validation scores (Track-v0, Locomotion-v0; 0: no validation)")  # fmt: skip
+    ap.add_argument("--protocol", type=Path, metavar="FILE",
+                    help="the protocol whose validation set scores the checkpoints (default: the env's shipped one, "
+                    "configs/protocol.yaml for Track-v0)")  # fmt: skip
     ap.add_argument("--n-modules", nargs=2, type=int, metavar=("LO", "HI"),
                     help="assembly sizes (default: the env's protocol's module counts)")  # fmt: skip
     ap.add_argument("--vec-env", choices=("threads", "dummy", "subproc"), default="threads",
@@ -314,7 +319,7 @@ def main(argv: list[str] | None = None, on_validation: Callable[[int, float], No
            "steps": steps, "config": config, "vec_env": args.vec_env}  # fmt: skip
     validation = None
     if args.val_freq > 0 and args.env in PROTOCOLS:
-        validation = Validation(out, run, args.val_freq, normalizer, on_validation)
+        validation = Validation(out, run, args.val_freq, normalizer, on_validation, args.protocol)
     callbacks = [c for c in (TrackingLogger(), validation) if c is not None]
     commit = git_commit()  # before training: the checkout may move while a long run trains
     start = time.time()

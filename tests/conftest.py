@@ -60,3 +60,18 @@ def random_assemblies(count: int, seed: int, n_modules=(1, 8)) -> list[Assembly]
 @pytest.fixture(scope="session")
 def assemblies() -> list[Assembly]:
     return random_assemblies(200, seed=1234)
+
+
+@pytest.fixture
+def candidates_ship(tmp_path, monkeypatch):
+    """A default-agent rule under which every condition's candidate ships (``configs/default_agents.yaml``'s
+    outcome aside): for tests of how a shipped agent is picked and evaluated, not of which one passed."""
+    import yaml
+
+    import m2r_gym.learning.agent as agent_module
+
+    conditions = {c: {"agent": "candidate", "baseline": "adaptive", "gain": 0.02, "ci": [0.01, 0.03], "ships": True}
+                  for c in ("track", "track_realism", "track_events")}  # fmt: skip
+    path = tmp_path / "default_agents_ship.yaml"
+    path.write_text(yaml.safe_dump({"version": 1, "protocol": 3, "set": "validation", "conditions": conditions}))
+    monkeypatch.setattr(agent_module, "DEFAULT_RULE", path)

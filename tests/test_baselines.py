@@ -10,13 +10,23 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _train(out: Path, mode: str, *extra: str) -> Path:
+    """A 256-step run, its checkpoints scored on a small validation set of its env's protocol (1 assembly of each
+    size, 1 episode)."""
+    from m2r_gym.evaluation.protocol import PROTOCOLS
+
+    env = extra[extra.index("--env") + 1] if "--env" in extra else "m2r_gym/Track-v0"
+    doc = yaml.safe_load(Path(PROTOCOLS[env]).read_text())
+    doc["sets"]["validation"].update(assemblies_per_count=1, episodes=1)
+    protocol = out.parent / f"{out.name}_protocol.yaml"
+    protocol.write_text(yaml.safe_dump(doc))
     cmd = [sys.executable, str(ROOT / "baselines" / "train.py"), "--steps", "256", "--val-freq", "10000",
-           "--mode", mode, "--no-progress", "--out", str(out), *extra]  # fmt: skip
+           "--protocol", str(protocol), "--mode", mode, "--no-progress", "--out", str(out), *extra]  # fmt: skip
     subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600)
     return out
 
@@ -75,17 +85,17 @@ def test_thread_vector_env_trains_the_same_agent_as_dummy_vec_env(agents, tmp_pa
 
 def test_validation_keeps_a_checkpoint_scored_on_train_split_assemblies_only(agents):
     from m2r_gym.dynamics.classes import split_of
-    from m2r_gym.evaluation.protocol import default_protocol
+    from m2r_gym.evaluation.protocol import Protocol
     from m2r_gym.evaluation.tasks import TRACK, run_episode
     from m2r_gym.learning.agent import Agent
 
     path = agents["residual_rl"]
     run = json.loads((path / "best" / "run.json").read_text())
     best = run["validation"]
-    # scored from the first step (the zero residual) on, on the protocol's validation set
-    assert best["split"] == "train" and best["set"] == "validation" and best["assemblies"] == 20
+    p = Protocol.from_yaml(path.parent / "residual_protocol.yaml")  # _train's --protocol
+    # scored from the first step (the zero residual) on, on that protocol's validation set
+    assert best["split"] == "train" and best["set"] == "validation" and best["assemblies"] == 5
     assert best["history"][0][0] == run["config"]["n_envs"]
-    p = default_protocol()
     assert all(split_of(a) == "train" for a in p.assemblies("validation"))
     assert not {a.canonical_hash() for a in p.assemblies("validation")} & {a.canonical_hash() for a in
                                                                             p.assemblies("test")}  # fmt: skip
@@ -191,9 +201,7 @@ def test_compare_writes_well_formed_results_and_gains_and_is_deterministic(agent
     assert all((tmp_path / "a" / name).exists() for name in outputs(TRACK))
 
 
-def test_compare_cli_loads_only_what_it_is_told(agents, tmp_path, capsys):
-    import yaml
-
+def test_compare_cli_loads_only_what_it_is_told(agents, tmp_path, capsys, candidates_ship):
     from m2r_gym.cli import main
 
     out = tmp_path / "cli"

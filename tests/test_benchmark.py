@@ -89,7 +89,7 @@ def test_the_card_is_the_compare_runs_numbers_and_refuses_another_benchmark(tmp_
         benchmark(out, quick=True, path=path, progress=False)
 
 
-def test_an_agent_set_is_evaluated_beside_the_shipped_agents(tmp_path):
+def test_an_agent_set_is_evaluated_beside_the_shipped_agents(tmp_path, candidates_ship):
     from m2r_gym.experiments.benchmark import condition_agents
 
     path = tmp_path / "tiny.yaml"

@@ -28,7 +28,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
     from m2r_gym.evaluation.tasks import LOCOMOTION, TRACK, task
     from m2r_gym.experiments.compare import compare, outputs, shipped, with_module_counts
     from m2r_gym.experiments.preparation import Budgets
-    from m2r_gym.learning.agent import REALISM_AGENTS
+    from m2r_gym.learning.agent import REALISM_AGENTS, ZERO_RESIDUAL, condition_name, zero_residual_reason
 
     t = task(args.env)
     if t.env_id != TRACK and args.reconfigure_prob:
@@ -53,7 +53,10 @@ def cmd_compare(args: argparse.Namespace) -> None:
         raise ValueError(f"--methods: {', '.join(wrong)} not a method of {args.env} (expected some of {t.methods})")
     default = shipped(t.env_id, overrides)
     if t.env_id == TRACK and "residual_rl" in methods and not args.agent:  # a condition's agent: say which, and why
-        if args.realism in REALISM_AGENTS:
+        if default["residual_rl"] == ZERO_RESIDUAL:
+            print(f"residual_rl: {zero_residual_reason(condition_name(args.realism, args.reconfigure_prob))} "
+                  "(--agent DIR to evaluate an agent anyway)")  # fmt: skip
+        elif args.realism in REALISM_AGENTS:
             print(f"residual_rl: {default['residual_rl']}, the shipped agent trained on the {args.realism!r} "
                   "hardware (--agent DIR for another)")  # fmt: skip
         elif args.reconfigure_prob and not args.realism:
@@ -96,7 +99,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         help="the main job: analytic controllers and RL agents on the same held-out assemblies",
         description="Evaluate PD, computed torque, the adaptive controller (model-free and model-based; tuned gains, "
         "the paper's as *_paper, and those tuned with the hardware effects on as *_realism), pure RL and residual RL "
-        "on protocol v2's test set (configs/protocol.yaml); with --env, Reach-v0's analytic controllers (and any "
+        "on the protocol's test set (configs/protocol.yaml, v3); with --env, Reach-v0's analytic controllers (and any "
         "agent given) or Locomotion-v0's gaits and agents on their own protocols. "
         "WARNING: loading an agent unpickles code from its files; pass only --agent/--pure-agent folders you trust. "
         "Without them, only the agents shipped in m2r_gym/agents/ are loaded.",

@@ -9,7 +9,7 @@ draw the protocol's assemblies, warm up, prepare the methods that need each asse
 tuning, a gait search: :mod:`m2r_gym.experiments.preparation`), run every method's episodes, bootstrap, write.
 What differs between the tasks is their :class:`~m2r_gym.evaluation.tasks.Task`: methods, metric, columns, report.
 
-Track-v0 runs protocol v2's test set (``configs/protocol.yaml``: test-split assemblies stratified by module count,
+Track-v0 runs its protocol's test set (``configs/protocol.yaml``: test-split assemblies stratified by module count,
 never used for development) for PD, computed torque and the adaptive controller (model-based and model-free) with
 tuned gains (``configs/tuned.yaml``) and with the paper's (``*_paper``), pure RL, and residual RL over the tuned
 adaptive controller; on request (``--methods``) also with the gains tuned with the hardware effects on
@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from m2r_gym.control import DEFAULT_GAINS
 from m2r_gym.evaluation.methods import (
     LEARNED,
     ORACLES,
@@ -44,6 +45,7 @@ from m2r_gym.evaluation.methods import (
     TRIAL_METHODS,
     best_analytic,
     headroom_base,
+    oracle_gain_set,
     trial_label,
 )
 from m2r_gym.evaluation.protocol import Protocol
@@ -69,7 +71,7 @@ from m2r_gym.evaluation.report import (
 from m2r_gym.evaluation.rollout import padding
 from m2r_gym.evaluation.tasks import LOCOMOTION, REACH, TRACK, Task, run_method, task
 from m2r_gym.experiments.preparation import Budgets, preparations
-from m2r_gym.learning.agent import LOCOMOTION_AGENTS, Agent, shipped_agents
+from m2r_gym.learning.agent import LOCOMOTION_AGENTS, ZERO_RESIDUAL, Agent, ZeroResidual, shipped_agents
 from m2r_gym.util.distributed import map_jobs, workers_session
 from m2r_gym.util.extras import require
 from m2r_gym.util.resources import checkout
@@ -83,7 +85,7 @@ def outputs(env: str = TRACK) -> tuple[str, ...]:
     return ("results.csv", "gains.csv", "results.md", "episodes.json", *FIGURES[task(env).env_id])
 
 
-def shipped(env: str, overrides: Mapping[str, Any]) -> dict[str, Path]:
+def shipped(env: str, overrides: Mapping[str, Any]) -> dict[str, Path | str]:
     """The shipped agent of each learned method of ``env`` under a condition (Track-v0: those trained for its
     hardware or events, :func:`~m2r_gym.learning.agent.shipped_agents`; Reach-v0 ships none)."""
     if env == TRACK:
@@ -101,12 +103,19 @@ def _load_agents(t: Task, methods: tuple[str, ...], agents: Mapping[str, str | P
         raise ValueError(f"agents: {', '.join(missing)} needs an agent (none is shipped for {t.name})")
     if progress and names:
         print(f"loading the agents: {', '.join(f'{m} from {agents[m]}' for m in names)} ...", flush=True)
-    loaded = {m: Agent.load(agents[m]) for m in names}
+    loaded = {m: zero_residual(overrides) if agents[m] == ZERO_RESIDUAL else Agent.load(agents[m]) for m in names}
     for m, agent in loaded.items():
         if agent.run.get("env", TRACK) != p.env:
             raise ValueError(f"agent: the {m} agent was trained on {agent.run.get('env')}, not {p.env}")
         padding(p.n_modules, agent, locked_terminal=p.locked_terminal, **overrides)  # a clear error now
     return loaded
+
+
+def zero_residual(overrides: Mapping[str, Any]) -> ZeroResidual:
+    """``residual_rl`` as the zero residual over the condition's baseline: ``adaptive`` with its gains (those of
+    ``adaptive_realism`` with a hardware preset, ``m2r compare --gains``' otherwise)."""
+    realism = overrides.get("realism")
+    return ZeroResidual(oracle_gain_set(realism) if realism else overrides.get("controller_gains", DEFAULT_GAINS))
 
 
 def _load_student(path: str | Path):
@@ -120,6 +129,8 @@ def _load_student(path: str | Path):
 def agent_label(path: str | Path) -> str:
     """An agent's folder as ``episodes.json`` records it: relative to the repository when inside it, so that
     every clone writes the same file."""
+    if path == ZERO_RESIDUAL:
+        return ZERO_RESIDUAL
     p, repo = Path(path).resolve(), checkout()
     return str(p.relative_to(repo)) if repo is not None and p.is_relative_to(repo) else str(path)
 

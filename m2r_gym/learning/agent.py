@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from m2r_gym.robot import schema
 from m2r_gym.util.extras import require
-from m2r_gym.util.resources import AGENTS
+from m2r_gym.util.resources import AGENTS, CONFIGS
 
 DEFAULT_AGENTS = {"residual_rl": AGENTS / "track_residual_ppo", "pure_rl": AGENTS / "track_pure_ppo"}
 #: Track-v0 with a hardware preset: the residual trained on that hardware over the gains tuned with it
@@ -31,6 +32,10 @@ MODULAR_AGENT = AGENTS / "track_residual_transformer"  #: the architecture study
 #: Track-v0 with events: the agent trained with payload and actuated events, scheduling the adaptive law's gains
 #: (``residual="gains"``, the event features; docs/results.md, "Headroom"); slots for 2–6 modules and 2 attached
 EVENTS_AGENT = AGENTS / "track_events_gains_ppo"
+#: each Track-v0 condition's candidate for residual_rl, its validation gain over the baseline and whether it ships
+#: (the rule: a CI above 0 on protocol v3's 60 × 2 validation episodes; ``baselines/default_agents.py`` writes it)
+DEFAULT_RULE = CONFIGS / "default_agents.yaml"
+ZERO_RESIDUAL = "zero_residual"  #: residual_rl's agent where none passed the rule: the baseline itself
 LOCOMOTION_AGENTS = {
     "residual_rl": AGENTS / "locomotion_residual_ppo",
     "pure_rl": AGENTS / "locomotion_pure_ppo",
@@ -197,12 +202,65 @@ def spaces_env(run: dict, keys: tuple[str, ...] | None = None):
     return gym.wrappers.FilterObservation(env, list(keys)) if keys is not None else env.unwrapped
 
 
-def shipped_agents(realism: str | None = None, reconfigure_prob: float = 0.0) -> dict[str, Path]:
+def condition_name(realism: str | None = None, reconfigure_prob: float = 0.0) -> str:
+    """The Track-v0 condition of :data:`DEFAULT_RULE` (``track``, ``track_realism``, ``track_events``,
+    ``track_realism_events``) that a hardware preset and an event rate make."""
+    return "track" + ("_realism" if realism else "") + ("_events" if reconfigure_prob > 0 else "")
+
+
+def default_rule(condition: str) -> dict[str, Any]:
+    """The default-agent rule's record for a Track-v0 condition (:data:`DEFAULT_RULE`): the candidate agent, its
+    baseline, the validation gain with its CI and whether it ships; ``{}`` for a condition it does not list."""
+    doc = schema.load_file(DEFAULT_RULE, ValueError, "yaml")
+    return dict(doc["conditions"].get(condition, {}))
+
+
+def zero_residual_reason(condition: str) -> str:
+    """Why ``residual_rl`` is the zero residual in ``condition``, in one sentence (``m2r compare`` prints it)."""
+    rule = default_rule(condition)
+    if not rule:
+        why = "no candidate agent was validated for it"
+    else:
+        low, high = rule["ci"]
+        why = (f"{rule['agent']}'s validation gain over {rule['baseline']} is {rule['gain']:+.1%} (95 % CI "
+               f"{low:+.1%} … {high:+.1%}), not above 0")  # fmt: skip
+    return (f"the zero residual, the baseline itself: no learned agent passed the default rule in the {condition} "
+            f"condition ({why}; configs/default_agents.yaml)")  # fmt: skip
+
+
+def shipped_agents(realism: str | None = None, reconfigure_prob: float = 0.0) -> dict[str, Path | str]:
     """Track-v0's shipped agent of each learned method for a condition: those of :data:`DEFAULT_AGENTS`, with
     the ones trained on the hardware of ``realism`` (:data:`REALISM_AGENTS`) in their place, and with events
     (``reconfigure_prob > 0``) the agent trained with payload and actuated events, :data:`EVENTS_AGENT` (for
-    assemblies beyond its slots: :data:`MODULAR_AGENT`, of any size)."""
-    agents = {**DEFAULT_AGENTS, **REALISM_AGENTS.get(realism, {})}
+    assemblies beyond its slots: :data:`MODULAR_AGENT`, of any size). ``residual_rl``'s is :data:`ZERO_RESIDUAL`
+    (the condition's baseline itself) unless the candidate passed the default rule on validation
+    (:func:`default_rule`: a gain over the baseline whose CI is above 0)."""
+    agents: dict[str, Path | str] = {**DEFAULT_AGENTS, **REALISM_AGENTS.get(realism, {})}
     if reconfigure_prob > 0 and realism is None:
         agents["residual_rl"] = EVENTS_AGENT
+    if not default_rule(condition_name(realism, reconfigure_prob)).get("ships", False):
+        agents["residual_rl"] = ZERO_RESIDUAL
     return agents
+
+
+class ZeroResidual:
+    """``residual_rl``'s agent where no trained one passed the default rule: a torque residual of zeros over the
+    adaptive law with ``gains`` (the condition's baseline's), so its episodes are the baseline's own."""
+
+    residual = True
+    any_size = True
+
+    def __init__(self, gains: str = "tuned") -> None:
+        self.run = {"env": "m2r_gym/Track-v0", "algo": ZERO_RESIDUAL, "mode": "residual",
+                    "env_kwargs": {"controller_gains": gains}, "config": {}}  # fmt: skip
+
+    def reset(self) -> None:
+        """Nothing to reset."""
+
+    def env_options(self) -> dict[str, Any]:
+        """No action options: the env's default torque residual."""
+        return {}
+
+    def predict(self, obs) -> np.ndarray:
+        """Zeros, one per joint slot (the ``mask`` of the Dict observation)."""
+        return np.zeros(np.shape(obs["mask"]), np.float32)

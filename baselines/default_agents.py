@@ -7,7 +7,8 @@ agent trained for it) is ``residual_rl``'s default only if its gain over the con
 stratified bootstrap over protocol v3's validation set (60 train-split assemblies × 2 episodes), has a 95 % CI
 above 0; otherwise the default is the zero residual, the baseline itself, and ``m2r compare`` says so. Each
 condition runs the baseline and the candidate with m2r compare's evaluation into ``OUT/<condition>/`` (a finished
-one is reused), then the YAML file is written with every condition's gain, CI and decision.
+one is reused), then the YAML file is written with every condition's gain, CI and decision (those of conditions
+not run this time kept).
 """
 
 from __future__ import annotations
@@ -19,15 +20,24 @@ from pathlib import Path
 import yaml
 
 from m2r_gym.evaluation.protocol import default_protocol
-from m2r_gym.experiments.compare import compare
-from m2r_gym.learning.agent import DEFAULT_AGENTS, DEFAULT_RULE, EVENTS_AGENT, REALISM_AGENTS, condition_name
+from m2r_gym.experiments.compare import compare, with_module_counts
+from m2r_gym.learning.agent import (
+    DEFAULT_AGENTS,
+    DEFAULT_RULE,
+    EVENTS_AGENT,
+    MODULAR_AGENT,
+    REALISM_AGENTS,
+    condition_name,
+)
 
 EVENTS = {"reconfigure_prob": 0.02, "reconfigure_kinds": ("payload", "actuated")}  # the headroom study's events
-#: condition → (its env options, its baseline, its candidate: the agent trained for it)
+#: condition → (its env options, its module counts (None: the protocol's), its baseline, its candidate: the agent
+#: trained for it); the names are m2r compare's (condition_name) and the benchmark's (track_7_10_modules)
 CONDITIONS = {
-    condition_name(): ({}, "adaptive", DEFAULT_AGENTS["residual_rl"]),
-    condition_name("paper"): ({"realism": "paper"}, "adaptive_realism", REALISM_AGENTS["paper"]["residual_rl"]),
-    condition_name(None, 0.02): (EVENTS, "adaptive", EVENTS_AGENT),
+    condition_name(): ({}, None, "adaptive", DEFAULT_AGENTS["residual_rl"]),
+    condition_name("paper"): ({"realism": "paper"}, None, "adaptive_realism", REALISM_AGENTS["paper"]["residual_rl"]),
+    condition_name(None, 0.02): (EVENTS, None, "adaptive", EVENTS_AGENT),
+    "track_7_10_modules": ({}, (7, 10), "adaptive", MODULAR_AGENT),
 }
 HEADER = """\
 # Each Track-v0 condition's default learned agent for residual_rl (m2r compare, m2r benchmark), decided by the
@@ -42,10 +52,11 @@ HEADER = """\
 def decide(out: Path, condition: str, use_ray: bool) -> dict:
     """Run the condition's baseline and candidate on the validation set into ``out`` (reused if there) and
     apply the rule to the candidate's gain."""
-    overrides, baseline, candidate = CONDITIONS[condition]
+    overrides, n_modules, baseline, candidate = CONDITIONS[condition]
     if not (out / "gains.csv").exists():
-        compare(out, "m2r_gym/Track-v0", {"residual_rl": candidate}, (baseline, "residual_rl"), default_protocol(),
-                overrides, use_ray=use_ray, episode_set="validation")  # fmt: skip
+        protocol = with_module_counts(default_protocol(), n_modules)
+        compare(out, "m2r_gym/Track-v0", {"residual_rl": candidate}, (baseline, "residual_rl"), protocol, overrides,
+                use_ray=use_ray, episode_set="validation")  # fmt: skip
     with open(out / "gains.csv") as f:
         row = next(r for r in csv.DictReader(f) if r["method"] == "residual_rl" and r["reference"] == baseline)
     gain, low, high = (float(row[k]) for k in ("gain_mean", "ci_low", "ci_high"))
@@ -66,7 +77,8 @@ def main(argv: list[str] | None = None) -> None:
         verdict = "ships" if d["ships"] else "does not ship: residual_rl is the zero residual"
         print(f"{c}: {d['agent']} vs {d['baseline']}: gain {d['gain']:+.2%} (95 % CI {d['ci'][0]:+.2%} … "
               f"{d['ci'][1]:+.2%}): {verdict}")  # fmt: skip
-    doc = {"version": 1, "protocol": p.version, "set": "validation", "conditions": decisions}
+    kept = yaml.safe_load(args.write.read_text())["conditions"] if args.write.exists() else {}
+    doc = {"version": 1, "protocol": p.version, "set": "validation", "conditions": {**kept, **decisions}}
     args.write.write_text(HEADER + yaml.safe_dump(doc, sort_keys=False, allow_unicode=True))
     print(f"wrote {args.write}")
 

@@ -86,3 +86,15 @@ def protocol_doc(p) -> dict:
     return {"version": p.version, "env": p.env, "episode_seconds": p.episode_seconds,
             "module_counts": list(p.module_counts), "locked_terminal": p.locked_terminal, "success_rms": p.success_rms,
             "sets": sets, "bootstrap": p.bootstrap}  # fmt: skip
+
+
+def test_the_benchmark_applies_the_rule_to_the_agents_its_conditions_name(tmp_path, monkeypatch):
+    from m2r_gym.experiments.benchmark import Benchmark, condition_agents
+    from m2r_gym.learning.agent import MODULAR_AGENT
+
+    big = Benchmark.from_yaml().conditions["track_7_10_modules"]  # names the Transformer, of any size
+    rule_file(tmp_path, monkeypatch, {})
+    assert condition_agents(big)["residual_rl"] == ZERO_RESIDUAL
+    rule_file(tmp_path, monkeypatch, {big.name: {"agent": MODULAR_AGENT.name, "baseline": "adaptive", "gain": 0.02,
+                                                 "ci": [0.01, 0.03], "ships": True}})  # fmt: skip
+    assert condition_agents(big)["residual_rl"] == MODULAR_AGENT

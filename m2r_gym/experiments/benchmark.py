@@ -44,7 +44,7 @@ from m2r_gym.envs.config import RECONFIGURE_KINDS
 from m2r_gym.evaluation.protocol import EpisodeSet, Protocol, default_protocol
 from m2r_gym.evaluation.report import markdown_table
 from m2r_gym.evaluation.tasks import LOCOMOTION, TASKS, TRACK, Task
-from m2r_gym.learning.agent import AGENTS
+from m2r_gym.learning.agent import AGENTS, ZERO_RESIDUAL, default_rule
 from m2r_gym.robot import schema
 from m2r_gym.robot.params import ConfigError
 from m2r_gym.sim.hardware import REALISM_PRESETS
@@ -167,13 +167,17 @@ def condition_protocol(c: Condition, quick: dict[str, float] | None = None) -> P
                                sets={**p.sets, "test": small})  # fmt: skip
 
 
-def condition_agents(c: Condition) -> dict[str, Path]:
+def condition_agents(c: Condition) -> dict[str, Path | str]:
     """The shipped agent of each learned method of a condition (``m2r compare``'s defaults for it, with the
-    condition's ``agents`` in their place)."""
+    condition's ``agents`` in their place; a Track-v0 ``residual_rl`` named there is its candidate under the
+    default rule, :func:`~m2r_gym.learning.agent.default_rule` of the condition's name, and the zero residual
+    unless it passed)."""
     from m2r_gym.experiments.compare import shipped
 
-    base = shipped(c.env, c.overrides)
-    return {**base, **{m: AGENTS / a for m, a in c.agents.items()}}
+    own: dict[str, Path | str] = {m: AGENTS / a for m, a in c.agents.items()}
+    if c.env == TRACK and "residual_rl" in own and not default_rule(c.name).get("ships", False):
+        own["residual_rl"] = ZERO_RESIDUAL
+    return {**shipped(c.env, c.overrides), **own}
 
 
 def agent_set_folders(agent_set: str | Path, bench: Benchmark) -> dict[str, Path]:

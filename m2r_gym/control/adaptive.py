@@ -42,6 +42,11 @@ class FuzzyRobustAdaptiveController(Controller):
 
     kind = ADAPTIVE
 
+    @property
+    def reference_lead(self) -> float:
+        """[s] The gain set's reference lead (:attr:`AdaptiveGains.lead`)."""
+        return self.gains.lead
+
     def _gains_vector(self) -> np.ndarray:
         g = self.gains
         header = [g.lam, g.kd, g.w, g.phi, g.gamma, g.theta_max, self.dt, self._w_q, self._w_qd,

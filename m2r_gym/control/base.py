@@ -29,6 +29,11 @@ class Controller(ABC):
         self.dyn: GeneratedDynamics | None = None
         self.dt = 0.0
 
+    @property
+    def reference_lead(self) -> float:
+        """[s] How far ahead of the task's reference the law tracks (a gain of the adaptive laws; 0 here)."""
+        return 0.0
+
     def reset(self, dyn: GeneratedDynamics, dt: float) -> None:
         """Take a nominal model and a time step, and clear the internal state."""
         if not (dt > 0 and np.isfinite(dt)):

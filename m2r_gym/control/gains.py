@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+MAX_LEAD = 0.1  # [s] the longest reference lead an adaptive gain set may have
+
 
 @dataclass(frozen=True)
 class AdaptiveGains:
@@ -24,8 +26,13 @@ class AdaptiveGains:
     sets: int
     q_range: float
     qd_range: float
+    #: [s] the reference lead: the law tracks ``q_d(t + lead)`` (its derivatives too), compensating the control
+    #: delay it knows the hardware has (0: none; tuned with ``m2r tune --realism``; Track-v0's references)
+    lead: float = 0.0
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.lead <= MAX_LEAD:
+            raise ValueError(f"lead: expected a time in [0, {MAX_LEAD}] s, got {self.lead}")
         for name in ("lam", "kd", "gamma", "theta_max", "q_range", "qd_range"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)}")

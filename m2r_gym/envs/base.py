@@ -144,6 +144,7 @@ class M2rEnv(gym.Env):
     base_dim: ClassVar[int] = 0  #: size of the ``base`` observation (free-base envs)
     reward_terms: ClassVar[Sequence[str]] = ()
     joint_events: ClassVar[bool] = False  #: whether reconfiguration events may change the joints (``_remap_task``)
+    leads_references: ClassVar[bool] = False  #: whether the law may track ahead of the task's reference (a lead gain)
 
     def __init__(self, config: EnvConfig | None = None, **kwargs: Any) -> None:
         if config is not None and kwargs:
@@ -173,6 +174,11 @@ class M2rEnv(gym.Env):
         self._controller: Controller | None = (
             make_controller(cfg.base_controller, cfg.controller_gains) if cfg.base_controller else None
         )
+        self._law_lead = 0.0 if self._controller is None else self._controller.reference_lead  # [s] its gain's
+        if self._law_lead and not self.leads_references:
+            raise ValueError(f"controller_gains: the {cfg.base_controller} gains have a reference lead ("
+                             f"{self._law_lead} s); {type(self).__name__}'s references cannot be led (Track-v0's "
+                             "can)")  # fmt: skip
         self._renderer: FrameRenderer | None = None
         self._viewer = HumanViewer() if cfg.render_mode == "human" else None  # no display: a one-line error now
         self.sim: Sim | None = None

@@ -143,6 +143,7 @@ class TrackEnv(M2rEnv):
 
     Config = TrackConfig
     joint_events = True
+    leads_references = True
     reward_terms = ("tracking", "velocity", "torque")
 
     @property
@@ -166,12 +167,13 @@ class TrackEnv(M2rEnv):
 
     @property
     def _moves_references(self) -> bool:
-        return self.config.residual == "reference"
+        return self.config.residual == "reference" or self._law_lead != 0.0
 
     def _move_references(self, times: np.ndarray, refs: np.ndarray) -> None:
-        """``q_d(t + lead) + shift`` and its derivatives, lead and shift moving linearly over the step."""
+        """``q_d(t + lead) + shift`` and its derivatives, the action's lead and shift moving linearly over the
+        step; the law's own lead gain (:attr:`~m2r_gym.control.AdaptiveGains.lead`) added to the lead."""
         frac = (np.arange(1, times.shape[0] + 1) / times.shape[0])[:, None]
-        lead = self._lead_prev + frac * (self._lead - self._lead_prev)
+        lead = self._law_lead + self._lead_prev + frac * (self._lead - self._lead_prev)
         lead_rate, shift_rate = (self._lead - self._lead_prev) / self.dt, (self._shift - self._shift_prev) / self.dt
         _sum_of_sines(self._amp, self._omega, self._phase, self._offset, times[:, None] + lead, refs)
         refs[0] += self._shift_prev + frac * (self._shift - self._shift_prev)

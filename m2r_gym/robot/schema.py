@@ -97,9 +97,11 @@ def as_vector(value: Any, field: str, error: type[E], length: int) -> tuple[floa
 
 
 def flat_dataclass(cls: type, doc: Any, where: str, error: type[E]) -> Any:
-    """Build a dataclass of numbers, booleans and strings from a mapping with exactly its fields."""
+    """Build a dataclass of numbers, booleans and strings from a mapping with its fields (those with a default
+    may be left out) and no others."""
     fields = {f.name: f for f in dataclasses.fields(cls)}
-    doc = check_keys({} if doc is None else doc, set(fields), set(), where, error)
+    optional = {n for n, f in fields.items() if f.default is not dataclasses.MISSING}
+    doc = check_keys({} if doc is None else doc, set(fields) - optional, optional, where, error)
     kwargs: dict[str, Any] = {}
     for name, value in doc.items():
         kind = fields[name].type

@@ -60,6 +60,15 @@ SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
     "adaptive_model_free": _ADAPTIVE,
     "adaptive": _ADAPTIVE,
 }
+#: with a hardware preset the adaptive laws also tune their reference lead [s] (AdaptiveGains.lead): the hardware's
+#: control and sensor delays are 2–5 ms together, and a constant 1.5–2 ms lead cut the error 13 % (docs/results.md)
+LEAD_SPACE = {"lead": (0.0, 0.005, False)}
+
+
+def search_space(controller: str, realism: str | None = None) -> dict[str, tuple[float, float, bool]]:
+    """The gains tuned for ``controller``: :data:`SPACES`', and with ``realism`` an adaptive law's lead too."""
+    return {**SPACES[controller], **(LEAD_SPACE if realism and controller in ("adaptive", "adaptive_model_free")
+                                     else {})}  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -175,7 +184,7 @@ def tune(
         raise ValueError(f"controller: expected one of {CONTROLLERS}, got {controller!r}")
     require("optuna", "tune")  # before the paper gains' episodes, not after them
     paper = controller_config("paper")
-    space = SPACES[controller]
+    space = search_space(controller, realism)
     start_gains = paper.gains(controller)
     start = {k: float(np.clip(getattr(start_gains, k), lo, hi)) for k, (lo, hi, _) in space.items()}
     paper_score = score(controller, with_gains(paper, controller, start), protocol, realism)  # trial 0's
@@ -222,7 +231,7 @@ def tune_for_assembly(
     gains and the study's summary."""
     require("optuna", "adaptive_oracle_gains")
     shipped = controller_config(oracle_gain_set(realism))
-    space = SPACES["adaptive"]
+    space = search_space("adaptive", realism)
     start = {k: float(np.clip(getattr(shipped.adaptive, k), lo, hi)) for k, (lo, hi, _) in space.items()}
     conditions = {"reconfigure_prob": reconfigure_prob, "realism": realism, "reconfigure_kinds": reconfigure_kinds}
 

@@ -69,6 +69,21 @@ def test_tuning_with_the_hardware_on_scores_realism_episodes_and_bounds_chatteri
     assert score("pd", cfg, tiny, realism="paper").rms_error == study["rms_error"] <= real.rms_error
 
 
+def test_with_the_hardware_on_an_adaptive_law_tunes_its_lead_over_its_tuned_gains(tiny):
+    """Two studies with the same budget: the five gains, then the lead alone over them (trial 0: no lead); the
+    study's error is the lead's, what the returned gains score, never worse than without the lead."""
+    cfg, study = tune("adaptive", trials=3, seed=1, max_torque_rate=None, protocol=tiny, progress=False,
+                      realism="paper")  # fmt: skip
+    lead = study["lead_study"]
+    assert lead["trials"] == study["trials"] == 3 and set(lead["searched"]) == {"lead"}
+    no_lead = dataclasses.replace(cfg, adaptive=dataclasses.replace(cfg.adaptive, lead=0.0))
+    assert score("adaptive", no_lead, tiny, realism="paper").rms_error == lead["no_lead_rms_error"]
+    assert score("adaptive", cfg, tiny, realism="paper").rms_error == study["rms_error"] == lead["rms_error"]
+    assert study["rms_error"] <= lead["no_lead_rms_error"] and 0.0 <= cfg.adaptive.lead <= 0.005
+    _, ideal = tune("adaptive", trials=2, seed=1, protocol=tiny, progress=False)
+    assert "lead_study" not in ideal  # the ideal plant has no delay to lead
+
+
 def test_every_controller_gets_the_same_budget_and_the_file_loads(tiny, tmp_path):
     out = tmp_path / "tuned.yaml"
     studies = tune_controllers(CONTROLLERS, out, trials=2, seed=5, protocol=tiny, progress=False)

@@ -63,12 +63,13 @@ SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
 #: with a hardware preset the adaptive laws also tune their reference lead [s] (AdaptiveGains.lead): the hardware's
 #: control and sensor delays are 2–5 ms together, and a constant 1.5–2 ms lead cut the error 13 % (docs/results.md)
 LEAD_SPACE = {"lead": (0.0, 0.005, False)}
+LED = ("adaptive", "adaptive_model_free")  #: the laws with a lead gain
 
 
 def search_space(controller: str, realism: str | None = None) -> dict[str, tuple[float, float, bool]]:
-    """The gains tuned for ``controller``: :data:`SPACES`', and with ``realism`` an adaptive law's lead too."""
-    return {**SPACES[controller], **(LEAD_SPACE if realism and controller in ("adaptive", "adaptive_model_free")
-                                     else {})}  # fmt: skip
+    """The gains a per-assembly tuning searches for ``controller``: :data:`SPACES`', and with ``realism`` an
+    adaptive law's lead too (from the shipped set, which has its tuned lead)."""
+    return {**SPACES[controller], **(LEAD_SPACE if realism and controller in LED else {})}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -184,7 +185,7 @@ def tune(
         raise ValueError(f"controller: expected one of {CONTROLLERS}, got {controller!r}")
     require("optuna", "tune")  # before the paper gains' episodes, not after them
     paper = controller_config("paper")
-    space = search_space(controller, realism)
+    space = SPACES[controller]
     start_gains = paper.gains(controller)
     start = {k: float(np.clip(getattr(start_gains, k), lo, hi)) for k, (lo, hi, _) in space.items()}
     paper_score = score(controller, with_gains(paper, controller, start), protocol, realism)  # trial 0's
@@ -201,10 +202,35 @@ def tune(
     best, summary = run_study(controller, space, evaluate, start, "all chattered or blew up", trials, seed,
                               progress)  # fmt: skip
     b, first = scores[best.number], scores[0]
+    config = with_gains(paper, controller, best.params)
+    if realism and controller in LED:  # then the lead alone over those gains
+        config, lead = _tune_lead(controller, config, protocol, realism, max_torque_rate, trials, seed, progress)
+        b = lead.pop("score")
+        summary["lead_study"] = lead
     summary |= {"max_torque_rate": max_torque_rate, "rms_error": b.rms_error, "torque_rate": b.max_torque_rate,
                 "paper_rms_error": first.rms_error, "paper_torque_rate": first.max_torque_rate,
                 "realism": realism}  # fmt: skip
-    return with_gains(paper, controller, best.params), summary
+    return config, summary
+
+
+def _tune_lead(controller: str, config: ControllerConfig, protocol: Protocol | None, realism: str, limit: float,
+               trials: int, seed: int, progress: bool) -> tuple[ControllerConfig, dict[str, Any]]:  # fmt: skip
+    """The second study of :func:`tune` with a hardware preset: an adaptive law's lead alone (:data:`LEAD_SPACE`)
+    over its tuned gains, with the same sampler, trials, seed and chattering limit, trial 0 without a lead (a
+    joint search of the six gains with the same 80 trials ended worse than the five alone: 1.94 against 1.67 mrad
+    on the tuning set). The config with the best lead, and the study's summary with its best ``score``."""
+    scores: list[Score] = []
+
+    def evaluate(values: dict[str, float]) -> tuple[float, dict[str, float]]:
+        s = score(controller, with_gains(config, controller, values), protocol, realism)
+        scores.append(s)
+        return s.rms_error, {"torque_rate": s.max_torque_rate - limit, "unstable": float(s.unstable)}
+
+    best, summary = run_study(f"{controller} lead", LEAD_SPACE, evaluate, {"lead": 0.0}, "all chattered or blew up",
+                              trials, seed, progress)  # fmt: skip
+    summary |= {"score": scores[best.number], "rms_error": scores[best.number].rms_error,
+                "no_lead_rms_error": scores[0].rms_error}  # fmt: skip
+    return with_gains(config, controller, best.params), summary
 
 
 ORACLE_EPISODES = 4  # search episodes of a per-assembly tuning (its own seeds, SEARCH_SEED + k)

@@ -1,6 +1,6 @@
 """The default-agent rule: which Track-v0 condition ships its learned residual (``configs/default_agents.yaml``).
 
-    python baselines/default_agents.py [--ray] [--out out/default_agents] [--conditions track ...]
+    python baselines/default_agents.py [--ray] [--out docs/figures/default_agents] [--conditions track ...]
 
 The rule, written before these runs (docs/results.md, "Defaults that never lose"): a condition's candidate (the
 agent trained for it) is ``residual_rl``'s default only if its gain over the condition's baseline, paired
@@ -45,7 +45,7 @@ HEADER = """\
 # gain over the baseline (1 - its mean RMS error / the baseline's; paired stratified bootstrap over protocol v3's
 # 60 validation assemblies x 2 episodes) has a 95 % CI above 0; otherwise residual_rl is the zero residual, the
 # baseline itself. A condition not listed has no validated candidate: the zero residual too.
-# Written by baselines/default_agents.py (its outputs: out/default_agents/<condition>/); do not edit by hand.
+# Written by baselines/default_agents.py (its outputs: docs/figures/default_agents/<condition>/); do not edit by hand.
 """
 
 
@@ -66,7 +66,7 @@ def decide(out: Path, condition: str, use_ray: bool) -> dict:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", type=Path, default=Path("out/default_agents"), help="the validation runs' folder")
+    ap.add_argument("--out", type=Path, default=Path("docs/figures/default_agents"), help="the validation runs' folder")
     ap.add_argument("--conditions", nargs="+", choices=tuple(CONDITIONS), default=list(CONDITIONS))
     ap.add_argument("--ray", action="store_true", help="spread the episodes over a local Ray")
     ap.add_argument("--write", type=Path, default=DEFAULT_RULE, help="the rule's file to write")

@@ -394,7 +394,8 @@ def tuning_table(config: ControllerConfig) -> str:
         st = config.study.get(name)
         if st is None:
             continue
-        gains = ", ".join(f"{k} {getattr(config.gains(name), k):.4g}" for k in st["searched"])
+        searched = [*st["searched"], *st.get("lead_study", {}).get("searched", {})]  # the lead's second study
+        gains = ", ".join(f"{k} {getattr(config.gains(name), k):.4g}" for k in searched)
         rows.append([name, f"{st['trials']} ({st['feasible']})", f"{st['rms_error']:.3g}",
                      f"{st['paper_rms_error']:.3g}", f"{st['torque_rate']:.1f}", f"{st['paper_torque_rate']:.1f}",
                      gains])  # fmt: skip

@@ -10,6 +10,7 @@ adaptive:
   sets: 5
   q_range: 1.5707963267948966
   qd_range: 3.0
+  lead: 0.001315925543927295
 adaptive_model_free:
   lam: 205.33778647136376
   kd: 0.35740653092793184
@@ -20,6 +21,7 @@ adaptive_model_free:
   sets: 5
   q_range: 1.5707963267948966
   qd_range: 3.0
+  lead: 0.0
 computed_torque:
   kp: 16151.018247929846
   kd: 101.57486693440212
@@ -56,10 +58,25 @@ study:
       - 1.0
       - 10000.0
       - log
-    wall_time_s: 127.4
+    wall_time_s: 132.4
+    lead_study:
+      trials: 80
+      feasible: 80
+      sampler: optuna TPESampler
+      seed: 0
+      startup_trials: 15
+      best_trial: 32
+      searched:
+        lead:
+        - 0.0
+        - 0.005
+        - linear
+      wall_time_s: 150.1
+      rms_error: 0.001558680784086713
+      no_lead_rms_error: 0.0016719049202529466
     max_torque_rate: 4243.048751394005
-    rms_error: 0.0016719049202529466
-    torque_rate: 2165.888321739517
+    rms_error: 0.001558680784086713
+    torque_rate: 2162.895193538791
     paper_rms_error: 0.01138095796838808
     paper_torque_rate: 4243.048751394005
     realism: paper
@@ -91,7 +108,22 @@ study:
       - 1.0
       - 10000.0
       - log
-    wall_time_s: 126.8
+    wall_time_s: 129.1
+    lead_study:
+      trials: 80
+      feasible: 80
+      sampler: optuna TPESampler
+      seed: 0
+      startup_trials: 15
+      best_trial: 0
+      searched:
+        lead:
+        - 0.0
+        - 0.005
+        - linear
+      wall_time_s: 144.3
+      rms_error: 0.00258342452009893
+      no_lead_rms_error: 0.00258342452009893
     max_torque_rate: 3726.784855092814
     rms_error: 0.00258342452009893
     torque_rate: 651.8019156320626
@@ -114,7 +146,7 @@ study:
       - 1.0
       - 10000.0
       - log
-    wall_time_s: 136.0
+    wall_time_s: 117.7
     max_torque_rate: 2880.13952395471
     rms_error: 0.001439051773642144
     torque_rate: 2841.3241484708155
@@ -137,7 +169,7 @@ study:
       - 0.1
       - 100.0
       - log
-    wall_time_s: 131.9
+    wall_time_s: 122.4
     max_torque_rate: 2600.198537959572
     rms_error: 0.0015006877380577203
     torque_rate: 620.9053638851981

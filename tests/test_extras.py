@@ -17,6 +17,7 @@ import pytest
 from m2r_gym.cli import main
 from m2r_gym.learning.agent import LOADERS, Agent
 from m2r_gym.util.extras import INSTALLS, MissingExtra, require
+from m2r_gym.util.resources import AGENTS
 
 ROOT = Path(__file__).resolve().parents[1]
 PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
@@ -94,7 +95,8 @@ def block(monkeypatch: pytest.MonkeyPatch, name: str) -> None:
         ("rliable", ["compare", "--methods", "pd", "--out", "OUT"], "m2r_gym[eval]"),
         ("optuna", ["tune", "pd", "--trials", "1", "--out", "OUT.yaml"], "m2r_gym[eval]"),
         ("cma", ["gait", "ASM", "--budget", "2"], "m2r_gym[eval]"),
-        ("stable_baselines3", ["compare", "--methods", "pd", "residual_rl", "--out", "OUT"], "m2r_gym[train]"),
+        ("stable_baselines3", ["compare", "--methods", "pd", "residual_rl", "--agent", "AGENT", "--out", "OUT"],
+         "m2r_gym[train]"),  # a trained agent (without --agent: the zero residual, which needs no SB3)
         ("stable_baselines3", ["bench", "policies", "--quick"], "m2r_gym[train]"),
         ("ray", ["compare", "--methods", "pd", "--ray", "--out", "OUT"], "m2r_gym[ray]"),
         ("pinocchio", ["bench", "dynamics", "--quick"], "pin"),
@@ -107,7 +109,8 @@ def test_a_command_without_its_extra_fails_with_one_line_naming_it(missing, args
     capsys.readouterr()
     block(monkeypatch, missing)
     out = tmp_path / "out"
-    argv = [str(asm) if a == "ASM" else a.replace("OUT", str(out)) for a in args]
+    given = {"ASM": str(asm), "AGENT": str(AGENTS / "track_residual_ppo")}
+    argv = [given.get(a, a.replace("OUT", str(out))) for a in args]
     assert main(argv) == 2
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"m2r {args[0]}: error: ")

@@ -111,3 +111,22 @@ def test_headroom_fractions_divide_the_gains_and_need_a_shown_headroom():
     assert lines[0].startswith("oracle_a: headroom +20.00 % over base")
     assert lines[1] == "learner: 25 % of oracle_a's headroom (+5.00 % of +20.00 %)"
     assert lines[2].startswith("oracle_b: no headroom shown over base") and len(lines) == 3
+
+
+def test_the_oracle_starts_from_the_conditions_gains_whatever_gains_the_analytic_methods_are_given(tmp_path):
+    """``m2r compare --gains FILE`` changes the tuned analytic methods' gains; the per-assembly oracle still starts
+    from the condition's shipped set (trial 0), so with one trial it is ``adaptive`` with those, not with FILE."""
+    import dataclasses
+
+    from m2r_gym.control import controller_config
+    from m2r_gym.experiments.compare import compare
+    from m2r_gym.util.resources import CONFIGS
+
+    other = CONFIGS / "tuned_realism_v1.yaml"  # a gains file of m2r tune's, other than the condition's
+    methods = ("adaptive", "adaptive_oracle_gains")
+    out = tmp_path / "out"
+    compare(out, methods=methods, protocol=tiny_protocol(), overrides={"controller_gains": str(other)},
+            budgets=Budgets(oracle_trials=1), progress=False)  # fmt: skip
+    meta = json.loads((out / "episodes.json").read_text())
+    assert meta["oracle_gains"][0]["adaptive"] == dataclasses.asdict(controller_config("tuned").adaptive)
+    assert meta["rms_error"]["adaptive"] != meta["rms_error"]["adaptive_oracle_gains"]  # FILE's, not the oracle's

@@ -66,11 +66,13 @@ def preparations(methods: tuple[str, ...], p: Protocol, overrides: Mapping[str, 
 
         require("optuna", "adaptive_oracle_gains")
         trials = TRIALS if budgets.oracle_trials is None else budgets.oracle_trials
+        # the events and hardware it tunes under; it starts from the condition's shipped gains, not --gains'
+        condition = {k: v for k, v in overrides.items() if k in ("reconfigure_prob", "reconfigure_kinds", "realism")}
         if trials < 1:
             raise ValueError(f"oracle_trials: expected at least 1, got {trials}")
         prep["adaptive_oracle_gains"] = Preparation(
             f"adaptive_oracle_gains: tuning each assembly ({trials} trials)",
-            lambda asm: tune_for_assembly(asm, p.episode_seconds, p.n_modules, trials, **overrides),
+            lambda asm: tune_for_assembly(asm, p.episode_seconds, p.n_modules, trials, **condition),
             lambda tuned, _: {"controller_gains": tuned[0]},
             lambda tuned: {"oracle_gains": [{"adaptive": dataclasses.asdict(g.adaptive), "study": st}
                                             for g, st in tuned]},

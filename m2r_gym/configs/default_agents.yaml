@@ -19,11 +19,11 @@ conditions:
   track_realism:
     agent: track_residual_realism_tuned_ppo
     baseline: adaptive_realism
-    gain: 0.07737
+    gain: -0.04337
     ci:
-    - 0.01838
-    - 0.11585
-    ships: true
+    - -0.17111
+    - 0.03069
+    ships: false
   track_events:
     agent: track_events_gains_ppo
     baseline: adaptive
@@ -31,4 +31,12 @@ conditions:
     ci:
     - -0.01272
     - 0.0098
+    ships: false
+  track_7_10_modules:
+    agent: track_residual_transformer
+    baseline: adaptive
+    gain: 0.0
+    ci:
+    - 0.0
+    - 0.0
     ships: false

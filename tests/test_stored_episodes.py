@@ -16,7 +16,8 @@ from m2r_gym import Assembly
 from m2r_gym.control.cpg import ModuleGait
 from m2r_gym.evaluation import tasks
 from m2r_gym.evaluation.tasks import run_method
-from m2r_gym.learning.agent import Agent
+from m2r_gym.experiments.compare import zero_residual
+from m2r_gym.learning.agent import ZERO_RESIDUAL, Agent, ZeroResidual
 
 FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
 ROOT = FIGURES.parents[1]
@@ -26,10 +27,15 @@ def stored(name: str) -> dict:
     return json.loads((FIGURES / name / "episodes.json").read_text())
 
 
-def agent(doc: dict, method: str) -> Agent | None:
-    """The stored agent of a learned method (``cpg_distilled``'s entry is the gait student, not an agent)."""
+def agent(doc: dict, method: str) -> Agent | ZeroResidual | None:
+    """The stored agent of a learned method (``cpg_distilled``'s entry is the gait student, not an agent; the zero
+    residual, where no agent passed the default rule, over the condition's baseline)."""
     learned = tasks.task(doc.get("env", tasks.TRACK)).learned
-    return Agent.load(ROOT / doc["agents"][method]) if method in learned else None
+    if method not in learned:
+        return None
+    if doc["agents"][method] == ZERO_RESIDUAL:
+        return zero_residual({"realism": doc["realism"]} if doc.get("realism") else {})
+    return Agent.load(ROOT / doc["agents"][method])
 
 
 def rerun(doc: dict, env: str, method: str, a: int, own: dict | None = None, overrides: dict | None = None):

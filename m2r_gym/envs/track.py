@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -247,30 +248,29 @@ class TrackEnv(M2rEnv):
         (``SWING_SAMPLES`` of them, from its angle now to its full swing)."""
         d = sim.data
         saved = d.qpos.copy()
+        try:
+            return not any(sim.contacts_of(module) for _ in self._reference_poses(sim))
+        finally:
+            d.qpos[:] = saved
+            mujoco.mj_forward(sim.model, d)
+
+    def _reference_poses(self, sim: Sim) -> Iterator[None]:
+        """Put ``sim`` (kinematically: ``mj_fwdPosition``) at each pose of :meth:`_stays_clear`'s check in turn:
+        the kept joints on the rest of the reference, a new joint at each of its ``SWING_SAMPLES`` angles."""
         times = np.arange(self.t, self.config.episode_seconds + TIME_TOLERANCE, CLEARANCE_STEP)
-        refs = self._references(times)[0]
         keep = joint_map(self.sim.dynamics.dof_modules, sim.dynamics.dof_modules)
-        q_now = sim.q.copy()
-        new = [i for i, k in enumerate(keep) if k is None]
-        swings = [q_now[i] + (-1.0 if q_now[i] > 0 else 1.0) * 2 * min(self.config.amplitude_range[1],
-                  self._room(q_now[i])) * np.linspace(0.0, 1.0, SWING_SAMPLES) for i in new]  # fmt: skip
+        q = sim.q.copy()
         old = [i for i, k in enumerate(keep) if k is not None]
-        q = q_now.copy()
-        clear = True
-        for row in refs:
+        new = [i for i, k in enumerate(keep) if k is None]
+        swings = [q[i] + (-1.0 if q[i] > 0 else 1.0) * 2 * min(self.config.amplitude_range[1], self._room(q[i]))
+                  * np.linspace(0.0, 1.0, SWING_SAMPLES) for i in new]  # fmt: skip
+        for row in self._references(times)[0]:
             q[old] = row[[keep[i] for i in old]]
             for angles in itertools.product(*swings):
                 q[new] = angles
                 sim.set_q(q)
-                mujoco.mj_fwdPosition(sim.model, d)
-                if sim.contacts_of(module):
-                    clear = False
-                    break
-            if not clear:
-                break
-        d.qpos[:] = saved
-        mujoco.mj_forward(sim.model, d)
-        return clear
+                mujoco.mj_fwdPosition(sim.model, sim.data)
+                yield
 
     def _after_reconfiguration(self, sim: Sim, rng: np.random.Generator) -> None:
         attached = sim.assembly.n_modules > self.sim.assembly.n_modules

@@ -37,7 +37,6 @@ from typing import Any
 
 import numpy as np
 
-from m2r_gym.control import DEFAULT_GAINS
 from m2r_gym.evaluation.methods import (
     LEARNED,
     ORACLES,
@@ -45,7 +44,7 @@ from m2r_gym.evaluation.methods import (
     TRIAL_METHODS,
     best_analytic,
     headroom_base,
-    oracle_gain_set,
+    tracking_options,
     trial_label,
 )
 from m2r_gym.evaluation.protocol import Protocol
@@ -112,10 +111,10 @@ def _load_agents(t: Task, methods: tuple[str, ...], agents: Mapping[str, str | P
 
 
 def zero_residual(overrides: Mapping[str, Any]) -> ZeroResidual:
-    """``residual_rl`` as the zero residual over the condition's baseline: ``adaptive`` with its gains (those of
-    ``adaptive_realism`` with a hardware preset, ``m2r compare --gains``' otherwise)."""
-    realism = overrides.get("realism")
-    return ZeroResidual(oracle_gain_set(realism) if realism else overrides.get("controller_gains", DEFAULT_GAINS))
+    """``residual_rl`` as the zero residual over the condition's baseline, with that baseline's gains
+    (``adaptive_realism``'s with a hardware preset, else ``adaptive``'s: ``m2r compare --gains``' if given)."""
+    baseline = "adaptive_realism" if overrides.get("realism") else "adaptive"
+    return ZeroResidual(tracking_options(baseline, None, overrides)["controller_gains"])
 
 
 def _load_student(path: str | Path):

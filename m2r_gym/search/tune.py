@@ -204,7 +204,7 @@ def tune(
     b, first = scores[best.number], scores[0]
     config = with_gains(paper, controller, best.params)
     if realism and controller in LED:  # then the lead alone over those gains
-        config, lead = _tune_lead(controller, config, protocol, realism, max_torque_rate, trials, seed, progress)
+        config, lead = _tune_lead(controller, config, b, protocol, realism, max_torque_rate, trials, seed, progress)
         b = lead.pop("score")
         summary["lead_study"] = lead
     summary |= {"max_torque_rate": max_torque_rate, "rms_error": b.rms_error, "torque_rate": b.max_torque_rate,
@@ -213,16 +213,19 @@ def tune(
     return config, summary
 
 
-def _tune_lead(controller: str, config: ControllerConfig, protocol: Protocol | None, realism: str, limit: float,
-               trials: int, seed: int, progress: bool) -> tuple[ControllerConfig, dict[str, Any]]:  # fmt: skip
+def _tune_lead(controller: str, config: ControllerConfig, no_lead: Score, protocol: Protocol | None, realism: str,
+               limit: float, trials: int, seed: int,
+               progress: bool) -> tuple[ControllerConfig, dict[str, Any]]:  # fmt: skip
     """The second study of :func:`tune` with a hardware preset: an adaptive law's lead alone (:data:`LEAD_SPACE`)
     over its tuned gains, with the same sampler, trials, seed and chattering limit, trial 0 without a lead (a
     joint search of the six gains with the same 80 trials ended worse than the five alone: 1.94 against 1.67 mrad
-    on the tuning set). The config with the best lead, and the study's summary with its best ``score``."""
+    on the tuning set). ``no_lead``: the first study's best score, trial 0's. The config with the best lead, and the
+    study's summary with its best ``score``."""
     scores: list[Score] = []
 
     def evaluate(values: dict[str, float]) -> tuple[float, dict[str, float]]:
-        s = score(controller, with_gains(config, controller, values), protocol, realism)
+        first = not scores and values == {"lead": 0.0}
+        s = no_lead if first else score(controller, with_gains(config, controller, values), protocol, realism)
         scores.append(s)
         return s.rms_error, {"torque_rate": s.max_torque_rate - limit, "unstable": float(s.unstable)}
 

@@ -62,16 +62,20 @@ def assemblies() -> list[Assembly]:
     return random_assemblies(200, seed=1234)
 
 
-@pytest.fixture
-def candidates_ship(tmp_path, monkeypatch):
-    """A default-agent rule under which every condition's candidate ships (``configs/default_agents.yaml``'s
-    outcome aside): for tests of how a shipped agent is picked and evaluated, not of which one passed."""
+def use_rule(tmp_path, monkeypatch, conditions: dict) -> None:
+    """Make ``conditions`` the default-agent rule (``configs/default_agents.yaml``'s format) for one test."""
     import yaml
 
     import m2r_gym.learning.agent as agent_module
 
-    conditions = {c: {"agent": "candidate", "baseline": "adaptive", "gain": 0.02, "ci": [0.01, 0.03], "ships": True}
-                  for c in ("track", "track_realism", "track_events")}  # fmt: skip
-    path = tmp_path / "default_agents_ship.yaml"
+    path = tmp_path / "default_agents.yaml"
     path.write_text(yaml.safe_dump({"version": 1, "protocol": 3, "set": "validation", "conditions": conditions}))
     monkeypatch.setattr(agent_module, "DEFAULT_RULE", path)
+
+
+@pytest.fixture
+def candidates_ship(tmp_path, monkeypatch):
+    """A default-agent rule under which every condition's candidate ships (``configs/default_agents.yaml``'s
+    outcome aside): for tests of how a shipped agent is picked and evaluated, not of which one passed."""
+    passed = {"agent": "candidate", "baseline": "adaptive", "gain": 0.02, "ci": [0.01, 0.03], "ships": True}
+    use_rule(tmp_path, monkeypatch, {c: passed for c in ("track", "track_realism", "track_events")})

@@ -6,6 +6,7 @@ import json
 
 import pytest
 import yaml
+from conftest import use_rule
 
 import m2r_gym.learning.agent as agent_module
 from m2r_gym.evaluation.protocol import default_protocol
@@ -30,12 +31,6 @@ def small_protocol():
                                bootstrap={**p.bootstrap, "reps": 100})  # fmt: skip
 
 
-def rule_file(tmp_path, monkeypatch, conditions: dict) -> None:
-    path = tmp_path / "default_agents.yaml"
-    path.write_text(yaml.safe_dump({"version": 1, "protocol": 3, "set": "validation", "conditions": conditions}))
-    monkeypatch.setattr(agent_module, "DEFAULT_RULE", path)
-
-
 def test_the_validation_set_can_rank_what_it_selects():
     p, doc = default_protocol(), yaml.safe_load(DEFAULT_RULE.read_text())
     s = p.episode_set("validation")
@@ -48,7 +43,7 @@ def test_the_validation_set_can_rank_what_it_selects():
 
 def test_a_candidate_ships_only_if_the_rule_says_so(tmp_path, monkeypatch):
     events = condition_name(None, 0.02)
-    rule_file(tmp_path, monkeypatch, {events: {"agent": EVENTS_AGENT.name, "baseline": "adaptive", "gain": 0.03,
+    use_rule(tmp_path, monkeypatch, {events: {"agent": EVENTS_AGENT.name, "baseline": "adaptive", "gain": 0.03,
                                                "ci": [0.01, 0.05], "ships": True},
                                       "track": {"agent": "track_residual_ppo", "baseline": "adaptive", "gain": 0.01,
                                                 "ci": [-0.01, 0.02], "ships": False}})  # fmt: skip
@@ -65,7 +60,7 @@ def test_the_zero_residual_is_the_baseline_itself(tmp_path, monkeypatch, capsys,
     bit (``adaptive``, or ``adaptive_realism`` on the hardware), and the command says why."""
     from m2r_gym.cli import main
 
-    rule_file(tmp_path, monkeypatch, {})
+    use_rule(tmp_path, monkeypatch, {})
     (tmp_path / "p.yaml").write_text(yaml.safe_dump(protocol_doc(small_protocol())))
     baseline = "adaptive_realism" if realism else "adaptive"
     out = tmp_path / "out"
@@ -93,8 +88,8 @@ def test_the_benchmark_applies_the_rule_to_the_agents_its_conditions_name(tmp_pa
     from m2r_gym.learning.agent import MODULAR_AGENT
 
     big = Benchmark.from_yaml().conditions["track_7_10_modules"]  # names the Transformer, of any size
-    rule_file(tmp_path, monkeypatch, {})
+    use_rule(tmp_path, monkeypatch, {})
     assert condition_agents(big)["residual_rl"] == ZERO_RESIDUAL
-    rule_file(tmp_path, monkeypatch, {big.name: {"agent": MODULAR_AGENT.name, "baseline": "adaptive", "gain": 0.02,
+    use_rule(tmp_path, monkeypatch, {big.name: {"agent": MODULAR_AGENT.name, "baseline": "adaptive", "gain": 0.02,
                                                  "ci": [0.01, 0.03], "ships": True}})  # fmt: skip
     assert condition_agents(big)["residual_rl"] == MODULAR_AGENT

@@ -57,6 +57,59 @@ SB3_ALGOS = {
 }
 
 
+SUBMISSION = "agent.yaml"  #: the file beside a user's own ``model.zip`` that says what it is (:func:`agent_run`)
+#: an agent file's library → its algorithms (the classes :meth:`Agent.load` may load from a ``model.zip``)
+SUBMISSION_LIBRARIES = {"stable_baselines3": ("A2C", "DDPG", "DQN", "PPO", "SAC", "TD3"),
+                        "sb3_contrib": ("ARS", "CrossQ", "RecurrentPPO", "TQC", "TRPO"),
+                        "sbx": ("CrossQ", "DDPG", "DQN", "PPO", "SAC", "TD3", "TQC")}  # fmt: skip
+SUBMISSION_METHODS = {"residual_rl": "residual", "pure_rl": "pure", "gait_rl": "residual"}  #: method → run mode
+
+
+def agent_run(folder: str | Path) -> dict[str, Any]:
+    """An agent folder's run record: its ``run.json`` (``baselines/train.py``'s), or one made from its
+    :data:`SUBMISSION` file, which a user writes beside the ``model.zip`` of their own SB3 or SBX script::
+
+        library: stable_baselines3        # stable_baselines3, sb3_contrib or sbx
+        algo: PPO                         # the class that saved model.zip
+        method: residual_rl               # residual_rl (over the adaptive controller), pure_rl, gait_rl
+        env: m2r_gym/Track-v0             # the env id it was trained on
+        env_kwargs: {}                    # the gymnasium.make options it was trained with
+        frame_stack: 0                    # optional: VecFrameStack's n_stack, if it used one
+        vecnormalize: vecnormalize.pkl    # optional: a VecNormalize saved with .save(), beside model.zip
+
+    A wrong or missing field is a one-line error naming it."""
+    folder = Path(folder)
+    if (folder / "run.json").exists():
+        return json.loads((folder / "run.json").read_text())
+    path = folder / SUBMISSION
+    if not path.exists():
+        raise ValueError(f"agent: {folder} has neither run.json (baselines/train.py) nor {SUBMISSION} (your own "
+                         "model.zip's: docs/benchmark.md, 'Submitting an agent')")  # fmt: skip
+    where = str(path)
+    d = schema.check_keys(schema.load_file(path, ValueError, "yaml"), {"library", "algo", "method", "env"},
+                          {"env_kwargs", "frame_stack", "vecnormalize"}, where, ValueError)  # fmt: skip
+    library, algo, method = d["library"], d["algo"], d["method"]
+    if library not in SUBMISSION_LIBRARIES:
+        raise ValueError(f"{where}: library: expected one of {tuple(SUBMISSION_LIBRARIES)}, got {library!r}")
+    if algo not in SUBMISSION_LIBRARIES[library]:
+        raise ValueError(f"{where}: algo: expected one of {SUBMISSION_LIBRARIES[library]} for {library}, got {algo!r}")
+    if method not in SUBMISSION_METHODS:
+        raise ValueError(f"{where}: method: expected one of {tuple(SUBMISSION_METHODS)}, got {method!r}")
+    kwargs = dict(d.get("env_kwargs") or {})
+    residual = kwargs.get("base_controller", "adaptive") is not None
+    if residual != (SUBMISSION_METHODS[method] == "residual") or (method == "gait_rl") != (kwargs.get("residual")
+                                                                                           == "gait"):
+        raise ValueError(f"{where}: method {method} does not match env_kwargs {kwargs} (residual_rl: a base "
+                         "controller, the default; pure_rl: base_controller: null; gait_rl: residual: gait)")
+    if not (folder / "model.zip").exists():
+        raise ValueError(f"agent: {folder} has {SUBMISSION} but no model.zip")
+    norm = d.get("vecnormalize")
+    if norm is not None and not (folder / str(norm)).exists():
+        raise ValueError(f"{where}: vecnormalize: no file {folder / str(norm)}")
+    return {"env": d["env"], "algo": f"{library}:{algo}", "mode": SUBMISSION_METHODS[method], "env_kwargs": kwargs,
+            "config": {"frame_stack": int(d.get("frame_stack") or 0)}, "vecnormalize": norm, "submitted": True}
+
+
 class Agent:
     """A trained SB3 agent with its observation normalisation and frame stack, acting on single observations.
 
@@ -79,22 +132,28 @@ class Agent:
     @classmethod
     def load(cls, path: str | Path) -> Agent:
         """The agent saved in run folder ``path``: an SB3 run (``model.zip``, ``run.json``,
-        ``vecnormalize.pkl``) or one whose ``run.json``'s algo is in :data:`LOADERS` (``"rllib_ppo"``: a
+        ``vecnormalize.pkl``), a user's own SB3 or SBX ``model.zip`` beside its :data:`SUBMISSION` file
+        (:func:`agent_run`), or one whose ``run.json``'s algo is in :data:`LOADERS` (``"rllib_ppo"``: a
         :class:`~m2r_gym.learning.rllib.RLlibAgent`), loaded by that class.
 
         Sets torch to one intra-op thread for the process (the fastest for these small policies).
         """
         path = Path(path)
-        run = json.loads((path / "run.json").read_text()) if (path / "run.json").exists() else {}
+        if not path.is_dir():
+            raise ValueError(f"agent: {path} is not a folder")
+        run = agent_run(path)
         if run.get("algo") in LOADERS:
             module, _, name = LOADERS[run["algo"]].partition(":")
             return getattr(importlib.import_module(module), name).load(path)
-        if not (path / "model.zip").exists() or not run:
-            raise ValueError(f"agent: {path} has no model.zip and run.json (train one with baselines/train.py)")
-        if run.get("algo") not in SB3_ALGOS:
+        if not (path / "model.zip").exists():
+            raise ValueError(f"agent: {path} has no model.zip (train one with baselines/train.py)")
+        if run.get("submitted"):
+            module, _, name = run["algo"].partition(":")
+        elif run.get("algo") in SB3_ALGOS:
+            module, name = SB3_ALGOS[run["algo"]]
+        else:
             raise ValueError(f"agent: {path}'s run.json has algo {run.get('algo')!r}; expected one of "
                              f"{(*SB3_ALGOS, *LOADERS)}")  # fmt: skip
-        module, name = SB3_ALGOS[run["algo"]]
         algo = getattr(require(module, "agent"), name)
         torch = require("torch", "agent")
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
@@ -106,9 +165,10 @@ class Agent:
         # allocated empty at load) is left out, so the agent stays small enough to send to Ray workers
         model = algo.load(path / "model.zip", device="cpu", custom_objects={"buffer_size": 1})
         norm = None
-        if (path / "vecnormalize.pkl").exists():
+        norm_file = run.get("vecnormalize", "vecnormalize.pkl")  # a submitted agent's: its file's, or none
+        if norm_file and (path / norm_file).exists():
             env = spaces_env(run, _keys(model.observation_space))
-            norm = VecNormalize.load(str(path / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+            norm = VecNormalize.load(str(path / norm_file), DummyVecEnv([lambda: env]))
             norm.training = False
         return cls(model, run, norm)
 

@@ -13,15 +13,15 @@ from m2r_gym.experiments.benchmark import BENCHMARK, BENCHMARK_VERSION, Benchmar
 from m2r_gym.robot.params import ConfigError
 
 pytest.importorskip("rliable")
-TINY = """version: 1
+TINY = """version: 2
 quick: {assemblies_per_count: 1, episodes: 1, episode_seconds: 1.0, oracle_trials: 1, cmaes_budget: 2, module_budget: 2}
 conditions:
   events:
     env: m2r_gym/Track-v0
     reconfigure_prob: 0.2
     reconfigure_kinds: [payload, actuated]
-    methods: [adaptive, adaptive_informed, residual_rl]
     baseline: adaptive
+    learned: [residual_rl]
     oracle: adaptive_informed
 """
 
@@ -35,9 +35,10 @@ def test_the_shipped_benchmark_reads_and_names_its_version_and_hash():
 
 
 @pytest.mark.parametrize(("change", "message"), [
-    (("version: 1", "version: 2"), "benchmark version 2; this m2r_gym reads version 1"),
-    (("methods: [adaptive,", "methods: [adaptiv,"), "adaptiv not a method of m2r_gym/Track-v0"),
-    (("baseline: adaptive", "baseline: pd"), "baseline: 'pd' is not among the condition's methods"),
+    (("version: 2", "version: 1"), "benchmark version 1; this m2r_gym reads version 2"),
+    (("baseline: adaptive", "baseline: adaptiv"), "adaptiv not a method of m2r_gym/Track-v0"),
+    (("learned: [residual_rl]", "learned: [adaptive]"), "adaptive named in more than one role"),
+    (("learned: [residual_rl]", "learned: [residual_rl]\n    trials: [-1]"), "trials: expected distinct budgets"),
     (("    oracle:", "    agents: {residual_rl: nobody}\n    oracle:"), "no shipped agent 'nobody'"),
 ])  # fmt: skip
 def test_bad_benchmark_files_name_the_field(tmp_path, change, message):
@@ -78,14 +79,14 @@ def test_the_card_is_the_compare_runs_numbers_and_refuses_another_benchmark(tmp_
     assert [r["method"] for r in card] == list(c.methods) and len(rows) == 3
     for r in card:
         assert float(r["raw_value"]) == pytest.approx(np.mean(single[r["method"]]), rel=1e-12)
-        assert r["benchmark_sha256"] == bench.sha256 and r["benchmark_version"] == "1" and r["m2r_gym_version"]
+        assert r["benchmark_sha256"] == bench.sha256 and r["benchmark_version"] == "2" and r["m2r_gym_version"]
     assert bench.tag in (out / "card.md").read_text() and (out / "card.png").stat().st_size > 0
     stamp = out / "events" / "episodes.json"
     before = stamp.stat().st_mtime_ns
     benchmark(out, quick=True, path=path, progress=False)  # finished: reused, not rerun
     assert stamp.stat().st_mtime_ns == before
     path.write_text(TINY.replace("oracle: adaptive_informed", "oracle: adaptive_informed  # edited"))
-    with pytest.raises(ValueError, match="holds a card of benchmark v1 .* use another --out"):
+    with pytest.raises(ValueError, match="holds a card of benchmark v2 .* use another --out"):
         benchmark(out, quick=True, path=path, progress=False)
 
 
@@ -111,7 +112,160 @@ def test_the_quick_card_runs_every_condition_from_the_command_line(tmp_path, cap
     assert main(["benchmark", "--quick", "--out", str(tmp_path)]) == 0
     with open(tmp_path / "card.csv") as f:
         conditions = {r["condition"] for r in csv.DictReader(f)}
-    assert conditions == set(Benchmark.from_yaml().conditions)
-    assert "# m2r_gym benchmark card v1" in capsys.readouterr().out
+    assert conditions == set(Benchmark.from_yaml().columns)
+    assert "# m2r_gym benchmark card v2" in capsys.readouterr().out
     assert main(["benchmark", "--quick", "--conditions", "nope", "--out", str(tmp_path)]) == 2
     assert "conditions: unknown nope" in capsys.readouterr().err
+
+
+TINY_LOCOMOTION = """version: 2
+quick: {assemblies_per_count: 1, episodes: 1, episode_seconds: 1.0, oracle_trials: 1, cmaes_budget: 2, module_budget: 2}
+conditions:
+  walk:
+    env: m2r_gym/Locomotion-v0
+    trials: [0, 2]
+    baseline: cpg
+    analytic: [trials_random]
+    learned: [cpg_distilled]
+    oracle: cpg_cmaes_modules
+"""
+
+
+def test_a_trial_condition_is_one_run_scored_at_each_budget(tmp_path):
+    path = tmp_path / "walk.yaml"
+    path.write_text(TINY_LOCOMOTION)
+    rows = benchmark(tmp_path / "card", quick=True, path=path, progress=False)
+    columns = {}
+    for r in rows:
+        columns.setdefault(r["condition"], []).append(r["method"])
+    # the method that uses no trial only at K = 0; the trial method at each budget; the anchors everywhere
+    assert columns == {"walk_k0": ["cpg", "trials_random", "cpg_distilled", "cpg_cmaes_modules"],
+                       "walk_k2": ["cpg", "trials_random", "cpg_cmaes_modules"]}  # fmt: skip
+    speeds = json.loads((tmp_path / "card" / "walk" / "episodes.json").read_text())["forward_speed"]
+    by = {(r["condition"], r["method"]): r for r in rows}
+    assert by[("walk_k2", "trials_random")]["raw_value"] == pytest.approx(np.mean(speeds["trials_random@2"]))
+    assert by[("walk_k0", "trials_random")]["raw_value"] == pytest.approx(np.mean(speeds["trials_random@0"]))
+    assert by[("walk_k0", "cpg_distilled")]["role"] == "learned" and by[("walk_k2", "cpg")]["role"] == "baseline"
+    assert by[("walk_k0", "cpg_distilled")]["agent_sha256"] and not by[("walk_k0", "cpg")]["agent_sha256"]
+
+
+def test_render_rebuilds_the_card_from_stored_outputs_and_runs_nothing(tmp_path):
+    from m2r_gym.util.errors import UserError
+
+    path = tmp_path / "tiny.yaml"
+    path.write_text(TINY)
+    out = tmp_path / "card"
+    benchmark(out, quick=True, path=path, progress=False)
+    before = (out / "card.csv").read_text()
+    for name in ("card.csv", "card.md", "summary.md"):
+        (out / name).unlink()
+    (out / "events" / "results.csv").unlink()  # a run would write it again
+    benchmark(out, quick=True, path=path, progress=False, render=True)
+    assert (out / "card.csv").read_text() == before and not (out / "events" / "results.csv").exists()
+    assert "wall time" in (out / "card.md").read_text().lower()
+    with pytest.raises(UserError, match="holds no finished run of condition events"):
+        benchmark(tmp_path / "empty", quick=True, path=path, progress=False, render=True)
+
+
+SHIPPED_CARDS = ["docs/figures/benchmark_quick"]
+
+
+@pytest.mark.parametrize("card", SHIPPED_CARDS)
+def test_the_shipped_cards_match_the_benchmark_file_and_the_default_agents(card):
+    from m2r_gym.experiments.benchmark import stale_card
+    from m2r_gym.util.resources import checkout
+
+    assert stale_card(checkout() / card) == []
+
+
+def test_a_stale_card_fails_on_a_changed_benchmark_file_or_default_agent(tmp_path, monkeypatch):
+    from m2r_gym.experiments.benchmark import stale_card
+    from m2r_gym.learning import agent
+    from m2r_gym.util.resources import checkout
+
+    card = tmp_path / "card"
+    card.mkdir()
+    shutil.copy(checkout() / SHIPPED_CARDS[0] / "card.csv", card)
+    edited = tmp_path / "benchmark.yaml"
+    edited.write_text(BENCHMARK.read_text() + "# an edit\n")
+    assert any("the card is of benchmark v2" in p for p in stale_card(card, edited))
+    retrained = tmp_path / "locomotion_residual_ppo"
+    shutil.copytree(agent.LOCOMOTION_AGENTS["residual_rl"], retrained)
+    (retrained / "run.json").write_text((retrained / "run.json").read_text() + "\n")  # any changed byte
+    monkeypatch.setitem(agent.LOCOMOTION_AGENTS, "residual_rl", retrained)
+    problems = stale_card(card)
+    assert problems and all("/residual_rl: the card evaluated agent" in p for p in problems)
+    assert {p.split(": ")[1].split("/")[0] for p in problems} == {"locomotion_k0", "locomotion_realism_k0"}
+
+
+def test_a_condition_rerun_into_a_fresh_folder_gives_the_shipped_cards_rows(tmp_path):
+    """Bit for bit where the shipped run's machine record (versions, CPU) is this one's; elsewhere within the
+    shipped results' 95 % CI of each method's mean, or 0.1 % of it where that CI is a point (the reduced protocol
+    has one assembly per stratum)."""
+    from m2r_gym.evaluation.provenance import machine
+    from m2r_gym.util.resources import checkout
+
+    shipped = checkout() / SHIPPED_CARDS[0]
+    benchmark(tmp_path, quick=True, conditions=("track_payload_events",), progress=False)
+    with open(shipped / "card.csv") as f:
+        theirs = {r["method"]: r for r in csv.DictReader(f) if r["condition"] == "track_payload_events"}
+    with open(tmp_path / "card.csv") as f:
+        mine = {r["method"]: r for r in csv.DictReader(f)}
+    assert mine.keys() == theirs.keys()
+    same = json.loads((shipped / "track_payload_events" / "episodes.json").read_text())["machine"] == machine()
+    with open(shipped / "track_payload_events" / "results.csv") as f:
+        ci = {r["method"]: (float(r["ci_low"]), float(r["ci_high"])) for r in csv.DictReader(f)}
+    for method, r in mine.items():
+        if same:
+            assert r == theirs[method]
+        else:
+            low, high = ci[method]
+            slack = 1e-3 * float(theirs[method]["raw_value"]) if high == low else 0.0
+            assert low - slack <= float(r["raw_value"]) <= high + slack, method
+
+
+SUBMISSION_SCRIPT = """
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import yaml
+from stable_baselines3 import PPO
+
+import m2r_gym  # noqa: F401  (registers the environments)
+
+out = Path(sys.argv[1])
+env = gym.make("m2r_gym/Track-v0", episode_seconds=1.0)
+model = PPO("MultiInputPolicy", env, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
+model.learn(32)
+model.save(out / "model.zip")
+about = {"library": "stable_baselines3", "algo": "PPO", "method": "residual_rl", "env": "m2r_gym/Track-v0",
+         "env_kwargs": {"episode_seconds": 1.0}}
+(out / "agent.yaml").write_text(yaml.safe_dump(about))
+"""
+
+
+def test_a_users_own_sb3_model_zip_is_submitted_with_its_agent_file(tmp_path):
+    import subprocess
+    import sys
+
+    from stable_baselines3 import PPO
+
+    from m2r_gym.learning.agent import Agent
+
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (tmp_path / "train.py").write_text(SUBMISSION_SCRIPT)
+    subprocess.run([sys.executable, str(tmp_path / "train.py"), str(mine)], check=True, cwd=tmp_path, timeout=600)
+    path = tmp_path / "tiny.yaml"
+    path.write_text(TINY.replace("events:", "ideal:").replace("reconfigure_prob: 0.2", "reconfigure_prob: 0.0"))
+    rows = benchmark(tmp_path / "card", agent_set=mine, quick=True, path=path, progress=False)
+    row = next(r for r in rows if r["method"] == "agent_set:mine")
+    assert np.isfinite(row["raw_value"]) and row["role"] == "learned" and len(row["agent_sha256"]) == 64
+    loaded, direct = Agent.load(mine), PPO.load(mine / "model.zip", device="cpu")
+    obs = direct.observation_space.sample()
+    np.testing.assert_array_equal(loaded.predict(obs), direct.predict(obs, deterministic=True)[0])
+    (mine / "agent.yaml").write_text((mine / "agent.yaml").read_text().replace("method: residual_rl",
+                                                                               "method: pure_rl"))  # fmt: skip
+    with pytest.raises(ValueError, match="method pure_rl does not match env_kwargs"):
+        Agent.load(mine)

@@ -76,7 +76,7 @@ def cmd_benchmark(args: argparse.Namespace) -> None:
     from m2r_gym.experiments.benchmark import BENCHMARK, CARD_OUTPUTS, benchmark
 
     benchmark(args.out, args.agent_set, args.quick, tuple(args.conditions or ()), args.benchmark or BENCHMARK,
-              args.ray, args.address)  # fmt: skip
+              args.ray, args.address, render=args.render)  # fmt: skip
     print((Path(args.out) / "card.md").read_text())
     print("wrote:\n" + "\n".join(f"  {Path(args.out) / n}" for n in CARD_OUTPUTS))
 
@@ -169,12 +169,16 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                        "trust.")  # fmt: skip
     p.add_argument("--out", default="out/benchmark", help="output folder")
     p.add_argument("--agent-set", metavar="DIR",
-                   help="your agents beside the shipped ones: DIR with a run.json (one agent for every condition of "
-                   "its env) or DIR/<condition>/ folders (one per condition)")  # fmt: skip
+                   help="your agents beside the shipped ones: DIR with a run.json (baselines/train.py's) or a "
+                   "model.zip with agent.yaml (your own SB3/SBX script's; docs/benchmark.md), one agent for every "
+                   "condition of its env, or DIR/<condition>/ folders (one per condition)")  # fmt: skip
     p.add_argument("--quick", action="store_true",
                    help="a reduced protocol (the smallest and largest module counts, 1 s episodes, tiny searches): "
                    "a smoke run in minutes, not a result")  # fmt: skip
     p.add_argument("--conditions", nargs="+", metavar="NAME", help="only these conditions (default: all)")
+    p.add_argument("--render", action="store_true",
+                   help="run nothing: write the card again from the conditions' stored outputs in OUT (each must "
+                   "hold its finished run of this benchmark file)")  # fmt: skip
     p.add_argument("--benchmark", metavar="FILE", help="benchmark file (default: configs/benchmark.yaml)")
     add_ray_arguments(p, "spread each condition's episodes over Ray workers")
     p.set_defaults(func=cmd_benchmark)

@@ -311,6 +311,12 @@ def _stamp(bench: Benchmark, c: Condition, quick: bool, agent: str | None) -> di
             "quick": quick, "condition": c.name, "agent": agent}  # fmt: skip
 
 
+def _run_stamp(bench: Benchmark, c: Condition, quick: bool, agent: str | None = None,
+               methods: tuple[str, ...] = ()) -> dict[str, Any]:  # fmt: skip
+    """What a condition's ``benchmark.json`` says of its run (and its wall time, ``wall_s``, beside)."""
+    return {**_stamp(bench, c, quick, agent), "methods": list(methods or c.methods), "trials": list(c.trials)}
+
+
 def _finished(out: Path, stamp: dict[str, Any], bench: Benchmark) -> bool:
     """Whether ``out`` holds this very run, finished; an ``out`` of another benchmark file is an error."""
     mark = out / "benchmark.json"
@@ -320,7 +326,7 @@ def _finished(out: Path, stamp: dict[str, Any], bench: Benchmark) -> bool:
     if found.get("benchmark_sha256") != bench.sha256:
         other = f"v{found.get('benchmark_version')} (sha256 {str(found.get('benchmark_sha256'))[:12]})"
         raise ValueError(f"out: {out} holds results of benchmark {other}, not {bench.tag}: use another --out")
-    return found == stamp and (out / "episodes.json").exists()
+    return {k: v for k, v in found.items() if k != "wall_s"} == stamp and (out / "episodes.json").exists()
 
 
 def run_condition(bench: Benchmark, c: Condition, out: Path, quick: bool = False, methods: tuple[str, ...] = (),
@@ -331,7 +337,7 @@ def run_condition(bench: Benchmark, c: Condition, out: Path, quick: bool = False
     (``render``: it must)."""
     from m2r_gym.experiments.compare import compare
 
-    stamp = {**_stamp(bench, c, quick, agent), "methods": list(methods or c.methods), "trials": list(c.trials)}
+    stamp = _run_stamp(bench, c, quick, agent, methods)
     if _finished(out, stamp, bench):
         if progress:
             print(f"{c.name}: reusing {out} (the same benchmark run, finished)", flush=True)
@@ -343,9 +349,12 @@ def run_condition(bench: Benchmark, c: Condition, out: Path, quick: bool = False
     agents = {**condition_agents(c), **(agents or {})}
     if progress:
         print(f"benchmark {bench.tag}, condition {c.name}{' (quick)' if quick else ''} → {out}", flush=True)
+    start = time.perf_counter()
     compare(out, c.env, agents, tuple(methods or c.methods), condition_protocol(c, q), c.overrides,
             condition_budgets(c, q), progress, use_ray, address)  # fmt: skip
-    (out / "benchmark.json").write_text(json.dumps(stamp, indent=1))
+    (out / "benchmark.json").write_text(
+        json.dumps({**stamp, "wall_s": round(time.perf_counter() - start, 1)}, indent=1)
+    )
     return out
 
 
@@ -388,8 +397,7 @@ def _run_all(bench: Benchmark, names: tuple[str, ...], out: Path, quick: bool, u
                   f"work done; {eta}", flush=True)  # fmt: skip
         start = time.perf_counter()
         c = bench.conditions[name]
-        stamp = {**_stamp(bench, c, quick, None), "methods": list(c.methods), "trials": list(c.trials)}
-        reused = _finished(out / name, stamp, bench)
+        reused = _finished(out / name, _run_stamp(bench, c, quick), bench)
         run_condition(bench, c, out / name, quick, use_ray=use_ray, address=address, progress=progress,
                       render=render)  # fmt: skip
         if not reused:
@@ -455,7 +463,9 @@ def benchmark(
                 shown |= extra
             rows += _column_rows(bench, c, column, shown, strata, artefacts, quick, anchored)
     aggregate = _aggregate(rows, anchored)
-    _write_card(out, bench, rows, aggregate, quick, tuple(col for n in names for col in bench.conditions[n].columns))
+    walls = {n: json.loads((out / n / "benchmark.json").read_text()).get("wall_s") for n in names}
+    _write_card(out, bench, rows, aggregate, quick, tuple(col for n in names for col in bench.conditions[n].columns),
+                {n: w for n, w in walls.items() if w is not None})  # fmt: skip
     return rows
 
 
@@ -561,8 +571,14 @@ def summary_markdown(rows: list[dict], aggregate: dict, columns: tuple[str, ...]
         for role in ("analytic", "learned"):
             best = best_of_role(rows, col, role)
             cells.append("" if best is None else f"{best['method']}: {_cell(best)}")
-        table.append([col, f"{mine['baseline']['method']}: {_raw(mine['baseline'])}", *cells,
-                      f"{mine['oracle']['method']}: {_raw(mine['oracle'])}"])
+        table.append(
+            [
+                col,
+                f"{mine['baseline']['method']}: {_raw(mine['baseline'])}",
+                *cells,
+                f"{mine['oracle']['method']}: {_raw(mine['oracle'])}",
+            ]
+        )
     iqm = "; ".join(f"{k} {_estimate(aggregate[k])}" for k in ("best analytic", "best learned") if k in aggregate)
     lines = [f"Benchmark card {tag}{', quick (a smoke run, not a result)' if quick else ''}, m2r_gym {__version__}: "
              "normalised score 0 = the analytic baseline, 1 = the oracle (a bound), mean (95 % CI over assemblies); "
@@ -573,7 +589,7 @@ def summary_markdown(rows: list[dict], aggregate: dict, columns: tuple[str, ...]
 
 
 def _write_card(out: Path, bench: Benchmark, rows: list[dict], aggregate: dict, quick: bool,
-                names: tuple[str, ...]) -> None:  # fmt: skip
+                names: tuple[str, ...], walls: dict[str, float]) -> None:  # fmt: skip
     with open(out / "card.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(CARD_COLUMNS))
         writer.writeheader()
@@ -604,6 +620,9 @@ def _write_card(out: Path, bench: Benchmark, rows: list[dict], aggregate: dict, 
         lines += ["", f"No headroom shown (the oracle's CI includes the baseline, or it is less than "
                   f"{100 * MIN_HEADROOM:g} % better) in: {', '.join(flat)}; those columns give raw numbers only, and "
                   "the IQM leaves them out."]  # fmt: skip
+    if walls:
+        lines += ["", "Wall time of each condition's run (its benchmark.json): "
+                  + ", ".join(f"{n} {w / 60:.1f} min" for n, w in walls.items()) + "."]  # fmt: skip
     (out / "card.md").write_text("\n".join(lines) + "\n")
     (out / "summary.md").write_text(summary_markdown(rows, aggregate, names, bench.tag, quick))
     _plot_card(out / "card.png", bench, rows, methods, names, quick)
@@ -616,9 +635,14 @@ def stale_card(folder: str | Path, path: str | Path = BENCHMARK) -> list[str]:
     bench = Benchmark.from_yaml(path)
     with open(Path(folder) / "card.csv") as f:
         rows = list(csv.DictReader(f))
-    problems = sorted({f"{folder}: the card is of benchmark v{r['benchmark_version']} (sha256 "
-                       f"{r['benchmark_sha256'][:12]}), the file is {bench.tag}" for r in rows
-                       if r["benchmark_sha256"] != bench.sha256 or int(r["benchmark_version"]) != bench.version})
+    problems = sorted(
+        {
+            f"{folder}: the card is of benchmark v{r['benchmark_version']} (sha256 "
+            f"{r['benchmark_sha256'][:12]}), the file is {bench.tag}"
+            for r in rows
+            if r["benchmark_sha256"] != bench.sha256 or int(r["benchmark_version"]) != bench.version
+        }
+    )
     if problems:
         return problems
     have = {r["condition"] for r in rows}

@@ -97,17 +97,27 @@ def agent_run(folder: str | Path) -> dict[str, Any]:
         raise ValueError(f"{where}: method: expected one of {tuple(SUBMISSION_METHODS)}, got {method!r}")
     kwargs = dict(d.get("env_kwargs") or {})
     residual = kwargs.get("base_controller", "adaptive") is not None
-    if residual != (SUBMISSION_METHODS[method] == "residual") or (method == "gait_rl") != (kwargs.get("residual")
-                                                                                           == "gait"):
-        raise ValueError(f"{where}: method {method} does not match env_kwargs {kwargs} (residual_rl: a base "
-                         "controller, the default; pure_rl: base_controller: null; gait_rl: residual: gait)")
+    if residual != (SUBMISSION_METHODS[method] == "residual") or (method == "gait_rl") != (
+        kwargs.get("residual") == "gait"
+    ):
+        raise ValueError(
+            f"{where}: method {method} does not match env_kwargs {kwargs} (residual_rl: a base "
+            "controller, the default; pure_rl: base_controller: null; gait_rl: residual: gait)"
+        )
     if not (folder / "model.zip").exists():
         raise ValueError(f"agent: {folder} has {SUBMISSION} but no model.zip")
     norm = d.get("vecnormalize")
     if norm is not None and not (folder / str(norm)).exists():
         raise ValueError(f"{where}: vecnormalize: no file {folder / str(norm)}")
-    return {"env": d["env"], "algo": f"{library}:{algo}", "mode": SUBMISSION_METHODS[method], "env_kwargs": kwargs,
-            "config": {"frame_stack": int(d.get("frame_stack") or 0)}, "vecnormalize": norm, "submitted": True}
+    return {
+        "env": d["env"],
+        "algo": f"{library}:{algo}",
+        "mode": SUBMISSION_METHODS[method],
+        "env_kwargs": kwargs,
+        "config": {"frame_stack": int(d.get("frame_stack") or 0)},
+        "vecnormalize": norm,
+        "submitted": True,
+    }
 
 
 class Agent:

@@ -224,27 +224,6 @@ def test_a_condition_rerun_into_a_fresh_folder_gives_the_shipped_cards_rows(tmp_
             assert low - slack <= float(r["raw_value"]) <= high + slack, method
 
 
-SUBMISSION_SCRIPT = """
-import sys
-from pathlib import Path
-
-import gymnasium as gym
-import yaml
-from stable_baselines3 import PPO
-
-import m2r_gym  # noqa: F401  (registers the environments)
-
-out = Path(sys.argv[1])
-env = gym.make("m2r_gym/Track-v0", episode_seconds=1.0)
-model = PPO("MultiInputPolicy", env, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
-model.learn(32)
-model.save(out / "model.zip")
-about = {"library": "stable_baselines3", "algo": "PPO", "method": "residual_rl", "env": "m2r_gym/Track-v0",
-         "env_kwargs": {"episode_seconds": 1.0}}
-(out / "agent.yaml").write_text(yaml.safe_dump(about))
-"""
-
-
 def test_a_users_own_sb3_model_zip_is_submitted_with_its_agent_file(tmp_path):
     import subprocess
     import sys
@@ -252,11 +231,11 @@ def test_a_users_own_sb3_model_zip_is_submitted_with_its_agent_file(tmp_path):
     from stable_baselines3 import PPO
 
     from m2r_gym.learning.agent import Agent
+    from m2r_gym.util.resources import checkout
 
-    mine = tmp_path / "mine"
-    mine.mkdir()
-    (tmp_path / "train.py").write_text(SUBMISSION_SCRIPT)
-    subprocess.run([sys.executable, str(tmp_path / "train.py"), str(mine)], check=True, cwd=tmp_path, timeout=600)
+    mine = tmp_path / "mine"  # baselines/submit_agent.py: a user's own SB3 script (the one docs/benchmark.md shows)
+    script = checkout() / "baselines" / "submit_agent.py"
+    subprocess.run([sys.executable, str(script), str(mine), "32"], check=True, cwd=tmp_path, timeout=600)
     path = tmp_path / "tiny.yaml"
     path.write_text(TINY.replace("events:", "ideal:").replace("reconfigure_prob: 0.2", "reconfigure_prob: 0.0"))
     rows = benchmark(tmp_path / "card", agent_set=mine, quick=True, path=path, progress=False)

@@ -105,6 +105,13 @@ def test_bad_blocks_give_clear_errors(repo):
         docsync.render("file", "docs/missing.md", repo)
 
 
+def test_a_code_block_is_the_file_in_a_fence_of_its_language(repo):
+    (repo / "script.py").write_text("print('hi')\n\n")
+    assert docsync.render("code", "script.py", repo) == "```python\nprint('hi')\n```\n"
+    with pytest.raises(ValueError, match="outside the repository root"):
+        docsync.render("code", "../x.py", repo)
+
+
 def test_new_source_kinds_plug_in(repo, monkeypatch):
     monkeypatch.setitem(docsync.SOURCES, "upper", lambda argument, root: argument.upper())
     assert docsync.render("upper", "abc", repo) == "ABC"

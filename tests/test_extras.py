@@ -95,8 +95,11 @@ def block(monkeypatch: pytest.MonkeyPatch, name: str) -> None:
         ("rliable", ["compare", "--methods", "pd", "--out", "OUT"], "m2r_gym[eval]"),
         ("optuna", ["tune", "pd", "--trials", "1", "--out", "OUT.yaml"], "m2r_gym[eval]"),
         ("cma", ["gait", "ASM", "--budget", "2"], "m2r_gym[eval]"),
-        ("stable_baselines3", ["compare", "--methods", "pd", "residual_rl", "--agent", "AGENT", "--out", "OUT"],
-         "m2r_gym[train]"),  # a trained agent (without --agent: the zero residual, which needs no SB3)
+        (
+            "stable_baselines3",
+            ["compare", "--methods", "pd", "residual_rl", "--agent", "AGENT", "--out", "OUT"],
+            "m2r_gym[train]",
+        ),  # a trained agent (without --agent: the zero residual, which needs no SB3)
         ("stable_baselines3", ["bench", "policies", "--quick"], "m2r_gym[train]"),
         ("ray", ["compare", "--methods", "pd", "--ray", "--out", "OUT"], "m2r_gym[ray]"),
         ("pinocchio", ["bench", "dynamics", "--quick"], "pin"),

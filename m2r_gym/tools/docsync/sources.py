@@ -26,10 +26,17 @@ def render_file(argument: str, root: Path) -> str:
         raise ValueError(f"file: cannot read {argument}: {exc.strerror or exc}") from None
 
 
+def render_code(argument: str, root: Path) -> str:
+    """``code PATH``: the text of ``root / PATH`` in a fenced code block of its language (``.py``: python)."""
+    language = {".py": "python", ".yaml": "yaml", ".yml": "yaml", ".sh": "bash"}.get(Path(argument).suffix, "")
+    return f"```{language}\n{render_file(argument, root).rstrip()}\n```\n"
+
+
 # source kind → renderer(argument, root) -> text, or "module:function" of one; add a kind with one entry
 SOURCES: dict[str, Callable[[str, Path], str] | str] = {
     "bench": render_bench,
     "file": render_file,
+    "code": render_code,
     "tuned": "m2r_gym.search.tune:render_tuned",
     "gait": "m2r_gym.search.tune:render_gait",
 }

@@ -248,3 +248,12 @@ def test_a_users_own_sb3_model_zip_is_submitted_with_its_agent_file(tmp_path):
                                                                                "method: pure_rl"))  # fmt: skip
     with pytest.raises(ValueError, match="method pure_rl does not match env_kwargs"):
         Agent.load(mine)
+
+
+def test_the_time_left_follows_a_start_up_plus_rate_line_through_the_runs_so_far():
+    from m2r_gym.experiments.benchmark import time_left
+
+    assert time_left([], [1.0]) is None
+    assert time_left([(10.0, 20.0)], [5.0, 5.0]) == pytest.approx(20.0)  # one run: its rate
+    runs = [(10.0, 60.0 + 2 * 10.0), (100.0, 60.0 + 2 * 100.0), (50.0, 60.0 + 2 * 50.0)]  # 60 s start-up, 2 s a unit
+    assert time_left(runs, [30.0, 70.0]) == pytest.approx(2 * 60.0 + 2 * 100.0)

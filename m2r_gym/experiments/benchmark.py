@@ -381,28 +381,42 @@ def _scores(out: Path, metric: str) -> tuple[dict[str, np.ndarray], np.ndarray]:
     return {m: np.array(v, float) for m, v in meta[metric].items()}, strata
 
 
+def time_left(runs: list[tuple[float, float]], work_left: list[float]) -> float | None:
+    """Seconds the conditions of estimated work ``work_left`` should take, from the ``(work, wall seconds)`` of the
+    conditions run so far: a line ``wall = a + b · work`` (a: a condition's start-up: workers, compilation) once
+    two runs of different work are in, else their rate; ``None`` before any."""
+    if not runs:
+        return None
+    work, wall = np.array(runs).T
+    if len(runs) >= 2 and np.ptp(work) > 0:
+        b, a = np.polyfit(work, wall, 1)
+        if a >= 0 and b > 0:
+            return float(a * len(work_left) + b * sum(work_left))
+    return float(sum(work_left) * wall.sum() / work.sum())
+
+
 def _run_all(bench: Benchmark, names: tuple[str, ...], out: Path, quick: bool, use_ray: bool, address: str | None,
              progress: bool, render: bool) -> None:  # fmt: skip
     """Run the conditions, the cheapest first (a cut-off card has the most columns), printing before each how far
-    the card is and, from the rate of the conditions run so far, about how long it has left."""
+    the card is and, from the conditions run so far, about how long it has left (:func:`time_left`)."""
     q = bench.quick if quick else None
     todo = sorted(names, key=lambda n: condition_work(bench.conditions[n], q))
     work = {n: condition_work(bench.conditions[n], q) for n in todo}
-    done = ran = elapsed = 0.0
+    runs: list[tuple[float, float]] = []
     for i, name in enumerate(todo):
         if progress:
-            left = sum(work[n] for n in todo[i:])
-            eta = f"about {left * elapsed / ran / 60:.0f} min left" if ran else "time left: after the first run"
-            print(f"[{i + 1}/{len(todo)}] {name}: {100 * done / sum(work.values()):.0f} % of the card's estimated "
-                  f"work done; {eta}", flush=True)  # fmt: skip
+            done = sum(work[n] for n in todo[:i]) / sum(work.values())
+            left = time_left(runs, [work[n] for n in todo[i:]])
+            eta = "time left: after the first run" if left is None else f"about {left / 60:.0f} min left"
+            print(f"[{i + 1}/{len(todo)}] {name}: {100 * done:.0f} % of the card's estimated work done; {eta}",
+                  flush=True)  # fmt: skip
         start = time.perf_counter()
         c = bench.conditions[name]
         reused = _finished(out / name, _run_stamp(bench, c, quick), bench)
         run_condition(bench, c, out / name, quick, use_ray=use_ray, address=address, progress=progress,
                       render=render)  # fmt: skip
         if not reused:
-            ran, elapsed = ran + work[name], elapsed + time.perf_counter() - start
-        done += work[name]
+            runs.append((work[name], time.perf_counter() - start))
 
 
 def benchmark(

@@ -257,3 +257,55 @@ def test_the_time_left_follows_a_start_up_plus_rate_line_through_the_runs_so_far
     assert time_left([(10.0, 20.0)], [5.0, 5.0]) == pytest.approx(20.0)  # one run: its rate
     runs = [(10.0, 60.0 + 2 * 10.0), (100.0, 60.0 + 2 * 100.0), (50.0, 60.0 + 2 * 50.0)]  # 60 s start-up, 2 s a unit
     assert time_left(runs, [30.0, 70.0]) == pytest.approx(2 * 60.0 + 2 * 100.0)
+
+
+def test_an_sbx_model_zip_loads_as_the_user_saved_it(tmp_path):
+    """SBX (sbx-rl, in no extra: skipped where it is not installed) on the flat observation it supports."""
+    import gymnasium as gym
+    import yaml
+
+    sbx = pytest.importorskip("sbx")
+    from m2r_gym.learning.agent import Agent
+
+    env_kwargs = {"obs_mode": "flat", "episode_seconds": 1.0}
+    model = sbx.SAC("MlpPolicy", gym.make("m2r_gym/Track-v0", **env_kwargs), learning_starts=8, batch_size=8, seed=0)
+    model.learn(16)
+    model.save(tmp_path / "model.zip")
+    about = {
+        "library": "sbx",
+        "algo": "SAC",
+        "method": "residual_rl",
+        "env": "m2r_gym/Track-v0",
+        "env_kwargs": env_kwargs,
+    }
+    (tmp_path / "agent.yaml").write_text(yaml.safe_dump(about))
+    loaded, direct = Agent.load(tmp_path), sbx.SAC.load(tmp_path / "model.zip")
+    obs = direct.observation_space.sample()
+    np.testing.assert_array_equal(loaded.predict(obs), direct.predict(obs, deterministic=True)[0])
+    assert loaded.slots == (5, 6)  # the Dict space's that the flat one flattens: 2–6 modules
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"library": "keras"}, "library: expected one of"),
+        ({"algo": "PPO2"}, "algo: expected one of"),
+        ({"method": "pure_rl"}, "method pure_rl does not match env_kwargs"),
+        ({"vecnormalize": "norm.pkl"}, "vecnormalize: no file"),
+        ({"extra": 1}, "extra"),
+    ],
+)
+def test_a_bad_agent_file_names_its_field(tmp_path, change, message):
+    import yaml
+
+    from m2r_gym.learning.agent import agent_run
+
+    about = {"library": "stable_baselines3", "algo": "PPO", "method": "residual_rl", "env": "m2r_gym/Track-v0"}
+    (tmp_path / "agent.yaml").write_text(yaml.safe_dump({**about, **change}))
+    (tmp_path / "model.zip").write_bytes(b"")
+    with pytest.raises(ValueError, match=message):
+        agent_run(tmp_path)
+    (tmp_path / "agent.yaml").write_text(yaml.safe_dump(about))
+    (tmp_path / "model.zip").unlink()
+    with pytest.raises(ValueError, match="has agent.yaml but no model.zip"):
+        agent_run(tmp_path)

@@ -69,7 +69,7 @@ def agent_run(folder: str | Path) -> dict[str, Any]:
     """An agent folder's run record: its ``run.json`` (``baselines/train.py``'s), or one made from its
     :data:`SUBMISSION` file, which a user writes beside the ``model.zip`` of their own SB3 or SBX script::
 
-        library: stable_baselines3        # stable_baselines3, sb3_contrib or sbx
+        library: stable_baselines3        # stable_baselines3, sb3_contrib or sbx (m2r_gym[sbx])
         algo: PPO                         # the class that saved model.zip
         method: residual_rl               # residual_rl (over the adaptive controller), pure_rl, gait_rl
         env: m2r_gym/Track-v0             # the env id it was trained on

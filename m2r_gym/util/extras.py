@@ -22,7 +22,7 @@ INSTALLS = {
     "rliable": "m2r_gym[eval]",
     "ray": "m2r_gym[ray]",
     "sb3_contrib": "m2r_gym[train]",
-    "sbx": "sbx-rl",  # an agent a user trained with SBX (m2r benchmark --agent-set); in no extra
+    "sbx": "m2r_gym[sbx]",  # an agent a user trained with SBX (m2r benchmark --agent-set)
     "stable_baselines3": "m2r_gym[train]",
     "torch": "m2r_gym[train]",
     "pinocchio": "pin",  # only m2r bench dynamics' reference; in no extra but dev

@@ -217,7 +217,7 @@ def test_compare_cli_loads_only_what_it_is_told(agents, tmp_path, capsys, candid
     meta = json.loads((out / "episodes.json").read_text())
     assert meta["agents"] == {"pure_rl": str(agents["pure_rl"]), "residual_rl": str(agents["residual_rl"])}
     assert main(["compare", "--out", str(out), "--agent", str(tmp_path / "nothing")]) == 2
-    assert "no model.zip" in capsys.readouterr().err
+    assert "nothing is not a folder" in capsys.readouterr().err
     # on the paper's hardware, residual_rl is by default the agent trained on it (over its gains), and it says so
     args = ["compare", "--out", str(out), "--protocol", str(tmp_path / "protocol.yaml"), "--realism", "paper",
             "--methods", "adaptive_realism", "residual_rl"]  # fmt: skip

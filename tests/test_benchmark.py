@@ -167,7 +167,7 @@ def test_render_rebuilds_the_card_from_stored_outputs_and_runs_nothing(tmp_path)
         benchmark(tmp_path / "empty", quick=True, path=path, progress=False, render=True)
 
 
-SHIPPED_CARDS = ["docs/figures/benchmark_quick"]
+SHIPPED_CARDS = ["docs/figures/benchmark_quick", "docs/figures/benchmark"]
 
 
 @pytest.mark.parametrize("card", SHIPPED_CARDS)

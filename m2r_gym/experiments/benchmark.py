@@ -63,12 +63,10 @@ CARD_OUTPUTS = ("card.md", "card.csv", "card.png", "summary.md")
 CARD_COLUMNS = ("benchmark_version", "benchmark_sha256", "m2r_gym_version", "quick", "condition", "method", "role",
                 "agent", "agent_sha256", "score", "score_ci_low", "score_ci_high", "headroom", "headroom_ci_low",
                 "headroom_ci_high", "raw_metric", "raw_value")  # fmt: skip
-ROLES = ("baseline", "analytic", "learned", "oracle")
 MIN_HEADROOM = 0.01  #: an oracle less than 1 % better than the baseline leaves no headroom (scores would amplify noise)
 QUICK_KEYS = ("assemblies_per_count", "episodes", "episode_seconds", "oracle_trials", "cmaes_budget", "module_budget")
-#: the methods whose gait comes from the gait student (``cpg_distilled``'s agent) or the expert library
-STUDENT_METHODS, LIBRARY_METHODS = ("cpg_distilled", "trials_cmaes_student"), ("cpg_nearest", "trials_repertoire",
-                                                                                "trials_ite")  # fmt: skip
+STUDENT_METHODS = ("cpg_distilled", "trials_cmaes_student")  #: their gait comes from the gait student
+LIBRARY_METHODS = ("cpg_nearest", "trials_repertoire", "trials_ite")  #: theirs from the expert library
 
 
 @dataclass(frozen=True)
@@ -488,6 +486,7 @@ def _column_rows(bench: Benchmark, c: Condition, column: str, scores: dict[str, 
     """The card's rows of one column: every method's normalised score (where there is headroom) and raw mean;
     a column with headroom is added to ``anchored`` for the aggregate."""
     from m2r_gym.evaluation import statistics
+    from m2r_gym.experiments.compare import agent_label
 
     boot, higher = condition_protocol(c).bootstrap, c.task.higher_is_better
     headroom, normalised = statistics.normalised_scores(scores, strata, c.baseline, c.oracle, log=not higher,
@@ -502,19 +501,13 @@ def _column_rows(bench: Benchmark, c: Condition, column: str, scores: dict[str, 
         artefact = artefacts.get(method)
         rows.append({**_stamp(bench, c, quick, None), "condition": column, "method": method,
                      "role": "learned" if user else c.role(method),
-                     "agent": "" if artefact is None else str(artefact) if user else _label(artefact),
+                     "agent": "" if artefact is None else str(artefact) if user else agent_label(artefact),
                      "agent_sha256": artefact_sha256(artefact), "score": s.value if shown else float("nan"),
                      "score_ci_low": s.ci_low if shown else float("nan"),
                      "score_ci_high": s.ci_high if shown else float("nan"), "headroom": headroom.value,
                      "headroom_ci_low": headroom.ci_low, "headroom_ci_high": headroom.ci_high,
                      "raw_metric": c.metric, "raw_value": float(scores[method].mean())})  # fmt: skip
     return rows
-
-
-def _label(artefact: Path | str) -> str:
-    from m2r_gym.experiments.compare import agent_label
-
-    return agent_label(artefact)
 
 
 def _aggregate(rows: list[dict], anchored: list) -> dict[str, Any]:
@@ -646,6 +639,8 @@ def stale_card(folder: str | Path, path: str | Path = BENCHMARK) -> list[str]:
     """What a stored card in ``folder`` no longer matches, one line each (none: it is current): the benchmark
     file's version or SHA-256, a column it lacks, or a learned row whose agent (student, library) has changed
     since (:func:`artefact_sha256` of what the condition evaluates now)."""
+    from m2r_gym.experiments.compare import agent_label
+
     bench = Benchmark.from_yaml(path)
     with open(Path(folder) / "card.csv") as f:
         rows = list(csv.DictReader(f))
@@ -664,11 +659,12 @@ def stale_card(folder: str | Path, path: str | Path = BENCHMARK) -> list[str]:
     for col, (c, _) in bench.columns.items():
         agents = condition_agents(c)
         for r in (r for r in rows if r["condition"] == col and not r["method"].startswith("agent_set:")):
-            now = artefact_sha256(method_artefact(c, r["method"], agents))
+            artefact = method_artefact(c, r["method"], agents)
+            now = artefact_sha256(artefact)
             if now != r["agent_sha256"]:
                 problems.append(f"{folder}: {col}/{r['method']}: the card evaluated agent {r['agent'] or 'none'} "
                                 f"(sha256 {r['agent_sha256'][:12] or '-'}); the condition's is now "
-                                f"{_label(method_artefact(c, r['method'], agents)) if now else 'none'} "
+                                f"{agent_label(artefact) if now else 'none'} "
                                 f"(sha256 {now[:12] or '-'}): run the card again")  # fmt: skip
     return problems
 

@@ -62,7 +62,8 @@ SUBMISSION = "agent.yaml"  #: the file beside a user's own ``model.zip`` that sa
 SUBMISSION_LIBRARIES = {"stable_baselines3": ("A2C", "DDPG", "DQN", "PPO", "SAC", "TD3"),
                         "sb3_contrib": ("ARS", "CrossQ", "RecurrentPPO", "TQC", "TRPO"),
                         "sbx": ("CrossQ", "DDPG", "DQN", "PPO", "SAC", "TD3", "TQC")}  # fmt: skip
-SUBMISSION_METHODS = {"residual_rl": "residual", "pure_rl": "pure", "gait_rl": "residual"}  #: method → run mode
+#: method → what its env options must say: (a base controller under it, ``residual="gait"``)
+SUBMISSION_METHODS = {"residual_rl": (True, False), "pure_rl": (False, False), "gait_rl": (True, True)}
 
 
 def agent_run(folder: str | Path) -> dict[str, Any]:
@@ -97,9 +98,7 @@ def agent_run(folder: str | Path) -> dict[str, Any]:
         raise ValueError(f"{where}: method: expected one of {tuple(SUBMISSION_METHODS)}, got {method!r}")
     kwargs = dict(d.get("env_kwargs") or {})
     residual = kwargs.get("base_controller", "adaptive") is not None
-    if residual != (SUBMISSION_METHODS[method] == "residual") or (method == "gait_rl") != (
-        kwargs.get("residual") == "gait"
-    ):
+    if (residual, kwargs.get("residual") == "gait") != SUBMISSION_METHODS[method]:
         raise ValueError(
             f"{where}: method {method} does not match env_kwargs {kwargs} (residual_rl: a base "
             "controller, the default; pure_rl: base_controller: null; gait_rl: residual: gait)"
@@ -112,7 +111,7 @@ def agent_run(folder: str | Path) -> dict[str, Any]:
     return {
         "env": d["env"],
         "algo": f"{library}:{algo}",
-        "mode": SUBMISSION_METHODS[method],
+        "mode": "residual" if residual else "pure",
         "env_kwargs": kwargs,
         "config": {"frame_stack": int(d.get("frame_stack") or 0)},
         "vecnormalize": norm,
